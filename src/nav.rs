@@ -1,0 +1,448 @@
+//! What the SINS itself does (SPEC §5): alignment at rest and strapdown
+//! navigation, operation by operation, from a stream of IMU samples.
+//!
+//! Conventions: navigation frame ENU at the bench site; attitude is
+//! C_b^n (body → ENU), stored as a Hamilton unit quaternion q_b^n (scalar
+//! first when written to files). The attitude error φ is defined by
+//! C̃ = (I − [φ×])·C.
+
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+use crate::earth::{Site, WGS84_OMEGA};
+use crate::imu::AlignmentMode;
+use crate::io::{ImuSample, LogError};
+use crate::plan::Plan;
+
+/// Errors of the navigation stage.
+#[derive(Debug, thiserror::Error)]
+pub enum NavError {
+    #[error(transparent)]
+    Log(#[from] LogError),
+    #[error("operation {op}: the log has no samples for it (expected {start:.3} s to {end:.3} s)")]
+    MissingOperation { op: usize, start: f64, end: f64 },
+    #[error("operation {op}: the log covers only {covered:.3} s of its {expected:.3} s (ends at {last:.3} s)")]
+    Incomplete {
+        op: usize,
+        covered: f64,
+        expected: f64,
+        last: f64,
+    },
+    #[error("operation {op}: gap in the log from {from:.6} s to {to:.6} s inside the operation")]
+    Gap { op: usize, from: f64, to: f64 },
+    #[error("operation {op}: mean |f| during alignment is {f_mean:.6} m/s², far from g = {g:.4} m/s²; {hint}")]
+    Units {
+        op: usize,
+        f_mean: f64,
+        g: f64,
+        hint: String,
+    },
+}
+
+/// Accumulates the increments of the alignment interval.
+#[derive(Debug, Clone, Default)]
+pub struct AlignAccumulator {
+    pub sum_dtheta: Vector3<f64>,
+    pub sum_dv: Vector3<f64>,
+    pub duration: f64,
+    pub samples: usize,
+}
+
+/// Result of an alignment: C_b^n and the averaged measurements it used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Alignment {
+    pub attitude: Matrix3<f64>,
+    /// Mean specific force f̄ (body, m/s²).
+    pub f_mean: Vector3<f64>,
+    /// Mean angular rate ω̄ (body, rad/s).
+    pub w_mean: Vector3<f64>,
+    pub duration: f64,
+}
+
+impl AlignAccumulator {
+    pub fn add(&mut self, s: &ImuSample) {
+        self.sum_dtheta += s.dtheta;
+        self.sum_dv += s.dv;
+        self.duration += s.dt;
+        self.samples += 1;
+    }
+
+    /// TRIAD self-alignment (up = f̄/|f̄|, east ∝ ω̄×f̄, north = up×east), or
+    /// levelling plus the bench's nominal heading.
+    pub fn finish(&self, mode: AlignmentMode, nominal: &Rotation3<f64>) -> Alignment {
+        let f = self.sum_dv / self.duration;
+        let w = self.sum_dtheta / self.duration;
+        let up = f.normalize();
+        let east = match mode {
+            AlignmentMode::SelfAlign => w.cross(&f).normalize(),
+            AlignmentMode::BenchHeading => {
+                let north_nominal = nominal.transpose() * Vector3::y();
+                north_nominal.cross(&up).normalize()
+            }
+        };
+        let north = up.cross(&east);
+        let attitude = Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()]);
+        Alignment {
+            attitude,
+            f_mean: f,
+            w_mean: w,
+            duration: self.duration,
+        }
+    }
+}
+
+/// Strapdown navigator in ENU with the vertical channel held at the known
+/// height: two-sample coning, rotation and sculling compensation (Savage,
+/// "Strapdown Analytics", §7), frame rate ω_ie + ω_en, site gravity.
+#[derive(Debug, Clone)]
+pub struct Navigator {
+    pub site: Site,
+    gravity: f64,
+    q: UnitQuaternion<f64>,
+    /// Velocity ENU (m/s); V_U held at 0.
+    pub v: Vector3<f64>,
+    pub lat: f64,
+    pub lon: f64,
+    prev: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+/// exp(v/2) as a unit quaternion, by series for the small angles of one
+/// sample (error < 1e-18 below 0.01 rad).
+#[inline]
+fn rotation_quaternion(v: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let x2 = v.norm_squared();
+    if x2 < 1e-4 {
+        let c = 1.0 - x2 / 8.0 + x2 * x2 / 384.0 - x2 * x2 * x2 / 46_080.0;
+        let s = 0.5 - x2 / 48.0 + x2 * x2 / 3840.0 - x2 * x2 * x2 / 645_120.0;
+        UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(c, s * v.x, s * v.y, s * v.z))
+    } else {
+        UnitQuaternion::from_scaled_axis(*v)
+    }
+}
+
+#[inline]
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+impl Navigator {
+    pub fn new(site: Site, gravity: f64, attitude: &Matrix3<f64>) -> Self {
+        let rot = Rotation3::from_matrix(attitude);
+        Navigator {
+            site,
+            gravity,
+            q: UnitQuaternion::from_rotation_matrix(&rot),
+            v: Vector3::zeros(),
+            lat: site.lat_rad,
+            lon: site.lon_rad,
+            prev: None,
+        }
+    }
+
+    /// Increments of the previous sample, for the coning and sculling terms
+    /// of the first navigation step.
+    pub fn set_previous(&mut self, dtheta: Vector3<f64>, dv: Vector3<f64>) {
+        self.prev = Some((dtheta, dv));
+    }
+
+    pub fn attitude(&self) -> Matrix3<f64> {
+        self.q.to_rotation_matrix().into_inner()
+    }
+
+    pub fn quaternion(&self) -> UnitQuaternion<f64> {
+        self.q
+    }
+
+    /// Position relative to the site: (east, north) in metres.
+    pub fn position_en(&self) -> (f64, f64) {
+        (
+            (self.lon - self.site.lon_rad) * self.site.r_prime_vertical() * self.site.lat_rad.cos(),
+            (self.lat - self.site.lat_rad) * self.site.r_meridian(),
+        )
+    }
+
+    /// One strapdown step over (t − dt, t].
+    #[inline]
+    pub fn step(&mut self, s: &ImuSample) {
+        let (a, u, dt) = (s.dtheta, s.dv, s.dt);
+        let (b, u_prev) = self.prev.unwrap_or((a, u));
+        self.prev = Some((a, u));
+        let phi = a + b.cross(&a) / 12.0;
+        let dv_b = u + 0.5 * a.cross(&u) + (b.cross(&u) + u_prev.cross(&a)) / 12.0;
+
+        let (sin_l, cos_l) = self.lat.sin_cos();
+        let h = self.site.height_m;
+        let rm = crate::earth::meridian_radius(self.lat) + h;
+        let rn = crate::earth::prime_vertical_radius(self.lat) + h;
+        let w_ie = Vector3::new(0.0, WGS84_OMEGA * cos_l, WGS84_OMEGA * sin_l);
+        let w_en = Vector3::new(-self.v.y / rm, self.v.x / rn, self.v.x * sin_l / (cos_l * rn));
+        let zeta = (w_ie + w_en) * dt;
+        let c = self.q.to_rotation_matrix().into_inner();
+        let dv_n = (Matrix3::identity() - 0.5 * skew(&zeta)) * (c * dv_b);
+        let coriolis = (2.0 * w_ie + w_en).cross(&self.v);
+        let mut v_new = self.v + dv_n + (Vector3::new(0.0, 0.0, -self.gravity) - coriolis) * dt;
+        v_new.z = 0.0;
+        let v_mid = 0.5 * (self.v + v_new);
+        self.lat += v_mid.y / rm * dt;
+        self.lon += v_mid.x / (rn * cos_l) * dt;
+        self.v = v_new;
+        let q = rotation_quaternion(&(-zeta)) * self.q * rotation_quaternion(&phi);
+        self.q = UnitQuaternion::new_normalize(q.into_inner());
+    }
+}
+
+/// Attitude error φ of a computed attitude against the truth,
+/// C̃ = (I − [φ×])·C (small-angle).
+pub fn attitude_error(computed: &Matrix3<f64>, truth: &Matrix3<f64>) -> Vector3<f64> {
+    let e = computed * truth.transpose();
+    // e ≈ I − [φ×]: φ = −vee(skew part).
+    -0.5 * Vector3::new(e[(2, 1)] - e[(1, 2)], e[(0, 2)] - e[(2, 0)], e[(1, 0)] - e[(0, 1)])
+}
+
+/// One navigation output (default 10 Hz).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavRecord {
+    pub t: f64,
+    /// Operation number, from 0 inside the library (files write it from 1).
+    pub op: usize,
+    pub v_e: f64,
+    pub v_n: f64,
+    pub x_e: f64,
+    pub x_n: f64,
+    pub attitude: UnitQuaternion<f64>,
+}
+
+/// One strapdown step as seen by an observer (the error model uses it).
+pub struct StepView<'a> {
+    pub op: usize,
+    pub sample: &'a ImuSample,
+    /// C_b^n before the step.
+    pub attitude_before: &'a Matrix3<f64>,
+    /// Time since the navigation start of the operation (end of sample).
+    pub t_nav: f64,
+}
+
+/// Hooks into the per-operation run. All have empty defaults.
+pub trait NavObserver {
+    fn on_alignment(&mut self, _op: usize, _alignment: &Alignment) {}
+    fn on_step(&mut self, _step: &StepView<'_>) {}
+    fn on_output(&mut self, _record: &NavRecord) {}
+    fn on_operation_end(&mut self, _op: usize) {}
+}
+
+/// Collects the outputs (for `navigate` and tests).
+#[derive(Default)]
+pub struct RecordCollector {
+    pub records: Vec<NavRecord>,
+    pub alignments: Vec<Alignment>,
+}
+
+impl NavObserver for RecordCollector {
+    fn on_alignment(&mut self, _op: usize, a: &Alignment) {
+        self.alignments.push(*a);
+    }
+    fn on_output(&mut self, r: &NavRecord) {
+        self.records.push(*r);
+    }
+}
+
+/// Options of the per-operation run.
+#[derive(Debug, Clone, Copy)]
+pub struct NavOptions {
+    pub mode: AlignmentMode,
+    /// Check |f̄| against g at each alignment (catches unit mistakes).
+    pub check_units: bool,
+}
+
+impl Default for NavOptions {
+    fn default() -> Self {
+        NavOptions {
+            mode: AlignmentMode::SelfAlign,
+            check_units: true,
+        }
+    }
+}
+
+struct OpState {
+    align: AlignAccumulator,
+    nav: Option<Navigator>,
+    last_t: Option<f64>,
+    last_dt: f64,
+    covered: f64,
+    next_out: f64,
+    last_sample: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+/// Runs alignment and navigation for every operation of the plan over a
+/// time-ordered stream of samples. Samples outside operations are skipped.
+pub fn run_plan<I, O>(plan: &Plan, samples: I, opts: NavOptions, observer: &mut O) -> Result<(), NavError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    O: NavObserver + ?Sized,
+{
+    let ops = &plan.operations;
+    let out_dt = 1.0 / plan.output_rate_hz;
+    let mut k = 0usize;
+    let mut st: Option<OpState> = None;
+    let new_state = || OpState {
+        align: AlignAccumulator::default(),
+        nav: None,
+        last_t: None,
+        last_dt: 0.0,
+        covered: 0.0,
+        next_out: 0.0,
+        last_sample: None,
+    };
+    for s in samples {
+        let s = s?;
+        if k >= ops.len() {
+            break;
+        }
+        let tol = 0.25 * s.dt;
+        // Move past operations that end before this sample.
+        while k < ops.len() && s.t > ops[k].end() + tol {
+            finish_operation(plan, k, st.take(), observer)?;
+            k += 1;
+        }
+        if k >= ops.len() {
+            break;
+        }
+        let op = &ops[k];
+        if s.t - s.dt < op.start - tol {
+            continue; // before this operation (or straddling its start)
+        }
+        let state = st.get_or_insert_with(new_state);
+        if let Some(prev) = state.last_t {
+            if s.t - s.dt > prev + tol {
+                return Err(NavError::Gap {
+                    op: k + 1,
+                    from: prev,
+                    to: s.t - s.dt,
+                });
+            }
+        }
+        state.last_t = Some(s.t);
+        state.last_dt = s.dt;
+        state.covered += s.dt;
+        if s.t <= op.nav_start() + tol {
+            state.align.add(&s);
+            state.last_sample = Some((s.dtheta, s.dv));
+            continue;
+        }
+        if state.nav.is_none() {
+            let nav = start_navigation(plan, k, state, opts, observer)?;
+            state.nav = Some(nav);
+        }
+        let nav = state.nav.as_mut().expect("navigator started above");
+        let before = nav.attitude();
+        nav.step(&s);
+        let t_nav = s.t - op.nav_start();
+        observer.on_step(&StepView {
+            op: k,
+            sample: &s,
+            attitude_before: &before,
+            t_nav,
+        });
+        if t_nav >= state.next_out - tol {
+            emit(observer, k, s.t, nav);
+            state.next_out += out_dt;
+        }
+    }
+    while k < ops.len() {
+        finish_operation(plan, k, st.take(), observer)?;
+        k += 1;
+    }
+    Ok(())
+}
+
+fn emit<O: NavObserver + ?Sized>(observer: &mut O, op: usize, t: f64, nav: &Navigator) {
+    let (x_e, x_n) = nav.position_en();
+    observer.on_output(&NavRecord {
+        t,
+        op,
+        v_e: nav.v.x,
+        v_n: nav.v.y,
+        x_e,
+        x_n,
+        attitude: nav.quaternion(),
+    });
+}
+
+fn start_navigation<O: NavObserver + ?Sized>(
+    plan: &Plan,
+    k: usize,
+    state: &mut OpState,
+    opts: NavOptions,
+    observer: &mut O,
+) -> Result<Navigator, NavError> {
+    let op = &plan.operations[k];
+    if state.align.samples == 0 || state.align.duration < 0.5 * op.align_s {
+        return Err(NavError::Incomplete {
+            op: k + 1,
+            covered: state.align.duration,
+            expected: op.align_s,
+            last: state.last_t.unwrap_or(op.start),
+        });
+    }
+    let a = state.align.finish(opts.mode, &op.initial);
+    if opts.check_units {
+        check_units(k, &a, plan.gravity)?;
+    }
+    observer.on_alignment(k, &a);
+    let mut nav = Navigator::new(plan.site, plan.gravity, &a.attitude);
+    if let Some((dth, dv)) = state.last_sample {
+        nav.set_previous(dth, dv);
+    }
+    emit(observer, k, op.nav_start(), &nav);
+    state.next_out = 1.0 / plan.output_rate_hz;
+    Ok(nav)
+}
+
+fn check_units(k: usize, a: &Alignment, g: f64) -> Result<(), NavError> {
+    let f = a.f_mean.norm();
+    if (f - g).abs() <= 0.05 * g {
+        return Ok(());
+    }
+    let hint = if (f - 1.0).abs() < 0.05 {
+        "the accelerometer increments look like g·s rather than m/s: multiply dv by 9.80665"
+    } else if (f * 9.80665 - g).abs() < 0.05 * g {
+        "dv looks divided by g: the log must be in m/s"
+    } else if (f / 1000.0 - g).abs() < 0.05 * g || (f / 100.0 - g).abs() < 0.05 * g {
+        "dv looks like mm/s or cm/s: the log must be in m/s"
+    } else {
+        "check that dv is in m/s (SI) and that the unit is at rest during alignment"
+    };
+    Err(NavError::Units {
+        op: k + 1,
+        f_mean: f,
+        g,
+        hint: hint.to_string(),
+    })
+}
+
+fn finish_operation<O: NavObserver + ?Sized>(
+    plan: &Plan,
+    k: usize,
+    state: Option<OpState>,
+    observer: &mut O,
+) -> Result<(), NavError> {
+    let op = &plan.operations[k];
+    let Some(state) = state else {
+        return Err(NavError::MissingOperation {
+            op: k + 1,
+            start: op.start,
+            end: op.end(),
+        });
+    };
+    let expected = op.end() - op.start;
+    let last = state.last_t.unwrap_or(op.start);
+    if state.nav.is_none() || last < op.end() - 1.5 * state.last_dt {
+        return Err(NavError::Incomplete {
+            op: k + 1,
+            covered: state.covered,
+            expected,
+            last,
+        });
+    }
+    observer.on_operation_end(k);
+    Ok(())
+}

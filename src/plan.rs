@@ -1,0 +1,561 @@
+//! Calibration plans: a site, a bench, and a list of operations (SPEC §4),
+//! read from TOML and validated at the boundary.
+//!
+//! Each operation is: alignment at rest (`align_s`), navigation at rest
+//! before the turn (`pre_s`, default 0), the turn, navigation at rest after
+//! it (`nav_s`, the τ of the article). Operations may carry absolute start
+//! times (`start_s`, the alignment start in the log's time base); otherwise
+//! they follow each other separated by `bench.gap_s`.
+
+use std::path::Path;
+
+use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::bench::{BenchMotion, ProfileError, TurnProfile};
+use crate::earth::Site;
+
+/// The default 14-operation plan, shipped as `plans/default.toml`.
+pub const DEFAULT_PLAN_TOML: &str = include_str!("../plans/default.toml");
+
+/// What is wrong with a plan; `source` names the file (or `<built-in>`).
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error("{source_name}: cannot read: {err}")]
+    Io {
+        source_name: String,
+        err: std::io::Error,
+    },
+    #[error("{source_name}: {message}")]
+    Syntax { source_name: String, message: String },
+    #[error("{source_name}: field '{field}': {message}")]
+    Field {
+        source_name: String,
+        field: String,
+        message: String,
+    },
+}
+
+// ---------------------------------------------------------------- file form
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFile {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub site: SiteFile,
+    #[serde(default)]
+    pub bench: BenchFile,
+    #[serde(default)]
+    pub defaults: DefaultsFile,
+    #[serde(rename = "operation")]
+    pub operations: Vec<OperationFile>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SiteFile {
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub height_m: f64,
+    /// Measured site gravity (m/s²); normal gravity when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_m_s2: Option<f64>,
+    /// σ of the site gravity value (m/s²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_sigma_m_s2: Option<f64>,
+}
+
+impl Default for SiteFile {
+    fn default() -> Self {
+        SiteFile {
+            lat_deg: 55.75,
+            lon_deg: 37.6,
+            height_m: 200.0,
+            gravity_m_s2: None,
+            gravity_sigma_m_s2: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BenchFile {
+    /// IMU sample rate (Hz).
+    pub sample_rate_hz: f64,
+    /// Navigation output rate (Hz).
+    pub output_rate_hz: f64,
+    /// Time between operations (re-orientation), s.
+    pub gap_s: f64,
+    /// White base-vibration velocity σ seen at the output rate (m/s).
+    pub vibration_sigma_m_s: f64,
+}
+
+impl Default for BenchFile {
+    fn default() -> Self {
+        BenchFile {
+            sample_rate_hz: 400.0,
+            output_rate_hz: 10.0,
+            gap_s: 60.0,
+            vibration_sigma_m_s: 1e-4,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DefaultsFile {
+    pub align_s: f64,
+    pub nav_s: f64,
+    pub rate_deg_s: f64,
+    pub accel_deg_s2: f64,
+}
+
+impl Default for DefaultsFile {
+    fn default() -> Self {
+        DefaultsFile {
+            align_s: 300.0,
+            nav_s: 120.0,
+            rate_deg_s: 30.0,
+            accel_deg_s2: 100.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OperationFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Which body axis points East, North, Up, e.g. `"E=+x N=+y U=+z"`.
+    pub orientation: String,
+    /// Tilts applied after the orientation, about nav axes: `"N-45"` or
+    /// `"N-45 E+30"` (left to right).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub align_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pre_s: Option<f64>,
+    pub turn: TurnFile,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nav_s: Option<f64>,
+    /// Absolute alignment start in the log's time base (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TurnFile {
+    /// `E`, `N`, `U`, optionally signed (`-N`).
+    pub axis: String,
+    pub angle_deg: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_deg_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_deg_s2: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
+}
+
+// ---------------------------------------------------------- validated form
+
+/// A validated plan, SI inside.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub name: String,
+    pub site: Site,
+    /// Known site gravity (m/s²) and its σ.
+    pub gravity: f64,
+    pub gravity_sigma: f64,
+    pub sample_rate_hz: f64,
+    pub output_rate_hz: f64,
+    pub gap_s: f64,
+    pub vibration_sigma: f64,
+    pub operations: Vec<Operation>,
+    file: PlanFile,
+}
+
+/// One operation, with its absolute timeline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Operation {
+    pub name: String,
+    /// Nominal attitude at the start, C_b^n.
+    pub initial: Rotation3<f64>,
+    pub axis: Unit<Vector3<f64>>,
+    pub profile: TurnProfile,
+    pub align_s: f64,
+    pub pre_s: f64,
+    pub nav_s: f64,
+    /// Alignment start (absolute, s).
+    pub start: f64,
+}
+
+impl Operation {
+    pub fn nav_start(&self) -> f64 {
+        self.start + self.align_s
+    }
+    pub fn turn_start(&self) -> f64 {
+        self.nav_start() + self.pre_s
+    }
+    pub fn turn_end(&self) -> f64 {
+        self.turn_start() + self.profile.duration()
+    }
+    pub fn end(&self) -> f64 {
+        self.turn_end() + self.nav_s
+    }
+    /// Nominal bench motion, time measured from the operation start.
+    pub fn motion(&self, site: &Site) -> BenchMotion {
+        BenchMotion {
+            initial: self.initial,
+            axis: self.axis,
+            profile: self.profile,
+            turn_start: self.align_s + self.pre_s,
+            earth_rate: site.earth_rate_enu(),
+        }
+    }
+}
+
+impl Plan {
+    /// The built-in default plan.
+    pub fn default_plan() -> Plan {
+        Plan::from_toml_str(DEFAULT_PLAN_TOML, "<built-in default plan>")
+            .expect("the built-in plan is valid (tested)")
+    }
+
+    pub fn from_path(path: &Path) -> Result<Plan, PlanError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|err| PlanError::Io {
+            source_name: name.clone(),
+            err,
+        })?;
+        Plan::from_toml_str(&text, &name)
+    }
+
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Plan, PlanError> {
+        let file: PlanFile = toml::from_str(text).map_err(|e| PlanError::Syntax {
+            source_name: source_name.to_string(),
+            message: e.to_string().trim_end().replace('\n', "\n  "),
+        })?;
+        Plan::from_file(file, source_name)
+    }
+
+    /// The file form, with every operation's absolute start time written.
+    pub fn to_file(&self) -> PlanFile {
+        let mut f = self.file.clone();
+        for (o, op) in f.operations.iter_mut().zip(&self.operations) {
+            o.start_s = Some(op.start);
+        }
+        f
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(&self.to_file()).unwrap_or_default()
+    }
+
+    /// Same plan with every operation's post-turn navigation time set to τ
+    /// and the start times recomputed.
+    pub fn with_nav_time(&self, tau_s: f64) -> Result<Plan, PlanError> {
+        let mut f = self.file.clone();
+        for o in &mut f.operations {
+            o.nav_s = Some(tau_s);
+            o.start_s = None;
+        }
+        Plan::from_file(f, &self.name)
+    }
+
+    /// Same plan with the given absolute alignment start times.
+    pub fn with_start_times(&self, starts: &[f64]) -> Result<Plan, PlanError> {
+        let mut f = self.file.clone();
+        for (o, s) in f.operations.iter_mut().zip(starts) {
+            o.start_s = Some(*s);
+        }
+        Plan::from_file(f, &self.name)
+    }
+
+    /// Same plan with start times removed (sequential from t = 0).
+    pub fn without_times(&self) -> Result<Plan, PlanError> {
+        let mut f = self.file.clone();
+        for o in &mut f.operations {
+            o.start_s = None;
+        }
+        Plan::from_file(f, &self.name)
+    }
+
+    pub fn from_file(file: PlanFile, source_name: &str) -> Result<Plan, PlanError> {
+        let err = |field: String, message: String| PlanError::Field {
+            source_name: source_name.to_string(),
+            field,
+            message,
+        };
+        let s = &file.site;
+        finite_in("site.lat_deg", s.lat_deg, -89.0, 89.0).map_err(|m| err("site.lat_deg".into(), m))?;
+        finite_in("site.lon_deg", s.lon_deg, -360.0, 360.0).map_err(|m| err("site.lon_deg".into(), m))?;
+        finite_in("site.height_m", s.height_m, -1000.0, 20000.0).map_err(|m| err("site.height_m".into(), m))?;
+        let site = Site {
+            lat_rad: s.lat_deg.to_radians(),
+            lon_rad: s.lon_deg.to_radians(),
+            height_m: s.height_m,
+        };
+        let gravity = match s.gravity_m_s2 {
+            Some(g) => {
+                finite_in("site.gravity_m_s2", g, 9.7, 9.9).map_err(|m| err("site.gravity_m_s2".into(), m))?;
+                g
+            }
+            None => site.gravity(),
+        };
+        let gravity_sigma = s.gravity_sigma_m_s2.unwrap_or(if s.gravity_m_s2.is_some() { 1e-5 } else { 3e-4 });
+        positive(gravity_sigma).map_err(|m| err("site.gravity_sigma_m_s2".into(), m))?;
+        let b = &file.bench;
+        positive(b.sample_rate_hz).map_err(|m| err("bench.sample_rate_hz".into(), m))?;
+        positive(b.output_rate_hz).map_err(|m| err("bench.output_rate_hz".into(), m))?;
+        if b.output_rate_hz > b.sample_rate_hz {
+            return Err(err(
+                "bench.output_rate_hz".into(),
+                format!("{} Hz exceeds the sample rate {} Hz", b.output_rate_hz, b.sample_rate_hz),
+            ));
+        }
+        non_negative(b.gap_s).map_err(|m| err("bench.gap_s".into(), m))?;
+        non_negative(b.vibration_sigma_m_s).map_err(|m| err("bench.vibration_sigma_m_s".into(), m))?;
+        let d = &file.defaults;
+        positive(d.align_s).map_err(|m| err("defaults.align_s".into(), m))?;
+        positive(d.nav_s).map_err(|m| err("defaults.nav_s".into(), m))?;
+        positive(d.rate_deg_s).map_err(|m| err("defaults.rate_deg_s".into(), m))?;
+        positive(d.accel_deg_s2).map_err(|m| err("defaults.accel_deg_s2".into(), m))?;
+        if file.operations.is_empty() {
+            return Err(err("operation".into(), "a plan needs at least one [[operation]]".into()));
+        }
+
+        let mut operations = Vec::with_capacity(file.operations.len());
+        let mut next_start = 0.0;
+        for (i, o) in file.operations.iter().enumerate() {
+            let f = |name: &str| format!("operation[{}].{}", i + 1, name);
+            let orient = parse_orientation(&o.orientation).map_err(|m| err(f("orientation"), m))?;
+            let tilt = match &o.tilt {
+                Some(t) => parse_tilts(t).map_err(|m| err(f("tilt"), m))?,
+                None => Rotation3::identity(),
+            };
+            let align_s = o.align_s.unwrap_or(d.align_s);
+            positive(align_s).map_err(|m| err(f("align_s"), m))?;
+            let pre_s = o.pre_s.unwrap_or(0.0);
+            non_negative(pre_s).map_err(|m| err(f("pre_s"), m))?;
+            let nav_s = o.nav_s.unwrap_or(d.nav_s);
+            positive(nav_s).map_err(|m| err(f("nav_s"), m))?;
+            let axis = parse_axis(&o.turn.axis).map_err(|m| err(f("turn.axis"), m))?;
+            if !o.turn.angle_deg.is_finite() || o.turn.angle_deg.abs() > 3600.0 {
+                return Err(err(
+                    f("turn.angle_deg"),
+                    format!("expected a finite angle within ±3600°, got {}", o.turn.angle_deg),
+                ));
+            }
+            let rate = o.turn.rate_deg_s.unwrap_or(d.rate_deg_s);
+            let accel = o.turn.accel_deg_s2.unwrap_or(d.accel_deg_s2);
+            let profile = TurnProfile::new(
+                o.turn.angle_deg.to_radians(),
+                rate.to_radians(),
+                accel.to_radians(),
+                o.turn.duration_s,
+            )
+            .map_err(|e| {
+                let field = match &e {
+                    ProfileError::NotPositive { field, .. } => f(&format!("turn.{field}")),
+                    _ => f("turn"),
+                };
+                err(field, e.to_string())
+            })?;
+            let start = match o.start_s {
+                Some(t) => {
+                    if !t.is_finite() {
+                        return Err(err(f("start_s"), format!("expected a finite time, got {t}")));
+                    }
+                    if t < next_start - b.gap_s - 1e-9 && i > 0 {
+                        return Err(err(
+                            f("start_s"),
+                            format!("operation starts at {t} s, before the previous one ends"),
+                        ));
+                    }
+                    t
+                }
+                None => next_start,
+            };
+            let op = Operation {
+                name: o.name.clone().unwrap_or_else(|| format!("op{}", i + 1)),
+                initial: tilt * orient,
+                axis,
+                profile,
+                align_s,
+                pre_s,
+                nav_s,
+                start,
+            };
+            next_start = op.end() + b.gap_s;
+            operations.push(op);
+        }
+        Ok(Plan {
+            name: file.name.clone().unwrap_or_else(|| source_name.to_string()),
+            site,
+            gravity,
+            gravity_sigma,
+            sample_rate_hz: b.sample_rate_hz,
+            output_rate_hz: b.output_rate_hz,
+            gap_s: b.gap_s,
+            vibration_sigma: b.vibration_sigma_m_s,
+            operations,
+            file,
+        })
+    }
+
+    /// End of the last operation (s).
+    pub fn end(&self) -> f64 {
+        self.operations.last().map_or(0.0, |o| o.end())
+    }
+}
+
+fn positive(v: f64) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("expected a positive finite number, got {v}"))
+    }
+}
+
+fn non_negative(v: f64) -> Result<(), String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("expected a non-negative finite number, got {v}"))
+    }
+}
+
+fn finite_in(_name: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(format!("expected a finite number in [{lo}, {hi}], got {v}"))
+    }
+}
+
+/// Unit vector of a nav axis: `E`, `N`, `U` with an optional sign.
+pub fn parse_axis(text: &str) -> Result<Unit<Vector3<f64>>, String> {
+    let t = text.trim();
+    let (sign, name) = match t.as_bytes().first() {
+        Some(b'-') => (-1.0, &t[1..]),
+        Some(b'+') => (1.0, &t[1..]),
+        _ => (1.0, t),
+    };
+    let v = match name {
+        "E" => Vector3::x(),
+        "N" => Vector3::y(),
+        "U" => Vector3::z(),
+        _ => return Err(format!("unknown axis '{text}': expected E, N or U (optionally signed, e.g. -N)")),
+    };
+    Ok(Unit::new_unchecked(v * sign))
+}
+
+/// `"E=+y N=+z U=+x"`: body axis pointing East, North, Up. Returns C_b^n.
+pub fn parse_orientation(text: &str) -> Result<Rotation3<f64>, String> {
+    let mut c: Matrix3<f64> = Matrix3::zeros();
+    let mut seen = [false; 3];
+    let parts: Vec<&str> = text.split_whitespace().collect();
+    if parts.len() != 3 {
+        return Err(format!("'{text}': expected three assignments like \"E=+x N=+y U=+z\""));
+    }
+    for part in parts {
+        let (nav, body) = part
+            .split_once('=')
+            .ok_or_else(|| format!("'{part}': expected NAV=±body, e.g. E=+x"))?;
+        let row = match nav {
+            "E" => 0,
+            "N" => 1,
+            "U" => 2,
+            _ => return Err(format!("'{part}': unknown nav axis '{nav}', expected E, N or U")),
+        };
+        if seen[row] {
+            return Err(format!("'{text}': nav axis {nav} given twice"));
+        }
+        seen[row] = true;
+        let (sign, axis) = match body.as_bytes().first() {
+            Some(b'-') => (-1.0, &body[1..]),
+            Some(b'+') => (1.0, &body[1..]),
+            _ => (1.0, body),
+        };
+        let col = match axis {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => return Err(format!("'{part}': unknown body axis '{axis}', expected x, y or z")),
+        };
+        // Body axis `col` points along nav axis `row`: C e_col = ± e_row.
+        c[(row, col)] = sign;
+    }
+    let det = c.determinant();
+    if (det - 1.0).abs() > 1e-12 {
+        return Err(format!(
+            "'{text}' is not a right-handed orientation (each body axis once, determinant +1)"
+        ));
+    }
+    Ok(Rotation3::from_matrix_unchecked(c))
+}
+
+/// `"N-45 E+30"`: successive rotations about nav axes, degrees.
+pub fn parse_tilts(text: &str) -> Result<Rotation3<f64>, String> {
+    let mut r = Rotation3::identity();
+    for part in text.split_whitespace() {
+        let split = part
+            .find(['+', '-'])
+            .filter(|&i| i > 0)
+            .ok_or_else(|| format!("'{part}': expected AXIS±deg, e.g. N-45"))?;
+        let axis = parse_axis(&part[..split])?;
+        let deg: f64 = part[split..]
+            .parse()
+            .map_err(|_| format!("'{part}': '{}' is not a number of degrees", &part[split..]))?;
+        if !deg.is_finite() {
+            return Err(format!("'{part}': angle is not finite"));
+        }
+        r = Rotation3::from_axis_angle(&axis, deg.to_radians()) * r;
+    }
+    Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_plan_is_valid_and_has_14_operations() {
+        let p = Plan::default_plan();
+        assert_eq!(p.operations.len(), 14);
+        for w in p.operations.windows(2) {
+            assert!(w[1].start >= w[0].end());
+        }
+    }
+
+    #[test]
+    fn orientation_maps_body_axes() {
+        let c = parse_orientation("E=+y N=+z U=+x").unwrap();
+        assert_eq!(c * Vector3::y(), Vector3::x());
+        assert_eq!(c * Vector3::z(), Vector3::y());
+        assert_eq!(c * Vector3::x(), Vector3::z());
+        assert!(parse_orientation("E=+x N=+y U=-z").is_err());
+        assert!(parse_orientation("E=+x N=+x U=+z").is_err());
+    }
+
+    #[test]
+    fn tilt_about_north_moves_up_towards_east() {
+        // +90° about N (right-handed) takes U to E.
+        let r = parse_tilts("N+90").unwrap();
+        assert!((r * Vector3::z() - Vector3::x()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn round_trip_with_times() {
+        let p = Plan::default_plan();
+        let again = Plan::from_toml_str(&p.to_toml(), "round-trip").unwrap();
+        for (a, b) in p.operations.iter().zip(&again.operations) {
+            assert_eq!(a.start, b.start);
+            assert_eq!(a.initial, b.initial);
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! Truth simulator: the exact bench motion (Earth rate included) integrated
+//! into the increments a unit with given instrument errors would output.
+//!
+//! Each sample interval is split at the profile's breakpoints (where θ̈
+//! jumps) and at the base-vibration knots; smooth pieces inside a turn are
+//! integrated with 4-point Gauss–Legendre quadrature (the integrand is
+//! sin/cos of a quadratic in t: error ~ (θ̇·dt)⁸), pieces at rest exactly.
+//! The ω̇ part of the size effect is integrated exactly as the difference of
+//! the rates at the interval ends.
+
+use nalgebra::{Rotation3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::imu::{InstrumentErrors, ParamVector, RateProducts, UnitSpec, N_PARAMS};
+use crate::io::ImuSample;
+use crate::plan::Plan;
+
+/// The true state of the experiment that the estimator must recover.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truth {
+    pub params: ParamVector,
+    /// True gravity minus the plan's site gravity value (m/s²).
+    pub gravity_error: f64,
+    /// Bench heading error of each operation (rad), true minus nominal.
+    pub heading_errors: Vec<f64>,
+}
+
+/// Independent random streams derived from one seed, so that the truth does
+/// not change when e.g. noise is switched off.
+#[derive(Clone, Copy)]
+enum Stream {
+    Truth = 0,
+    Sensor = 1,
+    Vibration = 2,
+    Bench = 3,
+}
+
+fn rng(seed: u64, stream: Stream) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream as u64);
+    r
+}
+
+fn normal(r: &mut ChaCha8Rng) -> f64 {
+    StandardNormal.sample(r)
+}
+
+/// Draws the truth from the unit's prior (or takes the unit's fixed values).
+pub fn draw_truth(plan: &Plan, unit: &UnitSpec, seed: u64) -> Truth {
+    let mut r = rng(seed, Stream::Truth);
+    let mut params = ParamVector::zeros();
+    for i in 0..N_PARAMS {
+        params[i] = unit.prior_sigma[i] * normal(&mut r);
+    }
+    if let Some(fixed) = unit.truth {
+        params = fixed;
+    }
+    let gravity_error = if unit.noise {
+        plan.gravity_sigma * normal(&mut r)
+    } else {
+        0.0
+    };
+    let mut rb = rng(seed, Stream::Bench);
+    let heading_errors = plan
+        .operations
+        .iter()
+        .map(|_| {
+            if unit.noise {
+                unit.bench_heading_sigma * normal(&mut rb)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Truth {
+        params,
+        gravity_error,
+        heading_errors,
+    }
+}
+
+/// What the simulator did: the plan with the absolute start times it used
+/// (on the sample grid) and the number of samples written.
+#[derive(Debug, Clone)]
+pub struct SimRun {
+    pub plan: Plan,
+    pub samples: usize,
+}
+
+// 4-point Gauss–Legendre on [-1, 1].
+const GL_X: [f64; 4] = [
+    -0.861_136_311_594_052_6,
+    -0.339_981_043_584_856_3,
+    0.339_981_043_584_856_3,
+    0.861_136_311_594_052_6,
+];
+const GL_W: [f64; 4] = [
+    0.347_854_845_137_453_9,
+    0.652_145_154_862_546_1,
+    0.652_145_154_862_546_1,
+    0.347_854_845_137_453_9,
+];
+
+/// Simulates the whole plan and hands every sample, in time order, to `sink`.
+pub fn simulate<E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    truth: &Truth,
+    seed: u64,
+    mut sink: impl FnMut(&ImuSample) -> Result<(), E>,
+) -> Result<SimRun, E> {
+    let dt = 1.0 / plan.sample_rate_hz;
+    let knot_dt = 1.0 / plan.output_rate_hz;
+    let errors = InstrumentErrors::new(truth.params);
+    let ma = nalgebra::Matrix3::identity() + errors.accel_matrix();
+    let mg = nalgebra::Matrix3::identity() + errors.gyro_matrix();
+    let (ba, bg) = (errors.accel_bias(), errors.gyro_bias());
+    let g_true = plan.gravity + truth.gravity_error;
+    let w_ie = plan.site.earth_rate_enu();
+    let mut r_sensor = rng(seed, Stream::Sensor);
+    let mut r_vib = rng(seed, Stream::Vibration);
+    let (sig_v, sig_w) = if unit.noise {
+        (unit.vrw * dt.sqrt(), unit.arw * dt.sqrt())
+    } else {
+        (0.0, 0.0)
+    };
+    let sig_vib = if unit.noise { plan.vibration_sigma } else { 0.0 };
+
+    let mut starts = Vec::with_capacity(plan.operations.len());
+    let mut earliest = f64::NEG_INFINITY;
+    let mut total = 0usize;
+    for (k, op) in plan.operations.iter().enumerate() {
+        let start = (op.start.max(earliest) / dt - 1e-9).ceil() * dt;
+        starts.push(start);
+        let mut motion = op.motion(&plan.site);
+        motion.initial =
+            Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k]) * motion.initial;
+        let duration = op.end() - op.start;
+        let n = (duration / dt - 1e-9).ceil() as usize;
+        let n_knots = (n as f64 * dt / knot_dt).ceil() as usize + 2;
+        let knots: Vec<Vector3<f64>> = (0..n_knots)
+            .map(|_| Vector3::new(sig_vib * normal(&mut r_vib), sig_vib * normal(&mut r_vib), 0.0))
+            .collect();
+        // Base velocity (ENU) and acceleration at time τ from the op start.
+        let vib = |tau: f64| -> (Vector3<f64>, Vector3<f64>) {
+            let m = ((tau / knot_dt).floor() as usize).min(n_knots - 2);
+            let u = tau / knot_dt - m as f64;
+            let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
+            (v, (knots[m + 1] - knots[m]) / knot_dt)
+        };
+        let specific_force_n = |tau: f64| -> Vector3<f64> {
+            let (v, a) = vib(tau);
+            a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
+        };
+        let breaks = motion.breakpoints();
+        let (turn_lo, turn_hi) = (motion.turn_start, motion.turn_end());
+        let mut w_prev = motion.kinematics(0.0).rate;
+        for i in 1..=n {
+            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
+            // Cut points inside (a, b).
+            let mut cuts: [f64; 8] = [0.0; 8];
+            let mut nc = 0;
+            cuts[nc] = a;
+            nc += 1;
+            for &bp in &breaks {
+                if bp > a && bp < b {
+                    cuts[nc] = bp;
+                    nc += 1;
+                }
+            }
+            let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
+            if knot > a + 1e-12 && knot < b - 1e-12 {
+                cuts[nc] = knot;
+                nc += 1;
+            }
+            cuts[nc] = b;
+            nc += 1;
+            cuts[..nc].sort_by(f64::total_cmp);
+            let mut int_w = Vector3::zeros();
+            let mut int_f = Vector3::zeros();
+            let mut quad = RateProducts::default();
+            for s in cuts[..nc].windows(2) {
+                let (lo, hi) = (s[0], s[1]);
+                let h = hi - lo;
+                if h <= 0.0 {
+                    continue;
+                }
+                let moving = hi > turn_lo && lo < turn_hi;
+                let mut add = |tau: f64, weight: f64| {
+                    let kin = motion.kinematics(tau);
+                    let f = kin.attitude.transpose() * specific_force_n(tau);
+                    int_w += kin.rate * weight;
+                    int_f += f * weight;
+                    quad.xy += kin.rate.x * kin.rate.y * weight;
+                    quad.xz += kin.rate.x * kin.rate.z * weight;
+                    quad.yz += kin.rate.y * kin.rate.z * weight;
+                };
+                if moving {
+                    for j in 0..4 {
+                        add(0.5 * (lo + hi) + 0.5 * h * GL_X[j], 0.5 * h * GL_W[j]);
+                    }
+                } else {
+                    // At rest the rate is constant and f linear in τ.
+                    add(0.5 * (lo + hi), h);
+                }
+            }
+            let w_end = motion.kinematics(b).rate;
+            let d_rate = w_end - w_prev;
+            w_prev = w_end;
+            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
+            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
+            let dtheta = mg * int_w + bg * dt + noise_w;
+            let dv = ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v;
+            sink(&ImuSample {
+                t: start + b,
+                dt,
+                dtheta,
+                dv,
+            })?;
+        }
+        total += n;
+        earliest = start + n as f64 * dt + plan.gap_s;
+    }
+    let plan = plan
+        .with_start_times(&starts)
+        .expect("grid-aligned start times keep the plan valid");
+    Ok(SimRun {
+        plan,
+        samples: total,
+    })
+}
+
+/// True attitude C_b^n at absolute time t of operation k (for tests and
+/// accuracy checks of the navigator).
+pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::Matrix3<f64> {
+    let op = &plan.operations[k];
+    let mut motion = op.motion(&plan.site);
+    motion.initial =
+        Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k]) * motion.initial;
+    motion.kinematics(t - op.start).attitude
+}
