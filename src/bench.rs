@@ -77,7 +77,11 @@ impl TurnProfile {
         let (rate, t_accel, t_coast) = match duration {
             None => {
                 if a >= max_rate * max_rate / accel {
-                    (max_rate, max_rate / accel, (a - max_rate * max_rate / accel) / max_rate)
+                    (
+                        max_rate,
+                        max_rate / accel,
+                        (a - max_rate * max_rate / accel) / max_rate,
+                    )
                 } else {
                     let peak = (a * accel).sqrt();
                     (peak, peak / accel, 0.0)

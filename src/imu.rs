@@ -191,8 +191,20 @@ const PRESET_PRIORS: &[(&str, [f64; 7])] = &[
 
 /// (preset, VRW m/s/√s, ARW rad/√s, alignment, noise)
 const PRESET_NOISE: &[(&str, f64, f64, AlignmentMode, bool)] = &[
-    ("nav", 5e-5, 0.003 * DEG_SQRT_H, AlignmentMode::SelfAlign, true),
-    ("mems", 5e-4, 0.3 * DEG_SQRT_H, AlignmentMode::BenchHeading, true),
+    (
+        "nav",
+        5e-5,
+        0.003 * DEG_SQRT_H,
+        AlignmentMode::SelfAlign,
+        true,
+    ),
+    (
+        "mems",
+        5e-4,
+        0.3 * DEG_SQRT_H,
+        AlignmentMode::BenchHeading,
+        true,
+    ),
     ("ideal", 0.0, 0.0, AlignmentMode::SelfAlign, false),
 ];
 
@@ -243,11 +255,19 @@ impl InstrumentErrors {
     }
 
     pub fn accel_bias(&self) -> Vector3<f64> {
-        Vector3::new(self.get(Param::BAx), self.get(Param::BAy), self.get(Param::BAz))
+        Vector3::new(
+            self.get(Param::BAx),
+            self.get(Param::BAy),
+            self.get(Param::BAz),
+        )
     }
 
     pub fn gyro_bias(&self) -> Vector3<f64> {
-        Vector3::new(self.get(Param::BGx), self.get(Param::BGy), self.get(Param::BGz))
+        Vector3::new(
+            self.get(Param::BGx),
+            self.get(Param::BGy),
+            self.get(Param::BGz),
+        )
     }
 
     /// diag(s_a) + Γ_a (the accelerometer error matrix, without identity).
@@ -299,7 +319,8 @@ impl InstrumentErrors {
     /// (integrated) centripetal products ∫ω_iω_j dt, `ddot` the integrated
     /// angular acceleration ∫ω̇ dt = Δω (integration by parts).
     pub fn size_effect(&self, quad: &RateProducts, d_rate: &Vector3<f64>) -> Vector3<f64> {
-        size_effect_jacobian(quad, d_rate) * nalgebra::SVector::<f64, 6>::from_row_slice(&self.rho())
+        size_effect_jacobian(quad, d_rate)
+            * nalgebra::SVector::<f64, 6>::from_row_slice(&self.rho())
     }
 }
 
@@ -323,7 +344,10 @@ impl RateProducts {
 }
 
 /// ∂Δf_size/∂ρ as a 3×6 matrix for integrated products and rate change.
-pub fn size_effect_jacobian(quad: &RateProducts, d_rate: &Vector3<f64>) -> nalgebra::SMatrix<f64, 3, 6> {
+pub fn size_effect_jacobian(
+    quad: &RateProducts,
+    d_rate: &Vector3<f64>,
+) -> nalgebra::SMatrix<f64, 3, 6> {
     let mut m = nalgebra::SMatrix::<f64, 3, 6>::zeros();
     // Δf_x = ρ_xy(ω_xω_y − ω̇_z) + ρ_xz(ω_xω_z + ω̇_y)
     m[(0, 0)] = quad.xy - d_rate.z;
@@ -335,4 +359,176 @@ pub fn size_effect_jacobian(quad: &RateProducts, d_rate: &Vector3<f64>) -> nalge
     m[(2, 4)] = quad.xz - d_rate.y;
     m[(2, 5)] = quad.yz + d_rate.x;
     m
+}
+
+/// What is wrong with a unit file.
+#[derive(Debug, thiserror::Error)]
+pub enum UnitFileError {
+    #[error("{path}: cannot read: {err}")]
+    Io { path: String, err: std::io::Error },
+    #[error("{path}: {message}")]
+    Syntax { path: String, message: String },
+    #[error("{path}: field '{field}': {message}")]
+    Field {
+        path: String,
+        field: String,
+        message: String,
+    },
+    #[error("unknown unit '{0}': not a file, and not a preset (presets: nav, mems, ideal)")]
+    Unknown(String),
+}
+
+impl UnitSpec {
+    /// A preset name (`nav`, `mems`, `ideal`) or the path of a unit file.
+    pub fn load(arg: &str) -> Result<UnitSpec, UnitFileError> {
+        if let Some(p) = UnitSpec::preset(arg) {
+            return Ok(p);
+        }
+        let path = std::path::Path::new(arg);
+        if !path.exists() {
+            return Err(UnitFileError::Unknown(arg.to_string()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|err| UnitFileError::Io {
+            path: arg.to_string(),
+            err,
+        })?;
+        UnitSpec::from_toml_str(&text, arg)
+    }
+
+    /// Unit file: `preset` (base, default `nav`), `name`, `alignment`
+    /// (`self-align` | `bench-heading`), `bench_heading_sigma`, `noise`
+    /// (bool), `[noise] vrw, arw`, `[prior]` by group key (`b_a`, …) or
+    /// parameter name, `[truth]` by parameter name. Numbers are SI; strings
+    /// carry a unit, e.g. `"100 ug"`, `"0.02 deg/h"`.
+    pub fn from_toml_str(text: &str, path: &str) -> Result<UnitSpec, UnitFileError> {
+        use crate::units::parse_quantity;
+        let table: toml::Table = toml::from_str(text).map_err(|e| UnitFileError::Syntax {
+            path: path.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let ferr = |field: &str, message: String| UnitFileError::Field {
+            path: path.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let quantity =
+            |field: &str, v: &toml::Value, dim: Dimension| -> Result<f64, UnitFileError> {
+                let x = match v {
+                    toml::Value::Float(x) => *x,
+                    toml::Value::Integer(i) => *i as f64,
+                    toml::Value::String(s) => {
+                        parse_quantity(s, dim).map_err(|e| ferr(field, e.to_string()))?
+                    }
+                    other => {
+                        return Err(ferr(
+                            field,
+                            format!(
+                                "expected a number (SI) or a string like \"1 {}\", got {}",
+                                dim.engineering_unit().0,
+                                other.type_str()
+                            ),
+                        ))
+                    }
+                };
+                if !x.is_finite() {
+                    return Err(ferr(field, format!("expected a finite value, got {x}")));
+                }
+                Ok(x)
+            };
+        let base = match table.get("preset") {
+            None => "nav".to_string(),
+            Some(toml::Value::String(s)) => s.clone(),
+            Some(_) => return Err(ferr("preset", "expected a preset name string".into())),
+        };
+        let mut unit = UnitSpec::preset(&base).ok_or_else(|| {
+            ferr(
+                "preset",
+                format!("unknown preset '{base}', expected nav, mems or ideal"),
+            )
+        })?;
+        unit.truth = None;
+        unit.name = path.to_string();
+        for (key, value) in &table {
+            match key.as_str() {
+                "preset" => {}
+                "name" => {
+                    unit.name = value
+                        .as_str()
+                        .ok_or_else(|| ferr("name", "expected a string".into()))?
+                        .to_string()
+                }
+                "alignment" => {
+                    unit.alignment = match value.as_str() {
+                        Some("self-align") => AlignmentMode::SelfAlign,
+                        Some("bench-heading") => AlignmentMode::BenchHeading,
+                        _ => return Err(ferr("alignment", "expected \"self-align\" or \"bench-heading\"".into())),
+                    }
+                }
+                "bench_heading_sigma" => {
+                    unit.bench_heading_sigma = quantity(key, value, Dimension::Angle)?;
+                    if unit.bench_heading_sigma < 0.0 {
+                        return Err(ferr(key, "expected a non-negative angle".into()));
+                    }
+                }
+                "noise" => match value {
+                    toml::Value::Boolean(b) => unit.noise = *b,
+                    toml::Value::Table(t) => {
+                        for (k, v) in t {
+                            let field = format!("noise.{k}");
+                            match k.as_str() {
+                                "vrw" => unit.vrw = quantity(&field, v, Dimension::VelocityRandomWalk)?,
+                                "arw" => unit.arw = quantity(&field, v, Dimension::AngleRandomWalk)?,
+                                _ => return Err(ferr(&field, "unknown field, expected vrw or arw".into())),
+                            }
+                            if unit.vrw < 0.0 || unit.arw < 0.0 {
+                                return Err(ferr(&field, "expected a non-negative value".into()));
+                            }
+                        }
+                    }
+                    _ => return Err(ferr("noise", "expected true/false or a table with vrw, arw".into())),
+                },
+                "prior" => {
+                    let t = value.as_table().ok_or_else(|| ferr("prior", "expected a table".into()))?;
+                    for (k, v) in t {
+                        let field = format!("prior.{k}");
+                        if let Some(g) = Group::ALL.iter().find(|g| g.key() == k) {
+                            let s = quantity(&field, v, g.dimension())?;
+                            if s <= 0.0 {
+                                return Err(ferr(&field, format!("prior σ must be positive, got {s}")));
+                            }
+                            for p in Param::ALL.iter().filter(|p| p.group() == *g) {
+                                unit.prior_sigma[p.index()] = s;
+                            }
+                        } else if let Some(p) = Param::from_name(k) {
+                            let s = quantity(&field, v, p.group().dimension())?;
+                            if s <= 0.0 {
+                                return Err(ferr(&field, format!("prior σ must be positive, got {s}")));
+                            }
+                            unit.prior_sigma[p.index()] = s;
+                        } else {
+                            return Err(ferr(&field, "unknown group or parameter name (e.g. b_a, s_g, gamma_a_yx, rho_xy)".into()));
+                        }
+                    }
+                }
+                "truth" => {
+                    let t = value.as_table().ok_or_else(|| ferr("truth", "expected a table".into()))?;
+                    let mut p = ParamVector::zeros();
+                    for (k, v) in t {
+                        let field = format!("truth.{k}");
+                        let param = Param::from_name(k)
+                            .ok_or_else(|| ferr(&field, "unknown parameter name (e.g. b_ax, s_gz, gamma_g_zy)".into()))?;
+                        p[param.index()] = quantity(&field, v, param.group().dimension())?;
+                    }
+                    unit.truth = Some(p);
+                }
+                other => {
+                    return Err(ferr(
+                        other,
+                        "unknown field (expected preset, name, alignment, bench_heading_sigma, noise, prior, truth)".into(),
+                    ))
+                }
+            }
+        }
+        Ok(unit)
+    }
 }

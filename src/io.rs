@@ -24,14 +24,18 @@ pub struct ImuSample {
     pub dv: Vector3<f64>,
 }
 
-pub const LOG_COLUMNS: [&str; 7] = ["t", "dtheta_x", "dtheta_y", "dtheta_z", "dv_x", "dv_y", "dv_z"];
+pub const LOG_COLUMNS: [&str; 7] = [
+    "t", "dtheta_x", "dtheta_y", "dtheta_z", "dv_x", "dv_y", "dv_z",
+];
 
 /// What is wrong with a log file; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
     #[error("{path}: {err}")]
     Io { path: String, err: std::io::Error },
-    #[error("{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt')")]
+    #[error(
+        "{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt')"
+    )]
     Header {
         path: String,
         found: String,
@@ -281,6 +285,12 @@ impl AtomicFile {
     pub fn commit(self) -> std::io::Result<()> {
         let tmp = self.writer.into_inner().map_err(|e| e.into_error())?;
         tmp.as_file().sync_all()?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            tmp.as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644))?;
+        }
         tmp.persist(&self.target).map_err(|e| e.error)?;
         Ok(())
     }

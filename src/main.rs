@@ -1,1 +1,192 @@
-fn main() {}
+//! `sinscal` command-line tool: a thin layer over the library.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use sinscal::imu::{Param, UnitSpec};
+use sinscal::io::{write_atomic, AtomicFile, ImuCsvReader, ImuCsvWriter};
+use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+#[derive(Parser)]
+#[command(
+    name = "sinscal",
+    version,
+    about = "Bench calibration of strapdown inertial navigation systems"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a calibration experiment: IMU log, truth and timed plan.
+    ///
+    /// Example: sinscal simulate --unit nav --seed 7 --out run1
+    Simulate {
+        /// Plan file (TOML); the built-in default plan when absent.
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Unit: a preset (nav, mems, ideal) or a unit file (TOML).
+        #[arg(long, default_value = "nav")]
+        unit: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder: imu.csv, truth.json, plan.toml.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Align and navigate every operation of a log; write the 10 Hz output.
+    ///
+    /// Example: sinscal navigate --plan run1/plan.toml --imu run1/imu.csv --out run1/nav.csv
+    Navigate {
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        #[arg(long)]
+        imu: PathBuf,
+        /// Alignment: self-align (gyrocompassing) or bench-heading.
+        #[arg(long, default_value = "self-align")]
+        alignment: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn load_plan(path: &Option<PathBuf>) -> Result<Plan> {
+    Ok(match path {
+        Some(p) => Plan::from_path(p)?,
+        None => Plan::default_plan(),
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate {
+            plan,
+            unit,
+            seed,
+            out,
+        } => simulate(&load_plan(&plan)?, &UnitSpec::load(&unit)?, seed, &out),
+        Command::Navigate {
+            plan,
+            imu,
+            alignment,
+            out,
+        } => navigate(&load_plan(&plan)?, &imu, &alignment, &out),
+    }
+}
+
+fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64, out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create folder", out.display()))?;
+    let truth = sim::draw_truth(plan, unit, seed);
+    let log_path = out.join("imu.csv");
+    let mut writer = ImuCsvWriter::create(&log_path)
+        .with_context(|| format!("{}: cannot create", log_path.display()))?;
+    let run = sim::simulate(plan, unit, &truth, seed, |s| writer.write(s))
+        .with_context(|| format!("{}: write failed", log_path.display()))?;
+    writer
+        .commit()
+        .with_context(|| format!("{}: write failed", log_path.display()))?;
+    let params: Vec<_> = Param::ALL
+        .iter()
+        .map(|p| serde_json::json!({"name": p.name(), "unit": p.unit(), "value": truth.params[p.index()]}))
+        .collect();
+    let json = serde_json::json!({
+        "parameters": params,
+        "site_gravity_error": {"unit": "m/s^2", "value": truth.gravity_error},
+        "bench_heading_errors_rad": truth.heading_errors,
+        "unit": unit.name,
+        "seed": seed,
+        "tool": format!("sinscal {}", env!("CARGO_PKG_VERSION")),
+    });
+    write_atomic(
+        &out.join("truth.json"),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    write_atomic(&out.join("plan.toml"), run.plan.to_toml().as_bytes())?;
+    println!(
+        "simulated {} operations, {} samples at {} Hz -> {}",
+        run.plan.operations.len(),
+        run.samples,
+        plan.sample_rate_hz,
+        out.display()
+    );
+    Ok(())
+}
+
+struct CsvOutput {
+    file: AtomicFile,
+    error: Option<std::io::Error>,
+}
+
+impl NavObserver for CsvOutput {
+    fn on_output(&mut self, r: &NavRecord) {
+        if self.error.is_some() {
+            return;
+        }
+        let q = r.attitude.quaternion();
+        if let Err(e) = writeln!(
+            self.file,
+            "{:.6},{},{:e},{:e},{:e},{:e},{},{},{},{}",
+            r.t,
+            r.op + 1,
+            r.v_e,
+            r.v_n,
+            r.x_e,
+            r.x_n,
+            q.w,
+            q.i,
+            q.j,
+            q.k
+        ) {
+            self.error = Some(e);
+        }
+    }
+}
+
+fn navigate(plan: &Plan, imu: &Path, alignment: &str, out: &Path) -> Result<()> {
+    let mode = match alignment {
+        "self-align" => sinscal::imu::AlignmentMode::SelfAlign,
+        "bench-heading" => sinscal::imu::AlignmentMode::BenchHeading,
+        other => anyhow::bail!("--alignment '{other}': expected self-align or bench-heading"),
+    };
+    let reader = ImuCsvReader::open(imu, Some(1.0 / plan.sample_rate_hz))?;
+    let mut file =
+        AtomicFile::create(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    writeln!(file, "t,op,v_e,v_n,x_e,x_n,q0,q1,q2,q3")?;
+    let mut sink = CsvOutput { file, error: None };
+    run_plan(
+        plan,
+        reader,
+        NavOptions {
+            mode,
+            check_units: true,
+        },
+        &mut sink,
+    )
+    .with_context(|| format!("navigating {}", imu.display()))?;
+    if let Some(e) = sink.error {
+        return Err(e).with_context(|| format!("{}: write failed", out.display()));
+    }
+    sink.file.commit()?;
+    println!("navigation output -> {}", out.display());
+    Ok(())
+}

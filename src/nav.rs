@@ -174,7 +174,11 @@ impl Navigator {
         let rm = crate::earth::meridian_radius(self.lat) + h;
         let rn = crate::earth::prime_vertical_radius(self.lat) + h;
         let w_ie = Vector3::new(0.0, WGS84_OMEGA * cos_l, WGS84_OMEGA * sin_l);
-        let w_en = Vector3::new(-self.v.y / rm, self.v.x / rn, self.v.x * sin_l / (cos_l * rn));
+        let w_en = Vector3::new(
+            -self.v.y / rm,
+            self.v.x / rn,
+            self.v.x * sin_l / (cos_l * rn),
+        );
         let zeta = (w_ie + w_en) * dt;
         let c = self.q.to_rotation_matrix().into_inner();
         let dv_n = (Matrix3::identity() - 0.5 * skew(&zeta)) * (c * dv_b);
@@ -195,7 +199,11 @@ impl Navigator {
 pub fn attitude_error(computed: &Matrix3<f64>, truth: &Matrix3<f64>) -> Vector3<f64> {
     let e = computed * truth.transpose();
     // e ≈ I − [φ×]: φ = −vee(skew part).
-    -0.5 * Vector3::new(e[(2, 1)] - e[(1, 2)], e[(0, 2)] - e[(2, 0)], e[(1, 0)] - e[(0, 1)])
+    -0.5 * Vector3::new(
+        e[(2, 1)] - e[(1, 2)],
+        e[(0, 2)] - e[(2, 0)],
+        e[(1, 0)] - e[(0, 1)],
+    )
 }
 
 /// One navigation output (default 10 Hz).
@@ -274,7 +282,12 @@ struct OpState {
 
 /// Runs alignment and navigation for every operation of the plan over a
 /// time-ordered stream of samples. Samples outside operations are skipped.
-pub fn run_plan<I, O>(plan: &Plan, samples: I, opts: NavOptions, observer: &mut O) -> Result<(), NavError>
+pub fn run_plan<I, O>(
+    plan: &Plan,
+    samples: I,
+    opts: NavOptions,
+    observer: &mut O,
+) -> Result<(), NavError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
     O: NavObserver + ?Sized,

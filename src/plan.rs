@@ -27,7 +27,10 @@ pub enum PlanError {
         err: std::io::Error,
     },
     #[error("{source_name}: {message}")]
-    Syntax { source_name: String, message: String },
+    Syntax {
+        source_name: String,
+        message: String,
+    },
     #[error("{source_name}: field '{field}': {message}")]
     Field {
         source_name: String,
@@ -291,9 +294,12 @@ impl Plan {
             message,
         };
         let s = &file.site;
-        finite_in("site.lat_deg", s.lat_deg, -89.0, 89.0).map_err(|m| err("site.lat_deg".into(), m))?;
-        finite_in("site.lon_deg", s.lon_deg, -360.0, 360.0).map_err(|m| err("site.lon_deg".into(), m))?;
-        finite_in("site.height_m", s.height_m, -1000.0, 20000.0).map_err(|m| err("site.height_m".into(), m))?;
+        finite_in("site.lat_deg", s.lat_deg, -89.0, 89.0)
+            .map_err(|m| err("site.lat_deg".into(), m))?;
+        finite_in("site.lon_deg", s.lon_deg, -360.0, 360.0)
+            .map_err(|m| err("site.lon_deg".into(), m))?;
+        finite_in("site.height_m", s.height_m, -1000.0, 20000.0)
+            .map_err(|m| err("site.height_m".into(), m))?;
         let site = Site {
             lat_rad: s.lat_deg.to_radians(),
             lon_rad: s.lon_deg.to_radians(),
@@ -301,12 +307,15 @@ impl Plan {
         };
         let gravity = match s.gravity_m_s2 {
             Some(g) => {
-                finite_in("site.gravity_m_s2", g, 9.7, 9.9).map_err(|m| err("site.gravity_m_s2".into(), m))?;
+                finite_in("site.gravity_m_s2", g, 9.7, 9.9)
+                    .map_err(|m| err("site.gravity_m_s2".into(), m))?;
                 g
             }
             None => site.gravity(),
         };
-        let gravity_sigma = s.gravity_sigma_m_s2.unwrap_or(if s.gravity_m_s2.is_some() { 1e-5 } else { 3e-4 });
+        let gravity_sigma =
+            s.gravity_sigma_m_s2
+                .unwrap_or(if s.gravity_m_s2.is_some() { 1e-5 } else { 3e-4 });
         positive(gravity_sigma).map_err(|m| err("site.gravity_sigma_m_s2".into(), m))?;
         let b = &file.bench;
         positive(b.sample_rate_hz).map_err(|m| err("bench.sample_rate_hz".into(), m))?;
@@ -314,18 +323,25 @@ impl Plan {
         if b.output_rate_hz > b.sample_rate_hz {
             return Err(err(
                 "bench.output_rate_hz".into(),
-                format!("{} Hz exceeds the sample rate {} Hz", b.output_rate_hz, b.sample_rate_hz),
+                format!(
+                    "{} Hz exceeds the sample rate {} Hz",
+                    b.output_rate_hz, b.sample_rate_hz
+                ),
             ));
         }
         non_negative(b.gap_s).map_err(|m| err("bench.gap_s".into(), m))?;
-        non_negative(b.vibration_sigma_m_s).map_err(|m| err("bench.vibration_sigma_m_s".into(), m))?;
+        non_negative(b.vibration_sigma_m_s)
+            .map_err(|m| err("bench.vibration_sigma_m_s".into(), m))?;
         let d = &file.defaults;
         positive(d.align_s).map_err(|m| err("defaults.align_s".into(), m))?;
         positive(d.nav_s).map_err(|m| err("defaults.nav_s".into(), m))?;
         positive(d.rate_deg_s).map_err(|m| err("defaults.rate_deg_s".into(), m))?;
         positive(d.accel_deg_s2).map_err(|m| err("defaults.accel_deg_s2".into(), m))?;
         if file.operations.is_empty() {
-            return Err(err("operation".into(), "a plan needs at least one [[operation]]".into()));
+            return Err(err(
+                "operation".into(),
+                "a plan needs at least one [[operation]]".into(),
+            ));
         }
 
         let mut operations = Vec::with_capacity(file.operations.len());
@@ -347,7 +363,10 @@ impl Plan {
             if !o.turn.angle_deg.is_finite() || o.turn.angle_deg.abs() > 3600.0 {
                 return Err(err(
                     f("turn.angle_deg"),
-                    format!("expected a finite angle within ±3600°, got {}", o.turn.angle_deg),
+                    format!(
+                        "expected a finite angle within ±3600°, got {}",
+                        o.turn.angle_deg
+                    ),
                 ));
             }
             let rate = o.turn.rate_deg_s.unwrap_or(d.rate_deg_s);
@@ -368,7 +387,10 @@ impl Plan {
             let start = match o.start_s {
                 Some(t) => {
                     if !t.is_finite() {
-                        return Err(err(f("start_s"), format!("expected a finite time, got {t}")));
+                        return Err(err(
+                            f("start_s"),
+                            format!("expected a finite time, got {t}"),
+                        ));
                     }
                     if t < next_start - b.gap_s - 1e-9 && i > 0 {
                         return Err(err(
@@ -449,7 +471,11 @@ pub fn parse_axis(text: &str) -> Result<Unit<Vector3<f64>>, String> {
         "E" => Vector3::x(),
         "N" => Vector3::y(),
         "U" => Vector3::z(),
-        _ => return Err(format!("unknown axis '{text}': expected E, N or U (optionally signed, e.g. -N)")),
+        _ => {
+            return Err(format!(
+                "unknown axis '{text}': expected E, N or U (optionally signed, e.g. -N)"
+            ))
+        }
     };
     Ok(Unit::new_unchecked(v * sign))
 }
@@ -460,7 +486,9 @@ pub fn parse_orientation(text: &str) -> Result<Rotation3<f64>, String> {
     let mut seen = [false; 3];
     let parts: Vec<&str> = text.split_whitespace().collect();
     if parts.len() != 3 {
-        return Err(format!("'{text}': expected three assignments like \"E=+x N=+y U=+z\""));
+        return Err(format!(
+            "'{text}': expected three assignments like \"E=+x N=+y U=+z\""
+        ));
     }
     for part in parts {
         let (nav, body) = part
@@ -470,7 +498,11 @@ pub fn parse_orientation(text: &str) -> Result<Rotation3<f64>, String> {
             "E" => 0,
             "N" => 1,
             "U" => 2,
-            _ => return Err(format!("'{part}': unknown nav axis '{nav}', expected E, N or U")),
+            _ => {
+                return Err(format!(
+                    "'{part}': unknown nav axis '{nav}', expected E, N or U"
+                ))
+            }
         };
         if seen[row] {
             return Err(format!("'{text}': nav axis {nav} given twice"));
@@ -485,7 +517,11 @@ pub fn parse_orientation(text: &str) -> Result<Rotation3<f64>, String> {
             "x" => 0,
             "y" => 1,
             "z" => 2,
-            _ => return Err(format!("'{part}': unknown body axis '{axis}', expected x, y or z")),
+            _ => {
+                return Err(format!(
+                    "'{part}': unknown body axis '{axis}', expected x, y or z"
+                ))
+            }
         };
         // Body axis `col` points along nav axis `row`: C e_col = ± e_row.
         c[(row, col)] = sign;

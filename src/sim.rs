@@ -126,22 +126,32 @@ pub fn simulate<E>(
     } else {
         (0.0, 0.0)
     };
-    let sig_vib = if unit.noise { plan.vibration_sigma } else { 0.0 };
+    let sig_vib = if unit.noise {
+        plan.vibration_sigma
+    } else {
+        0.0
+    };
 
     let mut starts = Vec::with_capacity(plan.operations.len());
     let mut earliest = f64::NEG_INFINITY;
     let mut total = 0usize;
     for (k, op) in plan.operations.iter().enumerate() {
-        let start = (op.start.max(earliest) / dt - 1e-9).ceil() * dt;
+        let start = (op.start.max(earliest) / dt - 1e-9).ceil() * dt + 0.0;
         starts.push(start);
         let mut motion = op.motion(&plan.site);
-        motion.initial =
-            Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k]) * motion.initial;
+        motion.initial = Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k])
+            * motion.initial;
         let duration = op.end() - op.start;
         let n = (duration / dt - 1e-9).ceil() as usize;
         let n_knots = (n as f64 * dt / knot_dt).ceil() as usize + 2;
         let knots: Vec<Vector3<f64>> = (0..n_knots)
-            .map(|_| Vector3::new(sig_vib * normal(&mut r_vib), sig_vib * normal(&mut r_vib), 0.0))
+            .map(|_| {
+                Vector3::new(
+                    sig_vib * normal(&mut r_vib),
+                    sig_vib * normal(&mut r_vib),
+                    0.0,
+                )
+            })
             .collect();
         // Base velocity (ENU) and acceleration at time τ from the op start.
         let vib = |tau: f64| -> (Vector3<f64>, Vector3<f64>) {

@@ -143,7 +143,9 @@ pub fn parse_quantity(text: &str, expected: Dimension) -> Result<f64, UnitError>
                 || *c == '.'
                 || *c == '+'
                 || *c == '-'
-                || ((*c == 'e' || *c == 'E') && t[i + 1..].starts_with(|d: char| d.is_ascii_digit() || d == '-' || d == '+')))
+                || ((*c == 'e' || *c == 'E')
+                    && t[i + 1..]
+                        .starts_with(|d: char| d.is_ascii_digit() || d == '-' || d == '+')))
         })
         .map(|(i, _)| i)
         .unwrap_or(t.len());
@@ -156,11 +158,18 @@ pub fn parse_quantity(text: &str, expected: Dimension) -> Result<f64, UnitError>
         return Err(UnitError::NotFinite(text.to_string()));
     }
     let unit = unit.trim();
-    let unit = if unit.is_empty() { expected.si_unit() } else { unit };
-    let found = UNITS.iter().find(|u| u.0 == unit).ok_or_else(|| UnitError::UnknownUnit {
-        unit: unit.to_string(),
-        known: UNITS.iter().map(|u| u.0).collect::<Vec<_>>().join(", "),
-    })?;
+    let unit = if unit.is_empty() {
+        expected.si_unit()
+    } else {
+        unit
+    };
+    let found = UNITS
+        .iter()
+        .find(|u| u.0 == unit)
+        .ok_or_else(|| UnitError::UnknownUnit {
+            unit: unit.to_string(),
+            known: UNITS.iter().map(|u| u.0).collect::<Vec<_>>().join(", "),
+        })?;
     if found.1 != expected {
         return Err(UnitError::WrongDimension {
             unit: unit.to_string(),
@@ -185,7 +194,10 @@ mod tests {
         let arw = parse_quantity("0.003 deg/sqrt(h)", Dimension::AngleRandomWalk).unwrap();
         assert!((arw - 0.003 * DEG / 60.0).abs() < 1e-18);
         assert_eq!(parse_quantity("1e-4", Dimension::Ratio).unwrap(), 1e-4);
-        assert_eq!(parse_quantity("-2.5e-3 m", Dimension::Length).unwrap(), -2.5e-3);
+        assert_eq!(
+            parse_quantity("-2.5e-3 m", Dimension::Length).unwrap(),
+            -2.5e-3
+        );
     }
 
     #[test]

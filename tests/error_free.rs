@@ -20,7 +20,13 @@ fn ideal_unit_default_plan_velocity_and_attitude() {
     })
     .unwrap();
     let mut out = RecordCollector::default();
-    run_plan(&run.plan, samples.into_iter().map(Ok), NavOptions::default(), &mut out).unwrap();
+    run_plan(
+        &run.plan,
+        samples.into_iter().map(Ok),
+        NavOptions::default(),
+        &mut out,
+    )
+    .unwrap();
     assert_eq!(out.alignments.len(), 14);
     let mut worst_v: f64 = 0.0;
     let mut worst_phi: f64 = 0.0;
@@ -31,7 +37,10 @@ fn ideal_unit_default_plan_velocity_and_attitude() {
         worst_v = worst_v.max(v);
         worst_phi = worst_phi.max(phi);
     }
-    eprintln!("worst |V| = {worst_v:.3e} m/s, worst |phi| = {worst_phi:.3e} rad over {} outputs", out.records.len());
+    eprintln!(
+        "worst |V| = {worst_v:.3e} m/s, worst |phi| = {worst_phi:.3e} rad over {} outputs",
+        out.records.len()
+    );
     assert!(out.records.len() > 14 * 1200);
     assert!(worst_v < 1e-5, "velocity error {worst_v}");
     assert!(worst_phi < 1e-6, "attitude error {worst_phi}");
