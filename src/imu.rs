@@ -532,3 +532,50 @@ impl UnitSpec {
         Ok(unit)
     }
 }
+
+/// Inverts the error model sample by sample: the increments an error-free
+/// unit would have output, given estimated errors (size effect included,
+/// with ∫ω̇ taken as the change of the mean rate between samples).
+#[derive(Debug, Clone)]
+pub struct Compensator {
+    errors: InstrumentErrors,
+    inv_accel: Matrix3<f64>,
+    inv_gyro: Matrix3<f64>,
+    prev_rate: Option<Vector3<f64>>,
+}
+
+impl Compensator {
+    pub fn new(errors: InstrumentErrors) -> Self {
+        let inv = |m: Matrix3<f64>| {
+            (Matrix3::identity() + m)
+                .try_inverse()
+                .unwrap_or_else(Matrix3::identity)
+        };
+        Compensator {
+            inv_accel: inv(errors.accel_matrix()),
+            inv_gyro: inv(errors.gyro_matrix()),
+            errors,
+            prev_rate: None,
+        }
+    }
+
+    pub fn apply(&mut self, s: &crate::io::ImuSample) -> crate::io::ImuSample {
+        let dtheta = self.inv_gyro * (s.dtheta - self.errors.gyro_bias() * s.dt);
+        let rate = dtheta / s.dt;
+        let d_rate = rate - self.prev_rate.unwrap_or(rate);
+        self.prev_rate = Some(rate);
+        let quad = RateProducts {
+            xy: dtheta.x * dtheta.y / s.dt,
+            xz: dtheta.x * dtheta.z / s.dt,
+            yz: dtheta.y * dtheta.z / s.dt,
+        };
+        let dv = self.inv_accel
+            * (s.dv - self.errors.accel_bias() * s.dt - self.errors.size_effect(&quad, &d_rate));
+        crate::io::ImuSample {
+            t: s.t,
+            dt: s.dt,
+            dtheta,
+            dv,
+        }
+    }
+}

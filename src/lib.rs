@@ -27,10 +27,14 @@
 //! ```
 
 pub mod bench;
+pub mod calibration;
 pub mod earth;
+pub mod errmodel;
+pub mod filter;
 pub mod imu;
 pub mod io;
 pub mod nav;
 pub mod plan;
 pub mod sim;
+pub mod telescope;
 pub mod units;

@@ -210,6 +210,8 @@ pub fn attitude_error(computed: &Matrix3<f64>, truth: &Matrix3<f64>) -> Vector3<
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavRecord {
     pub t: f64,
+    /// Time since this operation's navigation start (s).
+    pub t_nav: f64,
     /// Operation number, from 0 inside the library (files write it from 1).
     pub op: usize,
     pub v_e: f64,
@@ -356,7 +358,7 @@ where
             t_nav,
         });
         if t_nav >= state.next_out - tol {
-            emit(observer, k, s.t, nav);
+            emit(observer, k, s.t, t_nav, nav);
             state.next_out += out_dt;
         }
     }
@@ -367,10 +369,11 @@ where
     Ok(())
 }
 
-fn emit<O: NavObserver + ?Sized>(observer: &mut O, op: usize, t: f64, nav: &Navigator) {
+fn emit<O: NavObserver + ?Sized>(observer: &mut O, op: usize, t: f64, t_nav: f64, nav: &Navigator) {
     let (x_e, x_n) = nav.position_en();
     observer.on_output(&NavRecord {
         t,
+        t_nav,
         op,
         v_e: nav.v.x,
         v_n: nav.v.y,
@@ -405,7 +408,7 @@ fn start_navigation<O: NavObserver + ?Sized>(
     if let Some((dth, dv)) = state.last_sample {
         nav.set_previous(dth, dv);
     }
-    emit(observer, k, op.nav_start(), &nav);
+    emit(observer, k, op.nav_start(), 0.0, &nav);
     state.next_out = 1.0 / plan.output_rate_hz;
     Ok(nav)
 }

@@ -1,0 +1,287 @@
+//! The calibration pipeline: IMU log → alignment and navigation per
+//! operation → error model → telescopic filter → estimate of the 27
+//! parameters, optionally iterated (compensate the log with the estimate and
+//! recalibrate) for units whose errors are too large for one linearization.
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+use crate::errmodel::{ModelBuilder, ModelNoise, ModelSink, DG};
+use crate::filter::structured::StructuredFilter;
+use crate::filter::{FilterError, FilterSetup, Posterior, TelescopicFilter};
+use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
+use crate::io::{ImuSample, LogError};
+use crate::nav::{run_plan, NavError, NavObserver, NavOptions};
+use crate::plan::Plan;
+use crate::telescope::{Layout, Scaling};
+
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationError {
+    #[error(transparent)]
+    Nav(#[from] NavError),
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+    #[error("the prior of '{name}' is {value}: every prior σ must be positive and finite")]
+    BadPrior { name: String, value: f64 },
+    #[error("the iteration did not converge in {0} iterations")]
+    NoConvergence(usize),
+}
+
+/// Options of a calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationOptions {
+    /// Use |f̄| of each alignment against the site gravity (SPEC §4).
+    pub gravity_measurement: bool,
+    pub alignment: AlignmentMode,
+    /// 1 = one pass; more = compensate and recalibrate.
+    pub max_iterations: usize,
+    /// Stop when every parameter changes by less than this fraction of σ.
+    pub tolerance_sigma: f64,
+}
+
+impl CalibrationOptions {
+    pub fn for_unit(unit: &UnitSpec) -> Self {
+        CalibrationOptions {
+            gravity_measurement: true,
+            alignment: unit.alignment,
+            max_iterations: 1,
+            tolerance_sigma: 0.01,
+        }
+    }
+}
+
+/// A weak direction of the final information: the normalized combination
+/// of constants (scaled by prior σ) whose posterior/prior σ ratio is largest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeakDirection {
+    /// posterior σ / prior σ along the direction.
+    pub ratio: f64,
+    /// (name, coefficient) with |coefficient| ≥ 0.1, largest first.
+    pub combination: Vec<(String, f64)>,
+}
+
+impl WeakDirection {
+    pub fn describe(&self) -> String {
+        let terms: Vec<String> = self
+            .combination
+            .iter()
+            .map(|(n, c)| format!("{c:+.3}·{n}"))
+            .collect();
+        format!("{} (σ/prior = {:.3})", terms.join(" "), self.ratio)
+    }
+}
+
+/// Result of a calibration (SI).
+#[derive(Debug, Clone)]
+pub struct CalibrationResult {
+    pub posterior: Posterior,
+    pub layout: Layout,
+    pub prior_sigma: Vec<f64>,
+    pub iterations: usize,
+    pub weakest: Vec<WeakDirection>,
+}
+
+impl CalibrationResult {
+    pub fn estimate(&self) -> ParamVector {
+        ParamVector::from_fn(|i, _| self.posterior.estimate[i])
+    }
+    pub fn sigma(&self, p: Param) -> f64 {
+        self.posterior.sigma(p.index())
+    }
+}
+
+/// Model noise of a unit on a plan.
+pub fn model_noise(plan: &Plan, unit: &UnitSpec) -> ModelNoise {
+    ModelNoise {
+        vrw: unit.vrw,
+        arw: unit.arw,
+        velocity_sigma: plan.vibration_sigma,
+        bench_heading_sigma: unit.bench_heading_sigma,
+        position_sigma: 1e-3,
+    }
+}
+
+/// Filter setup: layout, scaling and zero prior mean.
+pub fn filter_setup(plan: &Plan, unit: &UnitSpec, gravity: bool) -> FilterSetup {
+    let layout = Layout::new(plan.operations.len(), gravity);
+    let scaling = Scaling::new(
+        &unit.prior_sigma,
+        plan.gravity_sigma,
+        plan.gravity,
+        plan.site.lat_rad,
+        unit.bench_heading_sigma,
+    );
+    FilterSetup::new(layout, scaling)
+}
+
+/// Checks every prior σ is positive and finite.
+pub fn check_prior(unit: &UnitSpec) -> Result<(), CalibrationError> {
+    for p in Param::ALL {
+        let v = unit.prior_sigma[p.index()];
+        if !(v.is_finite() && v > 0.0) {
+            return Err(CalibrationError::BadPrior {
+                name: p.name().to_string(),
+                value: v,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Runs navigation and the error model over `samples` into any sink.
+/// `about`: constants to linearize about (None: the computed attitude).
+pub fn build_model<I, S>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    sink: &mut S,
+    about: Option<crate::errmodel::VecC>,
+) -> Result<(), CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    S: ModelSink<Error = FilterError>,
+{
+    let mut builder = ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), sink);
+    if let Some(c) = about {
+        builder = builder.linearize_about(c);
+    }
+    let nav_opts = NavOptions {
+        mode: opts.alignment,
+        check_units: true,
+    };
+    run_plan(
+        plan,
+        samples,
+        nav_opts,
+        &mut builder as &mut dyn NavObserver,
+    )?;
+    if let Some(e) = builder.error.take() {
+        return Err(e.into());
+    }
+    Ok(())
+}
+
+/// One calibration pass with the structured filter; `prior_mean` is the
+/// prior mean of the constants (SI), zero on a first pass.
+pub fn calibrate_once<I>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    prior_mean: Option<DVector<f64>>,
+) -> Result<Posterior, CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+{
+    let mut setup = filter_setup(plan, unit, opts.gravity_measurement);
+    if let Some(m) = prior_mean {
+        setup.prior_mean = m;
+    }
+    let mut filter = StructuredFilter::new(setup);
+    build_model(plan, unit, opts, samples, &mut filter, None)?;
+    Ok(filter.posterior())
+}
+
+/// Full calibration; `source` opens the log afresh for each iteration.
+pub fn calibrate<I, F>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    mut source: F,
+) -> Result<CalibrationResult, CalibrationError>
+where
+    I: Iterator<Item = Result<ImuSample, LogError>>,
+    F: FnMut() -> Result<I, LogError>,
+{
+    check_prior(unit)?;
+    let setup = filter_setup(plan, unit, opts.gravity_measurement);
+    let nc = setup.layout.n_const();
+    let mut total = ParamVector::zeros();
+    let mut posterior = None;
+    let mut iterations = 0;
+    for it in 0..opts.max_iterations.max(1) {
+        iterations = it + 1;
+        let mut mean = DVector::zeros(nc);
+        for i in 0..N_PARAMS {
+            mean[i] = -total[i];
+        }
+        let samples = source().map_err(NavError::from)?;
+        let post = if it == 0 {
+            calibrate_once(plan, unit, opts, samples, None)?
+        } else {
+            let errors = InstrumentErrors::new(total);
+            let mut comp = crate::imu::Compensator::new(errors);
+            let compensated = samples.map(move |s| s.map(|s| comp.apply(&s)));
+            calibrate_once(plan, unit, opts, compensated, Some(mean))?
+        };
+        let mut change: f64 = 0.0;
+        for i in 0..N_PARAMS {
+            change = change.max(post.estimate[i].abs() / post.sigma(i).max(f64::MIN_POSITIVE));
+            total[i] += post.estimate[i];
+        }
+        let mut p = post;
+        for i in 0..N_PARAMS {
+            p.estimate[i] = total[i];
+        }
+        posterior = Some(p);
+        if opts.max_iterations > 1 && change < opts.tolerance_sigma {
+            break;
+        }
+        if opts.max_iterations > 1 && it + 1 == opts.max_iterations {
+            return Err(CalibrationError::NoConvergence(opts.max_iterations));
+        }
+    }
+    let posterior = posterior.expect("at least one pass");
+    let prior_sigma: Vec<f64> = setup.scaling.const_sigma[..nc].to_vec();
+    let weakest = weakest_directions(&posterior.covariance, &prior_sigma, &setup.layout, 3);
+    Ok(CalibrationResult {
+        posterior,
+        layout: setup.layout,
+        prior_sigma,
+        iterations,
+        weakest,
+    })
+}
+
+/// The `count` weakest directions of the posterior, in prior-normalized
+/// coordinates (eigenvectors of D⁻¹PD⁻¹ with the largest eigenvalues).
+pub fn weakest_directions(
+    cov: &DMatrix<f64>,
+    prior_sigma: &[f64],
+    layout: &Layout,
+    count: usize,
+) -> Vec<WeakDirection> {
+    let n = prior_sigma.len();
+    let scaled = DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (prior_sigma[i] * prior_sigma[j]));
+    let eig = SymmetricEigen::new(scaled);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    order
+        .into_iter()
+        .take(count)
+        .map(|k| {
+            let v = eig.eigenvectors.column(k);
+            // Sign: largest component positive.
+            let imax = (0..n)
+                .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+                .unwrap_or(0);
+            let sign = v[imax].signum();
+            let mut combination: Vec<(String, f64)> = (0..n)
+                .filter(|&i| v[i].abs() >= 0.1)
+                .map(|i| {
+                    let name = if i == DG {
+                        "dg".to_string()
+                    } else {
+                        layout.name(layout.constants().start + i)
+                    };
+                    (name, v[i] * sign)
+                })
+                .collect();
+            combination.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+            WeakDirection {
+                ratio: eig.eigenvalues[k].max(0.0).sqrt(),
+                combination,
+            }
+        })
+        .collect()
+}

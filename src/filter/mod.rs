@@ -1,0 +1,187 @@
+//! Kalman filters on the telescopic state (SPEC §7). Three filters with the
+//! same inputs (a [`ModelSink`] stream) and the same outputs ([`Posterior`]):
+//!
+//! - [`structured::StructuredFilter`]: the full telescopic covariance, a step
+//!   touches only the active block's rows and columns (O(n·34) per predict,
+//!   rank-2 O(n²) per velocity update). The one the tool uses.
+//! - [`dense::DenseFilter`]: plain n×n matrices from the full P0 (needs the
+//!   whole model in advance: it reads a [`StoredModel`]). The reference.
+//! - [`sequential::SequentialFilter`]: state (x_k, c) only, re-initialized
+//!   from the conditional distribution at each operation start.
+//!
+//! All work in scaled coordinates (see [`crate::telescope`]), use the Joseph
+//! form, enforce symmetry and check positive definiteness.
+
+pub mod dense;
+pub mod kalman;
+pub mod sequential;
+pub mod structured;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
+use crate::telescope::{Layout, Scaling};
+
+/// Numerical failure of a filter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterError {
+    #[error("covariance lost positive definiteness in operation {op} ({context}); the prior may be singular or the data inconsistent")]
+    NotPositiveDefinite { op: usize, context: &'static str },
+    #[error("operation {op} started twice or out of order")]
+    OutOfOrder { op: usize },
+}
+
+/// Estimate of the constants (p[, δg]) and its covariance, SI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Posterior {
+    pub estimate: DVector<f64>,
+    pub covariance: DMatrix<f64>,
+}
+
+impl Posterior {
+    pub fn sigma(&self, i: usize) -> f64 {
+        self.covariance[(i, i)].max(0.0).sqrt()
+    }
+    pub fn correlation(&self) -> DMatrix<f64> {
+        let n = self.estimate.len();
+        DMatrix::from_fn(n, n, |i, j| {
+            let d = (self.covariance[(i, i)] * self.covariance[(j, j)]).sqrt();
+            if d > 0.0 {
+                self.covariance[(i, j)] / d
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+/// Everything a filter needs besides the model stream.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilterSetup {
+    pub layout: Layout,
+    pub scaling: Scaling,
+    /// Prior mean of the constants (SI), zero unless iterating.
+    pub prior_mean: DVector<f64>,
+}
+
+impl FilterSetup {
+    pub fn new(layout: Layout, scaling: Scaling) -> Self {
+        let nc = layout.n_const();
+        FilterSetup {
+            layout,
+            scaling,
+            prior_mean: DVector::zeros(nc),
+        }
+    }
+    fn dc(&self) -> DVector<f64> {
+        DVector::from_iterator(
+            self.layout.n_const(),
+            self.scaling.const_sigma.iter().copied(),
+        )
+    }
+    fn dx(&self) -> DVector<f64> {
+        DVector::from_row_slice(&self.scaling.block_scale)
+    }
+    /// Scaled prior mean of the constants.
+    pub fn scaled_prior_mean(&self) -> DVector<f64> {
+        self.prior_mean.component_div(&self.dc())
+    }
+    /// Back to SI.
+    pub fn unscale(&self, c: &DVector<f64>, p: &DMatrix<f64>) -> Posterior {
+        let dc = self.dc();
+        Posterior {
+            estimate: c.component_mul(&dc),
+            covariance: DMatrix::from_fn(dc.len(), dc.len(), |i, j| p[(i, j)] * dc[i] * dc[j]),
+        }
+    }
+}
+
+/// Operation start in scaled coordinates.
+pub struct ScaledStart {
+    pub link: DMatrix<f64>,
+    pub noise: DMatrix<f64>,
+    pub gravity_row: DMatrix<f64>,
+    pub gravity_z: f64,
+    pub gravity_r: f64,
+}
+
+/// Interval in scaled coordinates; H̃ = [0 0 s_VE 0 …; 0 0 0 s_VN …].
+pub struct ScaledInterval {
+    pub phi: DMatrix<f64>,
+    pub g: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    pub h: DMatrix<f64>,
+    pub z: DVector<f64>,
+    pub r: DMatrix<f64>,
+}
+
+impl FilterSetup {
+    pub fn scale_start(&self, s: &OperationStart) -> ScaledStart {
+        let (dx, dc, nc) = (self.dx(), self.dc(), self.layout.n_const());
+        ScaledStart {
+            link: DMatrix::from_fn(NX, nc, |i, j| s.link[(i, j)] * dc[j] / dx[i]),
+            noise: DMatrix::from_fn(NX, NX, |i, j| s.noise[(i, j)] / (dx[i] * dx[j])),
+            gravity_row: DMatrix::from_fn(1, nc, |_, j| s.gravity_row[j] * dc[j]),
+            gravity_z: s.gravity_z,
+            gravity_r: s.gravity_r,
+        }
+    }
+
+    pub fn scale_interval(&self, m: &Interval) -> ScaledInterval {
+        let (dx, dc, nc) = (self.dx(), self.dc(), self.layout.n_const());
+        let mut h = DMatrix::zeros(2, NX);
+        h[(0, 2)] = dx[2];
+        h[(1, 3)] = dx[3];
+        ScaledInterval {
+            phi: DMatrix::from_fn(NX, NX, |i, j| m.phi[(i, j)] * dx[j] / dx[i]),
+            g: DMatrix::from_fn(NX, nc, |i, j| m.g[(i, j)] * dc[j] / dx[i]),
+            q: DMatrix::from_fn(NX, NX, |i, j| m.q[(i, j)] / (dx[i] * dx[j])),
+            h,
+            z: DVector::from_column_slice(m.z.as_slice()),
+            r: DMatrix::from_column_slice(2, 2, m.r.as_slice()),
+        }
+    }
+}
+
+/// The whole model in memory (for the dense reference filter, the smoother
+/// and repeated analyses).
+#[derive(Debug, Clone, Default)]
+pub struct StoredModel {
+    pub starts: Vec<OperationStart>,
+    pub intervals: Vec<Vec<Interval>>,
+}
+
+impl ModelSink for StoredModel {
+    type Error = FilterError;
+    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), FilterError> {
+        if op != self.starts.len() {
+            return Err(FilterError::OutOfOrder { op: op + 1 });
+        }
+        self.starts.push(start.clone());
+        self.intervals.push(Vec::new());
+        Ok(())
+    }
+    fn interval(&mut self, op: usize, interval: &Interval) -> Result<(), FilterError> {
+        self.intervals[op].push(interval.clone());
+        Ok(())
+    }
+}
+
+impl StoredModel {
+    /// Replays the model into a sink.
+    pub fn replay<S: ModelSink>(&self, sink: &mut S) -> Result<(), S::Error> {
+        for (k, (s, ints)) in self.starts.iter().zip(&self.intervals).enumerate() {
+            sink.begin_operation(k, s)?;
+            for i in ints {
+                sink.interval(k, i)?;
+            }
+            sink.end_operation(k)?;
+        }
+        Ok(())
+    }
+}
+
+/// What every filter offers once the stream has ended.
+pub trait TelescopicFilter: ModelSink<Error = FilterError> {
+    fn posterior(&self) -> Posterior;
+}

@@ -1,0 +1,113 @@
+//! The "telescopic" state (SPEC §7; Derevyankin & Matasov): one 7-state
+//! navigation-error block per operation, then the constants.
+//!
+//! ```text
+//! X = (x_1, …, x_K, p[, δg])      n = 7K + 27 (+1 with the gravity measurement)
+//! ```
+//!
+//! On operation k only x_k moves; every other block is constant; p is
+//! constant. Because x_k is constant before its operation, x_k(T_0) =
+//! x_k(T_{k−1}) = L_k c + w_k, so P0 = [L P_c Lᵀ + W, L P_c; P_c Lᵀ, P_c].
+//!
+//! Filters work in scaled coordinates X = D·X̃ (D = diag of the scales
+//! below): the prior variances span ~10 orders of magnitude in SI.
+
+use std::ops::Range;
+
+use crate::earth::WGS84_OMEGA;
+use crate::errmodel::{BLOCK_NAMES, BLOCK_UNITS, DG, NC, NX};
+use crate::imu::{Param, ParamVector, N_PARAMS};
+
+/// Names and positions of the telescopic state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    pub operations: usize,
+    /// δg (site-gravity error) is a state: the gravity measurement is on.
+    pub gravity: bool,
+}
+
+impl Layout {
+    pub fn new(operations: usize, gravity: bool) -> Self {
+        Layout {
+            operations,
+            gravity,
+        }
+    }
+    /// Number of constants (27 or 28).
+    pub fn n_const(&self) -> usize {
+        if self.gravity {
+            NC
+        } else {
+            N_PARAMS
+        }
+    }
+    /// Total state dimension.
+    pub fn n(&self) -> usize {
+        NX * self.operations + self.n_const()
+    }
+    pub fn block(&self, k: usize) -> Range<usize> {
+        NX * k..NX * (k + 1)
+    }
+    pub fn constants(&self) -> Range<usize> {
+        NX * self.operations..self.n()
+    }
+    pub fn param(&self, p: Param) -> usize {
+        NX * self.operations + p.index()
+    }
+    /// `x3.dV_E`, `b_ax`, `dg`.
+    pub fn name(&self, i: usize) -> String {
+        let c0 = NX * self.operations;
+        if i < c0 {
+            format!("x{}.{}", i / NX + 1, BLOCK_NAMES[i % NX])
+        } else if i - c0 < N_PARAMS {
+            Param::ALL[i - c0].name().to_string()
+        } else {
+            "dg".to_string()
+        }
+    }
+    pub fn unit(&self, i: usize) -> &'static str {
+        let c0 = NX * self.operations;
+        if i < c0 {
+            BLOCK_UNITS[i % NX]
+        } else if i - c0 < N_PARAMS {
+            Param::ALL[i - c0].unit()
+        } else {
+            "m/s^2"
+        }
+    }
+}
+
+/// Prior of the constants and the scales of everything (SI).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scaling {
+    /// Prior σ of the 28 constants (δg last).
+    pub const_sigma: [f64; NC],
+    /// Scale of each block component.
+    pub block_scale: [f64; NX],
+}
+
+impl Scaling {
+    /// Scales from the prior: δx 1 m, δV 1 cm/s, tilts from the accelerometer
+    /// bias prior, heading from the gyro bias prior or the bench σ.
+    pub fn new(
+        prior_sigma: &ParamVector,
+        gravity_sigma: f64,
+        g: f64,
+        lat_rad: f64,
+        bench_sigma: f64,
+    ) -> Self {
+        let mut const_sigma = [0.0; NC];
+        for i in 0..N_PARAMS {
+            const_sigma[i] = prior_sigma[i];
+        }
+        const_sigma[DG] = gravity_sigma;
+        let tilt = (prior_sigma[Param::BAx.index()] / g).max(1e-6);
+        let heading = (prior_sigma[Param::BGx.index()] / (WGS84_OMEGA * lat_rad.cos()))
+            .max(bench_sigma)
+            .max(1e-6);
+        Scaling {
+            const_sigma,
+            block_scale: [1.0, 1.0, 1e-2, 1e-2, tilt, tilt, heading],
+        }
+    }
+}
