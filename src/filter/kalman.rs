@@ -2,6 +2,8 @@
 //! touches only the active block, and a Joseph-form update for a
 //! measurement that involves only a few states.
 
+use std::ops::Range;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::FilterError;
@@ -18,18 +20,21 @@ pub fn predict_block(
     phi: &DMatrix<f64>,
     g: &DMatrix<f64>,
     q: &DMatrix<f64>,
+    live: &[Range<usize>],
 ) {
     let na = phi.nrows();
     let nc = g.ncols();
-    let n = p.nrows();
-    // New rows of the active block: M = Φ P[a, :] + G P[c, :].
+    // New rows of the active block: M = Φ P[a, :] + G P[c, :] (live columns
+    // only: the rows of blocks not yet started are zero).
     let m = phi * p.rows(a0, na) + g * p.rows(c0, nc);
     // New a-a block: M[:, a] Φᵀ + M[:, c] Gᵀ + Q.
     let maa = m.columns(a0, na) * phi.transpose() + m.columns(c0, nc) * g.transpose() + q;
-    for j in 0..n {
-        for i in 0..na {
-            p[(a0 + i, j)] = m[(i, j)];
-            p[(j, a0 + i)] = m[(i, j)];
+    for r in live {
+        for j in r.clone() {
+            for i in 0..na {
+                p[(a0 + i, j)] = m[(i, j)];
+                p[(j, a0 + i)] = m[(i, j)];
+            }
         }
     }
     for i in 0..na {
@@ -51,6 +56,7 @@ pub fn update_sparse(
     z: &DVector<f64>,
     r: &DMatrix<f64>,
     op: usize,
+    live: &[Range<usize>],
 ) -> Result<DVector<f64>, FilterError> {
     let n = p.nrows();
     let m = h.nrows();
@@ -92,26 +98,32 @@ pub fn update_sparse(
     }
     let innovation = z - hx;
     *x += &k * &innovation;
-    // Joseph: P' = (I − KH) P (I − KH)ᵀ + K R Kᵀ, with (I − KH)P = P − K(PHᵀ)ᵀ
-    // and X(I − KH)ᵀ = X − (XHᵀ)Kᵀ.
-    let mut a = p.clone();
-    a.gemm(-1.0, &k, &pht.transpose(), 1.0);
-    let mut aht = DMatrix::zeros(n, m);
-    for (jj, &j) in idx.iter().enumerate() {
-        for l in 0..m {
-            let hl = h[(l, jj)];
-            if hl != 0.0 {
-                for i in 0..n {
-                    aht[(i, l)] += a[(i, j)] * hl;
+    // Joseph form P' = (I − KH)P(I − KH)ᵀ + KRKᵀ, expanded with U = PHᵀ:
+    // P' = P − KUᵀ − UKᵀ + K(HPHᵀ + R)Kᵀ. Valid for any gain; computed over
+    // the live rows and columns in contiguous column passes (the rounding
+    // asymmetry is removed by [`symmetrize`] at each operation end).
+    let ks = &k * &s;
+    let data = p.as_mut_slice();
+    for l in 0..m {
+        let (kl, ul, ksl) = (k.column(l), pht.column(l), ks.column(l));
+        let (kl, ul, ksl) = (kl.as_slice(), ul.as_slice(), ksl.as_slice());
+        for rj in live {
+            for j in rj.clone() {
+                let (kj, uj) = (kl[j], ul[j]);
+                let col = &mut data[j * n..(j + 1) * n];
+                for ri in live {
+                    let ri = ri.clone();
+                    for ((c, (&ki, &ui)), &ksi) in col[ri.clone()]
+                        .iter_mut()
+                        .zip(kl[ri.clone()].iter().zip(&ul[ri.clone()]))
+                        .zip(&ksl[ri])
+                    {
+                        *c += ksi * kj - ki * uj - ui * kj;
+                    }
                 }
             }
         }
     }
-    a.gemm(-1.0, &aht, &k.transpose(), 1.0);
-    let kr = &k * r;
-    a.gemm(1.0, &kr, &k.transpose(), 1.0);
-    symmetrize(&mut a);
-    *p = a;
     Ok(innovation)
 }
 

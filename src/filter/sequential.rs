@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::kalman::{check_pd, predict_block, update_sparse};
+use super::kalman::{check_pd, predict_block, symmetrize, update_sparse};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
 use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
 
@@ -74,6 +74,7 @@ impl ModelSink for SequentialFilter {
                 &DVector::from_element(1, s.gravity_z),
                 &DMatrix::from_element(1, 1, s.gravity_r),
                 op,
+                &[0..n],
             )?;
         }
         Ok(())
@@ -81,13 +82,15 @@ impl ModelSink for SequentialFilter {
 
     fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
         let m = self.setup.scale_interval(m);
-        predict_block(&mut self.p, &mut self.x, 0, NX, &m.phi, &m.g, &m.q);
+        let all = [0..self.p.nrows()];
+        predict_block(&mut self.p, &mut self.x, 0, NX, &m.phi, &m.g, &m.q, &all);
         let h = m.h.columns(2, 2).into_owned();
-        update_sparse(&mut self.p, &mut self.x, &[2, 3], &h, &m.z, &m.r, op)?;
+        update_sparse(&mut self.p, &mut self.x, &[2, 3], &h, &m.z, &m.r, op, &all)?;
         Ok(())
     }
 
     fn end_operation(&mut self, op: usize) -> Result<(), FilterError> {
+        symmetrize(&mut self.p);
         check_pd(&self.p, op, "end of operation")
     }
 }

@@ -9,7 +9,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::kalman::{check_pd, predict_block, update_sparse};
+use super::kalman::{check_pd, predict_block, symmetrize, update_sparse};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
 use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
 
@@ -59,6 +59,11 @@ impl StructuredFilter {
     fn filled(&self) -> usize {
         NX * self.started
     }
+
+    /// Rows and columns that can be nonzero: started blocks and constants.
+    fn live(&self) -> [std::ops::Range<usize>; 2] {
+        [0..self.filled(), self.setup.layout.constants()]
+    }
 }
 
 impl ModelSink for StructuredFilter {
@@ -94,6 +99,7 @@ impl ModelSink for StructuredFilter {
         self.x.rows_mut(b, NX).copy_from(&xb);
         if layout.gravity {
             let idx: Vec<usize> = (c0..c0 + nc).collect();
+            let live = self.live();
             update_sparse(
                 &mut self.p,
                 &mut self.x,
@@ -102,6 +108,7 @@ impl ModelSink for StructuredFilter {
                 &DVector::from_element(1, s.gravity_z),
                 &DMatrix::from_element(1, 1, s.gravity_r),
                 op,
+                &live,
             )?;
         }
         Ok(())
@@ -111,7 +118,8 @@ impl ModelSink for StructuredFilter {
         let m = self.setup.scale_interval(m);
         let layout = self.setup.layout;
         let (b, c0) = (layout.block(op).start, layout.constants().start);
-        predict_block(&mut self.p, &mut self.x, b, c0, &m.phi, &m.g, &m.q);
+        let live = self.live();
+        predict_block(&mut self.p, &mut self.x, b, c0, &m.phi, &m.g, &m.q, &live);
         let h = m.h.columns(2, 2).into_owned();
         update_sparse(
             &mut self.p,
@@ -121,6 +129,7 @@ impl ModelSink for StructuredFilter {
             &m.z,
             &m.r,
             op,
+            &live,
         )?;
         Ok(())
     }
@@ -129,6 +138,7 @@ impl ModelSink for StructuredFilter {
         // Positive definiteness of the filled part (blocks 1..=k and c).
         let layout = self.setup.layout;
         let filled: Vec<usize> = (0..self.filled()).chain(layout.constants()).collect();
+        symmetrize(&mut self.p);
         let sub = self.p.select_rows(&filled).select_columns(&filled);
         check_pd(&sub, op, "end of operation")
     }
