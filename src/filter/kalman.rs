@@ -46,18 +46,25 @@ pub fn predict_block(
     x.rows_mut(a0, na).copy_from(&xa);
 }
 
-/// Joseph-form update with z = H x + r, where H is nonzero only on the
-/// states `idx` (H = h over those columns). Returns the innovation.
+/// A measurement z = H x + r whose H is nonzero only on the states `idx`
+/// (H = h over those columns), r ~ N(0, R).
+pub struct SparseMeasurement<'a> {
+    pub idx: &'a [usize],
+    pub h: &'a DMatrix<f64>,
+    pub z: &'a DVector<f64>,
+    pub r: &'a DMatrix<f64>,
+}
+
+/// Joseph-form update over the `live` rows and columns (all others are
+/// zero). Returns the innovation.
 pub fn update_sparse(
     p: &mut DMatrix<f64>,
     x: &mut DVector<f64>,
-    idx: &[usize],
-    h: &DMatrix<f64>,
-    z: &DVector<f64>,
-    r: &DMatrix<f64>,
+    meas: &SparseMeasurement<'_>,
     op: usize,
     live: &[Range<usize>],
 ) -> Result<DVector<f64>, FilterError> {
+    let SparseMeasurement { idx, h, z, r } = *meas;
     let n = p.nrows();
     let m = h.nrows();
     // PHᵀ (n×m) from the columns idx.

@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::kalman::{check_pd, predict_block, symmetrize, update_sparse};
+use super::kalman::{check_pd, predict_block, symmetrize, update_sparse, SparseMeasurement};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
 use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
 
@@ -66,15 +66,22 @@ impl ModelSink for SequentialFilter {
         self.x.rows_mut(0, NX).copy_from(&xb);
         if self.setup.layout.gravity {
             let idx: Vec<usize> = (NX..n).collect();
+            let (z, r) = (
+                DVector::from_element(1, s.gravity_z),
+                DMatrix::from_element(1, 1, s.gravity_r),
+            );
+            let meas = SparseMeasurement {
+                idx: &idx,
+                h: &s.gravity_row,
+                z: &z,
+                r: &r,
+            };
             update_sparse(
                 &mut self.p,
                 &mut self.x,
-                &idx,
-                &s.gravity_row,
-                &DVector::from_element(1, s.gravity_z),
-                &DMatrix::from_element(1, 1, s.gravity_r),
+                &meas,
                 op,
-                &[0..n],
+                std::slice::from_ref(&(0..n)),
             )?;
         }
         Ok(())
@@ -82,10 +89,31 @@ impl ModelSink for SequentialFilter {
 
     fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
         let m = self.setup.scale_interval(m);
-        let all = [0..self.p.nrows()];
-        predict_block(&mut self.p, &mut self.x, 0, NX, &m.phi, &m.g, &m.q, &all);
+        let all = 0..self.p.nrows();
+        predict_block(
+            &mut self.p,
+            &mut self.x,
+            0,
+            NX,
+            &m.phi,
+            &m.g,
+            &m.q,
+            std::slice::from_ref(&all),
+        );
         let h = m.h.columns(2, 2).into_owned();
-        update_sparse(&mut self.p, &mut self.x, &[2, 3], &h, &m.z, &m.r, op, &all)?;
+        let meas = SparseMeasurement {
+            idx: &[2, 3],
+            h: &h,
+            z: &m.z,
+            r: &m.r,
+        };
+        update_sparse(
+            &mut self.p,
+            &mut self.x,
+            &meas,
+            op,
+            std::slice::from_ref(&all),
+        )?;
         Ok(())
     }
 

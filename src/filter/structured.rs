@@ -9,7 +9,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::kalman::{check_pd, predict_block, symmetrize, update_sparse};
+use super::kalman::{check_pd, predict_block, symmetrize, update_sparse, SparseMeasurement};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
 use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
 
@@ -100,16 +100,17 @@ impl ModelSink for StructuredFilter {
         if layout.gravity {
             let idx: Vec<usize> = (c0..c0 + nc).collect();
             let live = self.live();
-            update_sparse(
-                &mut self.p,
-                &mut self.x,
-                &idx,
-                &s.gravity_row,
-                &DVector::from_element(1, s.gravity_z),
-                &DMatrix::from_element(1, 1, s.gravity_r),
-                op,
-                &live,
-            )?;
+            let (z, r) = (
+                DVector::from_element(1, s.gravity_z),
+                DMatrix::from_element(1, 1, s.gravity_r),
+            );
+            let meas = SparseMeasurement {
+                idx: &idx,
+                h: &s.gravity_row,
+                z: &z,
+                r: &r,
+            };
+            update_sparse(&mut self.p, &mut self.x, &meas, op, &live)?;
         }
         Ok(())
     }
@@ -121,16 +122,13 @@ impl ModelSink for StructuredFilter {
         let live = self.live();
         predict_block(&mut self.p, &mut self.x, b, c0, &m.phi, &m.g, &m.q, &live);
         let h = m.h.columns(2, 2).into_owned();
-        update_sparse(
-            &mut self.p,
-            &mut self.x,
-            &[b + 2, b + 3],
-            &h,
-            &m.z,
-            &m.r,
-            op,
-            &live,
-        )?;
+        let meas = SparseMeasurement {
+            idx: &[b + 2, b + 3],
+            h: &h,
+            z: &m.z,
+            r: &m.r,
+        };
+        update_sparse(&mut self.p, &mut self.x, &meas, op, &live)?;
         Ok(())
     }
 
