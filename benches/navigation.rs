@@ -1,1 +1,126 @@
-fn main() {}
+//! Throughput of the two stages that touch every IMU sample, side by side:
+//! the truth simulator and the strapdown navigator (alignment + navigation
+//! of all operations, `run_plan`), on the default 14-operation plan with the
+//! navigation-grade preset at 400 Hz and τ = 120 s (about 2.4 million
+//! samples), plus the strapdown step alone over the navigation phases.
+//! Criterion reports elements/s = IMU samples per second, on one core (all
+//! three are sequential).
+//!
+//! Goal: the navigator runs at ≥ 5 million samples per second per core.
+//!
+//! Run: `cargo bench --bench navigation`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
+
+use sinscal::imu::UnitSpec;
+use sinscal::io::ImuSample;
+use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord, Navigator};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+/// An observer that does nothing with the output, except hand each 10 Hz
+/// record to `black_box` so that the optimizer cannot drop the navigation
+/// whose result nobody reads.
+struct Discard;
+
+impl NavObserver for Discard {
+    fn on_output(&mut self, record: &NavRecord) {
+        black_box(record);
+    }
+}
+
+fn benches(c: &mut Criterion) {
+    let plan = Plan::default_plan();
+    let unit = UnitSpec::preset("nav").expect("the nav preset exists");
+    let seed = 1;
+    let truth = sim::draw_truth(&plan, &unit, seed);
+
+    // Simulate once into memory; the navigator then reads from RAM.
+    let mut samples: Vec<ImuSample> = Vec::new();
+    let run = sim::simulate(&plan, &unit, &truth, seed, |s| {
+        samples.push(*s);
+        Ok::<(), ()>(())
+    })
+    .expect("the in-memory sink cannot fail");
+    let timed_plan = run.plan;
+    let n = samples.len() as u64;
+    eprintln!(
+        "default plan: {} operations, {n} samples at {} Hz, tau = {} s",
+        timed_plan.operations.len(),
+        timed_plan.sample_rate_hz,
+        timed_plan.operations[0].nav_s
+    );
+
+    let mut group = c.benchmark_group("default_plan");
+    group
+        .throughput(Throughput::Elements(n))
+        .sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(15));
+
+    group.bench_function("simulate", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            sim::simulate(&plan, &unit, &truth, seed, |s| {
+                acc += s.dv.z;
+                Ok::<(), ()>(())
+            })
+            .expect("the sink cannot fail");
+            black_box(acc)
+        })
+    });
+
+    group.bench_function("navigate", |b| {
+        b.iter(|| {
+            run_plan(
+                &timed_plan,
+                black_box(&samples).iter().copied().map(Ok),
+                NavOptions::default(),
+                &mut Discard,
+            )
+            .expect("the simulated log navigates")
+        })
+    });
+
+    // The strapdown step alone, over the navigation phases only (about 30 %
+    // of the samples; the rest is alignment, which only sums increments):
+    // one navigator per operation, started on the true attitude.
+    let phases: Vec<_> = timed_plan
+        .operations
+        .iter()
+        .enumerate()
+        .map(|(k, op)| {
+            let tol = 0.25 / timed_plan.sample_rate_hz;
+            let steps: Vec<ImuSample> = samples
+                .iter()
+                .filter(|s| s.t > op.nav_start() + tol && s.t <= op.end() + tol)
+                .copied()
+                .collect();
+            let attitude = sim::true_attitude(&timed_plan, &truth, k, op.nav_start());
+            (attitude, steps)
+        })
+        .collect();
+    let n_steps: usize = phases.iter().map(|p| p.1.len()).sum();
+    eprintln!("navigation phases: {n_steps} strapdown steps");
+    group.throughput(Throughput::Elements(n_steps as u64));
+    group.bench_function("strapdown_steps", |b| {
+        b.iter(|| {
+            for (attitude, steps) in &phases {
+                let mut nav = Navigator::new(timed_plan.site, timed_plan.gravity, attitude);
+                for s in black_box(steps) {
+                    nav.step(s);
+                }
+                black_box(nav.v);
+            }
+        })
+    });
+
+    group.finish();
+}
+
+criterion_group!(navigation, benches);
+criterion_main!(navigation);

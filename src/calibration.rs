@@ -22,6 +22,8 @@ pub enum CalibrationError {
     Filter(#[from] FilterError),
     #[error("the prior of '{name}' is {value}: every prior σ must be positive and finite")]
     BadPrior { name: String, value: f64 },
+    #[error("plan: {0}")]
+    BadPlan(String),
     #[error("the iteration did not converge in {0} iterations")]
     NoConvergence(usize),
 }

@@ -364,7 +364,14 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
         };
         let half = 0.5 * s.dtheta;
         let c_mid = self.correction * step.attitude_before * (Matrix3::identity() + skew(&half));
-        let (jf, jw) = sensitivities(&c_mid, &s.dv, &s.dtheta, &quad, &d_rate, s.dt);
+        // On a fixed base with the reference point on the turn axis the
+        // specific force is gravity: f_b·dt = C̃ᵀ(0, 0, g)·dt. The measured Δv
+        // would put the base vibration and the VRW noise into the regressor
+        // of the scale factors, the very noise the filter treats as
+        // measurement noise (errors in variables: it biased the mean scale
+        // factor by 2σ in a Monte Carlo before this).
+        let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * s.dt);
+        let (jf, jw) = sensitivities(&c_mid, &f_dt, &s.dtheta, &quad, &d_rate, s.dt);
         let u = step.t_nav - 0.5 * s.dt - self.t_start;
         let mut db = Mat7C::zeros();
         db.fixed_rows_mut::<2>(2).copy_from(&jf.fixed_rows::<2>(0));

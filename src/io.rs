@@ -31,7 +31,7 @@ pub const LOG_COLUMNS: [&str; 7] = [
 /// What is wrong with a log file; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("{path}: {err}")]
+    #[error("{path}: cannot read: {err}")]
     Io { path: String, err: std::io::Error },
     #[error(
         "{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt')"
@@ -41,7 +41,7 @@ pub enum LogError {
         found: String,
         expected: String,
     },
-    #[error("{path}: line {line}: {found} columns, expected {expected}")]
+    #[error("{path}: line {line}: {found} columns, expected {expected} (as in the header)")]
     ColumnCount {
         path: String,
         line: u64,
@@ -56,14 +56,14 @@ pub enum LogError {
         value: String,
         message: String,
     },
-    #[error("{path}: line {line}, column 't': time {t} does not increase (previous {prev})")]
+    #[error("{path}: line {line}, column 't': time {t} does not increase: expected a time after the previous sample's {prev}")]
     NonIncreasing {
         path: String,
         line: u64,
         t: f64,
         prev: f64,
     },
-    #[error("{path}: the log has no samples")]
+    #[error("{path}: the log has no samples (expected at least one line after the header)")]
     Empty { path: String },
 }
 
@@ -145,9 +145,13 @@ impl ImuCsvReader {
             value: text.to_string(),
             message: message.to_string(),
         };
-        let v: f64 = text.parse().map_err(|_| bad("is not a number"))?;
+        let v: f64 = text
+            .parse()
+            .map_err(|_| bad("is not a number: expected a decimal number in SI units"))?;
         if !v.is_finite() {
-            return Err(bad("is not finite (NaN or infinity)"));
+            return Err(bad(
+                "is not finite: expected a finite number, not NaN or infinity",
+            ));
         }
         Ok(v)
     }
@@ -183,7 +187,7 @@ impl ImuCsvReader {
                     line: self.line,
                     column: "dt".into(),
                     value: d.to_string(),
-                    message: "must be positive".into(),
+                    message: "is not positive: expected the sample interval in seconds".into(),
                 });
             }
             d
@@ -222,6 +226,7 @@ impl Iterator for ImuCsvReader {
 
 fn csv_error(path: &str, e: csv::Error) -> LogError {
     let line = e.position().map_or(0, |p| p.line());
+    let text = e.to_string();
     match e.into_kind() {
         csv::ErrorKind::Io(err) => LogError::Io {
             path: path.to_string(),
@@ -235,12 +240,13 @@ fn csv_error(path: &str, e: csv::Error) -> LogError {
             found: len as usize,
             expected: expected_len as usize,
         },
-        other => LogError::Cell {
+        // Not produced for byte records read flexibly; kept readable anyway.
+        _ => LogError::Io {
             path: path.to_string(),
-            line,
-            column: "-".into(),
-            value: String::new(),
-            message: format!("{other:?}"),
+            err: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("line {line}: {text}"),
+            ),
         },
     }
 }

@@ -26,6 +26,7 @@
 //! assert_eq!(truth.params.len(), 27);
 //! ```
 
+pub mod analysis;
 pub mod bench;
 pub mod calibration;
 pub mod earth;

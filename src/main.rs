@@ -7,11 +7,14 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
+use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Param, UnitSpec};
 use sinscal::io::{write_atomic, AtomicFile, ImuCsvReader, ImuCsvWriter};
 use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
 use sinscal::plan::Plan;
 use sinscal::sim;
+
+mod commands;
 
 #[derive(Parser)]
 #[command(
@@ -41,6 +44,48 @@ enum Command {
         /// Output folder: imu.csv, truth.json, plan.toml.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Calibrate: estimate all 27 parameters with the telescopic Kalman filter.
+    ///
+    /// Example: sinscal calibrate --plan run1/plan.toml --imu run1/imu.csv --out run1
+    Calibrate {
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        #[arg(long)]
+        imu: PathBuf,
+        /// Prior: a preset (nav, mems) or a unit file with [prior] and [noise].
+        #[arg(long, default_value = "nav")]
+        prior: String,
+        #[arg(long)]
+        out: PathBuf,
+        /// The article's pure horizontal model: no |f| measurement at alignment.
+        #[arg(long)]
+        no_gravity_measurement: bool,
+        /// Compensate and recalibrate up to N times (MEMS units need it).
+        #[arg(long, default_value_t = 1)]
+        iterate: usize,
+        /// Alignment: self-align or bench-heading (default: the prior's).
+        #[arg(long)]
+        alignment: Option<String>,
+        /// Print the result as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Achievable accuracy of a plan without data (covariance analysis).
+    ///
+    /// Example: sinscal analyze --unit nav --tau 30,120,600
+    Analyze {
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        #[arg(long, default_value = "nav")]
+        unit: String,
+        /// Post-turn navigation times to sweep (s), comma separated.
+        #[arg(long, value_delimiter = ',')]
+        tau: Vec<f64>,
+        #[arg(long)]
+        no_gravity_measurement: bool,
+        #[arg(long)]
+        json: bool,
     },
     /// Align and navigate every operation of a log; write the 10 Hz output.
     ///
@@ -90,6 +135,45 @@ fn run(cli: Cli) -> Result<()> {
             alignment,
             out,
         } => navigate(&load_plan(&plan)?, &imu, &alignment, &out),
+        Command::Calibrate {
+            plan,
+            imu,
+            prior,
+            out,
+            no_gravity_measurement,
+            iterate,
+            alignment,
+            json,
+        } => {
+            let unit = UnitSpec::load(&prior)?;
+            let mut opts = CalibrationOptions::for_unit(&unit);
+            opts.gravity_measurement = !no_gravity_measurement;
+            opts.max_iterations = iterate.max(1);
+            if let Some(a) = alignment {
+                opts.alignment = parse_alignment(&a)?;
+            }
+            commands::calibrate(&load_plan(&plan)?, &unit, &opts, &imu, &out, json)
+        }
+        Command::Analyze {
+            plan,
+            unit,
+            tau,
+            no_gravity_measurement,
+            json,
+        } => {
+            let unit = UnitSpec::load(&unit)?;
+            let mut opts = CalibrationOptions::for_unit(&unit);
+            opts.gravity_measurement = !no_gravity_measurement;
+            commands::analyze(&load_plan(&plan)?, &unit, &opts, &tau, json)
+        }
+    }
+}
+
+fn parse_alignment(text: &str) -> Result<sinscal::imu::AlignmentMode> {
+    match text {
+        "self-align" => Ok(sinscal::imu::AlignmentMode::SelfAlign),
+        "bench-heading" => Ok(sinscal::imu::AlignmentMode::BenchHeading),
+        other => anyhow::bail!("--alignment '{other}': expected self-align or bench-heading"),
     }
 }
 
@@ -163,11 +247,7 @@ impl NavObserver for CsvOutput {
 }
 
 fn navigate(plan: &Plan, imu: &Path, alignment: &str, out: &Path) -> Result<()> {
-    let mode = match alignment {
-        "self-align" => sinscal::imu::AlignmentMode::SelfAlign,
-        "bench-heading" => sinscal::imu::AlignmentMode::BenchHeading,
-        other => anyhow::bail!("--alignment '{other}': expected self-align or bench-heading"),
-    };
+    let mode = parse_alignment(alignment)?;
     let reader = ImuCsvReader::open(imu, Some(1.0 / plan.sample_rate_hz))?;
     let mut file =
         AtomicFile::create(out).with_context(|| format!("{}: cannot create", out.display()))?;

@@ -240,7 +240,7 @@ impl Plan {
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Plan, PlanError> {
         let file: PlanFile = toml::from_str(text).map_err(|e| PlanError::Syntax {
             source_name: source_name.to_string(),
-            message: e.to_string().trim_end().replace('\n', "\n  "),
+            message: syntax_message(&e, text),
         })?;
         Plan::from_file(file, source_name)
     }
@@ -378,11 +378,39 @@ impl Plan {
                 o.turn.duration_s,
             )
             .map_err(|e| {
-                let field = match &e {
-                    ProfileError::NotPositive { field, .. } => f(&format!("turn.{field}")),
-                    _ => f("turn"),
-                };
-                err(field, e.to_string())
+                // Messages in the file's own units and values (the profile
+                // works in rad). Too short / too fast: only a prescribed
+                // duration can be unreachable, so that is the field named.
+                let duration = o.turn.duration_s.unwrap_or(f64::NAN);
+                let angle = o.turn.angle_deg;
+                match e {
+                    ProfileError::NotPositive { field, .. } => {
+                        let value = match field {
+                            "rate_deg_s" => rate,
+                            "accel_deg_s2" => accel,
+                            _ => duration,
+                        };
+                        err(
+                            f(&format!("turn.{field}")),
+                            format!("expected a positive finite number, got {value}"),
+                        )
+                    }
+                    ProfileError::TooShort { min_s, .. } => err(
+                        f("turn.duration_s"),
+                        format!(
+                            "{angle}° cannot be turned in {duration} s at an acceleration of \
+                             {accel}°/s²: expected at least {min_s:.3} s"
+                        ),
+                    ),
+                    ProfileError::TooFast { needed_deg_s, .. } => err(
+                        f("turn.duration_s"),
+                        format!(
+                            "{angle}° in {duration} s needs a coast rate of {needed_deg_s:.3}°/s, \
+                             above the maximum rate {rate}°/s: expected a longer duration_s \
+                             (or a higher rate_deg_s)"
+                        ),
+                    ),
+                }
             })?;
             let start = match o.start_s {
                 Some(t) => {
@@ -433,6 +461,69 @@ impl Plan {
     pub fn end(&self) -> f64 {
         self.operations.last().map_or(0.0, |o| o.end())
     }
+}
+
+/// The toml crate's message (line, column, the offending line, what serde
+/// expected), indented under the file name, plus a note for a missing
+/// required field saying where it belongs and, inside an `[[operation]]`,
+/// which operation it is.
+fn syntax_message(e: &toml::de::Error, text: &str) -> String {
+    let mut message = e.to_string().trim_end().replace('\n', "\n  ");
+    if let Some(note) = missing_field_note(e, text) {
+        message.push_str("\n  note: ");
+        message.push_str(&note);
+    }
+    message
+}
+
+fn missing_field_note(e: &toml::de::Error, text: &str) -> Option<String> {
+    let field = e
+        .message()
+        .trim()
+        .strip_prefix("missing field `")?
+        .strip_suffix('`')?;
+    // 1-based number of the `[[operation]]` header at or before the error's
+    // line (TOML allows blanks inside the brackets).
+    let op = e.span().and_then(|span| {
+        let start = span.start.min(text.len());
+        let line_end = text
+            .get(start..)?
+            .find('\n')
+            .map_or(text.len(), |i| start + i);
+        let n = text[..line_end]
+            .lines()
+            .filter(|l| l.replace([' ', '\t'], "").starts_with("[[operation]]"))
+            .count();
+        (n > 0).then_some(n)
+    });
+    let in_op = op.map_or(String::new(), |k| format!(" (operation {k})"));
+    let note = match field {
+        "operation" => "a plan needs at least one [[operation]] table, each with \
+                        `orientation` and `turn`"
+            .to_string(),
+        "orientation" | "turn" => format!(
+            "every [[operation]] needs `orientation` (e.g. \"E=+x N=+y U=+z\") and \
+             `turn` (e.g. {{ axis = \"U\", angle_deg = 180 }}){in_op}"
+        ),
+        "axis" | "angle_deg" => {
+            format!("every turn needs `axis` (E, N or U, optionally signed) and `angle_deg`{in_op}")
+        }
+        "lat_deg" | "lon_deg" | "height_m" => "a [site] table, when given, needs lat_deg, \
+             lon_deg and height_m (the defaults apply only when [site] is absent)"
+            .to_string(),
+        "sample_rate_hz" | "output_rate_hz" | "gap_s" | "vibration_sigma_m_s" => {
+            "a [bench] table, when given, needs sample_rate_hz, output_rate_hz, gap_s and \
+             vibration_sigma_m_s (the defaults apply only when [bench] is absent)"
+                .to_string()
+        }
+        "align_s" | "nav_s" | "rate_deg_s" | "accel_deg_s2" => {
+            "a [defaults] table, when given, needs align_s, nav_s, rate_deg_s and \
+             accel_deg_s2 (the defaults apply only when [defaults] is absent)"
+                .to_string()
+        }
+        _ => return None,
+    };
+    Some(note)
 }
 
 fn positive(v: f64) -> Result<(), String> {

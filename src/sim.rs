@@ -132,17 +132,14 @@ pub fn simulate<E>(
         0.0
     };
 
-    let mut starts = Vec::with_capacity(plan.operations.len());
-    let mut earliest = f64::NEG_INFINITY;
+    let timed = timed_plan(plan);
     let mut total = 0usize;
-    for (k, op) in plan.operations.iter().enumerate() {
-        let start = (op.start.max(earliest) / dt - 1e-9).ceil() * dt + 0.0;
-        starts.push(start);
+    for (k, op) in timed.operations.iter().enumerate() {
+        let start = op.start;
         let mut motion = op.motion(&plan.site);
         motion.initial = Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k])
             * motion.initial;
-        let duration = op.end() - op.start;
-        let n = (duration / dt - 1e-9).ceil() as usize;
+        let n = samples_in(op, dt);
         let n_knots = (n as f64 * dt / knot_dt).ceil() as usize + 2;
         let knots: Vec<Vector3<f64>> = (0..n_knots)
             .map(|_| {
@@ -231,15 +228,31 @@ pub fn simulate<E>(
             })?;
         }
         total += n;
-        earliest = start + n as f64 * dt + plan.gap_s;
     }
-    let plan = plan
-        .with_start_times(&starts)
-        .expect("grid-aligned start times keep the plan valid");
     Ok(SimRun {
-        plan,
+        plan: timed,
         samples: total,
     })
+}
+
+fn samples_in(op: &crate::plan::Operation, dt: f64) -> usize {
+    ((op.end() - op.start) / dt - 1e-9).ceil() as usize
+}
+
+/// The plan with the absolute start times the simulator uses: each
+/// operation on the sample grid, no earlier than planned and no earlier
+/// than the previous operation's last sample plus the gap.
+pub fn timed_plan(plan: &Plan) -> Plan {
+    let dt = 1.0 / plan.sample_rate_hz;
+    let mut starts = Vec::with_capacity(plan.operations.len());
+    let mut earliest = f64::NEG_INFINITY;
+    for op in &plan.operations {
+        let start = (op.start.max(earliest) / dt - 1e-9).ceil() * dt + 0.0;
+        starts.push(start);
+        earliest = start + samples_in(op, dt) as f64 * dt + plan.gap_s;
+    }
+    plan.with_start_times(&starts)
+        .expect("grid-aligned start times keep the plan valid")
 }
 
 /// True attitude C_b^n at absolute time t of operation k (for tests and
@@ -250,4 +263,42 @@ pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::
     motion.initial =
         Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k]) * motion.initial;
     motion.kinematics(t - op.start).attitude
+}
+
+/// Runs the simulator in a second thread and hands the samples to `consume`
+/// as an iterator (bounded memory, both cores busy). Sample order and values
+/// are those of [`simulate`]; the samples follow [`timed_plan`].
+pub fn with_stream<R: Send>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    truth: &Truth,
+    seed: u64,
+    consume: impl FnOnce(&mut dyn Iterator<Item = Result<ImuSample, crate::io::LogError>>) -> R + Send,
+) -> R {
+    const CHUNK: usize = 8192;
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(16);
+        let producer = scope.spawn(move || {
+            let mut buf = Vec::with_capacity(CHUNK);
+            let run = simulate(plan, unit, truth, seed, |s| {
+                buf.push(*s);
+                if buf.len() == CHUNK {
+                    let full = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK));
+                    // A closed receiver means the consumer stopped early.
+                    tx.send(full).map_err(|_| ())?;
+                }
+                Ok::<(), ()>(())
+            });
+            if !buf.is_empty() {
+                let _ = tx.send(buf);
+            }
+            run
+        });
+        let mut it = rx.into_iter().flatten().map(Ok);
+        let result = consume(&mut it);
+        drop(it);
+        // Err only when the consumer stopped early; the samples are not needed.
+        let _ = producer.join().expect("simulator thread");
+        result
+    })
 }

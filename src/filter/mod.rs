@@ -74,10 +74,8 @@ impl FilterSetup {
         }
     }
     fn dc(&self) -> DVector<f64> {
-        DVector::from_iterator(
-            self.layout.n_const(),
-            self.scaling.const_sigma.iter().copied(),
-        )
+        let nc = self.layout.n_const();
+        DVector::from_row_slice(&self.scaling.const_sigma[..nc])
     }
     fn dx(&self) -> DVector<f64> {
         DVector::from_row_slice(&self.scaling.block_scale)

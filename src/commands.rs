@@ -1,0 +1,226 @@
+//! The `calibrate` and `analyze` commands: run the library, print tables,
+//! write JSON atomically.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde_json::{json, Value};
+
+use sinscal::analysis::{analyze as run_analysis, Analysis};
+use sinscal::calibration::{
+    calibrate as run_calibration, CalibrationOptions, CalibrationResult, WeakDirection,
+};
+use sinscal::earth::WGS84_OMEGA;
+use sinscal::imu::{AlignmentMode, Param, UnitSpec, N_PARAMS};
+use sinscal::io::{write_atomic, ImuCsvReader};
+use sinscal::plan::Plan;
+use sinscal::units::Dimension;
+
+/// Engineering unit and factor for a constant by index (δg last).
+pub fn eng_unit(i: usize) -> (&'static str, f64) {
+    if i < N_PARAMS {
+        Param::ALL[i].group().dimension().engineering_unit()
+    } else {
+        Dimension::Acceleration.engineering_unit()
+    }
+}
+
+fn weak_json(w: &[WeakDirection]) -> Value {
+    Value::Array(
+        w.iter()
+            .map(|d| {
+                json!({
+                    "ratio": d.ratio,
+                    "combination": d.combination.iter().map(|(n, c)| json!({"name": n, "coefficient": c})).collect::<Vec<_>>(),
+                })
+            })
+            .collect(),
+    )
+}
+
+/// Warns when self-alignment is asked of gyros that cannot gyrocompass.
+pub fn alignment_warning(plan: &Plan, unit: &UnitSpec, mode: AlignmentMode) -> Option<String> {
+    let limit = 0.1 * WGS84_OMEGA * plan.site.lat_rad.cos();
+    let worst = (0..3)
+        .map(|j| unit.prior_sigma[Param::BGx.index() + j])
+        .fold(0.0, f64::max);
+    (mode == AlignmentMode::SelfAlign && worst > limit).then(|| {
+        format!(
+            "warning: self-alignment with a gyro bias prior of {:.3} deg/h, above 0.1·Ω·cosL = {:.3} deg/h: the heading from gyrocompassing is meaningless; use --alignment bench-heading",
+            worst.to_degrees() * 3600.0,
+            limit.to_degrees() * 3600.0
+        )
+    })
+}
+
+pub fn calibrate(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    imu: &Path,
+    out: &Path,
+    as_json: bool,
+) -> Result<()> {
+    if let Some(w) = alignment_warning(plan, unit, opts.alignment) {
+        eprintln!("{w}");
+    }
+    let dt = 1.0 / plan.sample_rate_hz;
+    let result = run_calibration(plan, unit, opts, || ImuCsvReader::open(imu, Some(dt)))
+        .with_context(|| format!("calibrating {}", imu.display()))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create folder", out.display()))?;
+    let doc = calibration_json(plan, unit, opts, &result, &imu.display().to_string());
+    let path = out.join("calibration.json");
+    write_atomic(&path, serde_json::to_string_pretty(&doc)?.as_bytes())
+        .with_context(|| format!("{}: write failed", path.display()))?;
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    println!(
+        "{:<12} {:>12} {:>14} {:>12} {:>12}",
+        "parameter", "unit", "estimate", "sigma", "prior sigma"
+    );
+    for i in 0..result.layout.n_const() {
+        let (u, f) = eng_unit(i);
+        let name = if i < N_PARAMS {
+            Param::ALL[i].name()
+        } else {
+            "dg"
+        };
+        println!(
+            "{:<12} {:>12} {:>14.4} {:>12.4} {:>12.4}",
+            name,
+            u,
+            result.posterior.estimate[i] / f,
+            result.posterior.sigma(i) / f,
+            result.prior_sigma[i] / f
+        );
+    }
+    print_weak(&result.weakest);
+    warn_unobserved(&result.prior_sigma, |i| result.posterior.sigma(i));
+    println!(
+        "iterations: {}; calibration -> {}",
+        result.iterations,
+        path.display()
+    );
+    Ok(())
+}
+
+fn print_weak(weak: &[WeakDirection]) {
+    println!("weakest directions (prior-normalized):");
+    for w in weak {
+        println!("  {}", w.describe());
+    }
+}
+
+fn warn_unobserved(prior: &[f64], post: impl Fn(usize) -> f64) {
+    for (i, &p) in prior.iter().enumerate() {
+        if post(i) > 0.9 * p {
+            let name = if i < N_PARAMS {
+                Param::ALL[i].name()
+            } else {
+                "dg"
+            };
+            eprintln!("warning: {name} is not observable in this plan (posterior σ = {:.0}% of the prior)", 100.0 * post(i) / p);
+        }
+    }
+}
+
+pub fn calibration_json(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    r: &CalibrationResult,
+    log: &str,
+) -> Value {
+    let params: Vec<Value> = Param::ALL
+        .iter()
+        .map(|p| {
+            let i = p.index();
+            json!({"name": p.name(), "unit": p.unit(), "estimate": r.posterior.estimate[i], "sigma": r.posterior.sigma(i), "prior_sigma": r.prior_sigma[i]})
+        })
+        .collect();
+    let corr = r.posterior.correlation();
+    let correlation: Vec<Vec<f64>> = (0..N_PARAMS)
+        .map(|i| (0..N_PARAMS).map(|j| corr[(i, j)]).collect())
+        .collect();
+    let gravity = (r.layout.gravity).then(|| {
+        json!({"unit": "m/s^2", "estimate": r.posterior.estimate[N_PARAMS], "sigma": r.posterior.sigma(N_PARAMS), "prior_sigma": r.prior_sigma[N_PARAMS]})
+    });
+    json!({
+        "schema": "sinscal-calibration",
+        "schema_version": 1,
+        "tool": format!("sinscal {}", env!("CARGO_PKG_VERSION")),
+        "algorithm": "telescopic-kf",
+        "parameters": params,
+        "correlation": correlation,
+        "site_gravity_error": gravity,
+        "weakest": weak_json(&r.weakest),
+        "iterations": r.iterations,
+        "options": {
+            "gravity_measurement": opts.gravity_measurement,
+            "alignment": match opts.alignment { AlignmentMode::SelfAlign => "self-align", AlignmentMode::BenchHeading => "bench-heading" },
+        },
+        "prior": {
+            "name": unit.name,
+            "vrw_m_s_sqrt_s": unit.vrw,
+            "arw_rad_sqrt_s": unit.arw,
+            "sigma": Param::ALL.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": unit.prior_sigma[p.index()]})).collect::<Vec<_>>(),
+        },
+        "log": log,
+        "plan": plan.to_toml(),
+    })
+}
+
+pub fn analyze(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    taus: &[f64],
+    as_json: bool,
+) -> Result<()> {
+    let runs: Vec<Analysis> = if taus.is_empty() {
+        vec![run_analysis(plan, unit, opts, None)?]
+    } else {
+        taus.iter()
+            .map(|&t| run_analysis(plan, unit, opts, Some(t)))
+            .collect::<Result<_, _>>()?
+    };
+    if as_json {
+        let doc = json!({"runs": runs.iter().map(|a| json!({
+            "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s)),
+            "parameters": a.rows.iter().map(|r| json!({"name": r.name, "unit": r.unit, "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma})).collect::<Vec<_>>(),
+            "weakest": weak_json(&a.weakest),
+        })).collect::<Vec<_>>()});
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    for a in &runs {
+        match a.tau_s {
+            Some(t) => println!("== tau = {t} s =="),
+            None => println!("== plan as written =="),
+        }
+        println!(
+            "{:<12} {:>12} {:>12} {:>12} {:>9}",
+            "parameter", "unit", "prior sigma", "post sigma", "ratio %"
+        );
+        for (i, r) in a.rows.iter().enumerate() {
+            let (u, f) = eng_unit(i);
+            println!(
+                "{:<12} {:>12} {:>12.4} {:>12.4} {:>9.2}",
+                r.name,
+                u,
+                r.prior_sigma / f,
+                r.posterior_sigma / f,
+                100.0 * r.ratio()
+            );
+        }
+        print_weak(&a.weakest);
+        warn_unobserved(
+            &a.rows.iter().map(|r| r.prior_sigma).collect::<Vec<_>>(),
+            |i| a.rows[i].posterior_sigma,
+        );
+    }
+    Ok(())
+}

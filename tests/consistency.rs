@@ -1,0 +1,116 @@
+//! Monte Carlo consistency of the telescopic filter (SPEC §9): truth drawn
+//! from the prior, noise on; the normalized errors (estimate − truth)/σ
+//! must have mean ≈ 0 and standard deviation ≈ 1 for every parameter, and
+//! the NEES must sit in its χ² band. This is what makes the reported σ
+//! trustworthy.
+
+use rayon::prelude::*;
+use sinscal::calibration::{calibrate_once, CalibrationOptions};
+use sinscal::imu::{UnitSpec, N_PARAMS};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+/// Normalized errors of the 27 parameters and the NEES over p (27 dof).
+fn run(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Vec<f64>, f64) {
+    let timed = sim::timed_plan(plan);
+    let truth = sim::draw_truth(&timed, unit, seed);
+    let opts = CalibrationOptions::for_unit(unit);
+    let post = sim::with_stream(&timed, unit, &truth, seed, |s| {
+        calibrate_once(&timed, unit, &opts, s, None)
+    })
+    .unwrap();
+    let z: Vec<f64> = (0..N_PARAMS)
+        .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
+        .collect();
+    let e = nalgebra::DVector::from_fn(N_PARAMS, |i, _| post.estimate[i] - truth.params[i]);
+    let p = post
+        .covariance
+        .view((0, 0), (N_PARAMS, N_PARAMS))
+        .into_owned();
+    let nees = (e.transpose() * p.cholesky().expect("posterior is PD").solve(&e))[0];
+    (z, nees)
+}
+
+struct Stats {
+    mean: Vec<f64>,
+    std: Vec<f64>,
+    nees: f64,
+}
+
+fn monte_carlo(plan: &Plan, unit: &UnitSpec, runs: u64) -> Stats {
+    let results: Vec<(Vec<f64>, f64)> = (0..runs)
+        .into_par_iter()
+        .map(|s| run(plan, unit, 1000 + s))
+        .collect();
+    let n = runs as f64;
+    let mean: Vec<f64> = (0..N_PARAMS)
+        .map(|i| results.iter().map(|r| r.0[i]).sum::<f64>() / n)
+        .collect();
+    let std: Vec<f64> = (0..N_PARAMS)
+        .map(|i| {
+            (results
+                .iter()
+                .map(|r| (r.0[i] - mean[i]).powi(2))
+                .sum::<f64>()
+                / (n - 1.0))
+                .sqrt()
+        })
+        .collect();
+    let nees = results.iter().map(|r| r.1).sum::<f64>() / n;
+    for i in 0..N_PARAMS {
+        eprintln!(
+            "{:12} mean {:+.3} std {:.3}",
+            sinscal::imu::Param::ALL[i].name(),
+            mean[i],
+            std[i]
+        );
+    }
+    eprintln!("mean NEES {nees:.2} (dof {N_PARAMS}, runs {runs})");
+    Stats { mean, std, nees }
+}
+
+/// CI version: 24 runs. With N runs the sample mean of a N(0,1) variable has
+/// σ = 1/√N and (N−1)s² ~ χ²(N−1); the bounds are the 99.9% quantiles of
+/// those, so that 27 parameters pass together by chance with ≳97%.
+#[test]
+fn normalized_errors_are_standard_normal_small() {
+    let plan = Plan::default_plan();
+    let unit = UnitSpec::preset("nav").unwrap();
+    let runs = 24;
+    let s = monte_carlo(&plan, &unit, runs);
+    let n = runs as f64;
+    let mean_bound = 3.29 / n.sqrt();
+    // χ²(23) 0.05% and 99.95% quantiles: 7.53 and 51.2 (tables).
+    let (lo, hi) = ((7.53 / (n - 1.0)).sqrt(), (51.2 / (n - 1.0)).sqrt());
+    for i in 0..N_PARAMS {
+        let name = sinscal::imu::Param::ALL[i].name();
+        assert!(s.mean[i].abs() < mean_bound, "{name}: mean {}", s.mean[i]);
+        assert!(s.std[i] > lo && s.std[i] < hi, "{name}: std {}", s.std[i]);
+    }
+    // Mean NEES of N runs: N·mean ~ χ²(27N); 99% band by the normal
+    // approximation 27 ± 2.576·√(2·27/N).
+    let half = 2.576 * (2.0 * 27.0 / n).sqrt();
+    assert!((s.nees - 27.0).abs() < half, "mean NEES {}", s.nees);
+}
+
+/// The full check: ≥ 200 runs, |mean| < 0.25, std in [0.8, 1.25].
+#[test]
+#[ignore = "long Monte Carlo (200 runs, ~3 min on 2 cores): cargo test --release -- --ignored"]
+fn normalized_errors_are_standard_normal_200_runs() {
+    let plan = Plan::default_plan();
+    let unit = UnitSpec::preset("nav").unwrap();
+    let runs = 200;
+    let s = monte_carlo(&plan, &unit, runs);
+    for i in 0..N_PARAMS {
+        let name = sinscal::imu::Param::ALL[i].name();
+        assert!(s.mean[i].abs() < 0.25, "{name}: mean {}", s.mean[i]);
+        assert!(
+            s.std[i] >= 0.8 && s.std[i] <= 1.25,
+            "{name}: std {}",
+            s.std[i]
+        );
+    }
+    // 99% band of the mean NEES over 200 runs: 27 ± 2.576·√(2·27/200).
+    let half = 2.576 * (2.0 * 27.0 / runs as f64).sqrt();
+    assert!((s.nees - 27.0).abs() < half, "mean NEES {}", s.nees);
+}
