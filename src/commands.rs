@@ -114,8 +114,9 @@ fn print_weak(weak: &[WeakDirection]) {
     }
 }
 
+/// Warns about poorly observed parameters (δg, a nuisance, is left out).
 fn warn_unobserved(prior: &[f64], post: impl Fn(usize) -> f64) {
-    for (i, &p) in prior.iter().enumerate() {
+    for (i, &p) in prior.iter().enumerate().take(N_PARAMS) {
         if post(i) > 0.9 * p {
             let name = if i < N_PARAMS {
                 Param::ALL[i].name()

@@ -26,6 +26,9 @@ use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts, N_PAR
 use crate::nav::{Alignment, NavObserver, NavRecord, StepView};
 use crate::plan::Plan;
 
+/// Margin around the planned turn inside which measured rates are used (s).
+pub const TURN_MARGIN_S: f64 = 1.0;
+
 /// Size of one operation's navigation-error block.
 pub const NX: usize = 7;
 /// Number of constants (27 parameters + δg).
@@ -256,6 +259,10 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     about: Option<VecC>,
     /// Rotation applied to the computed attitude before evaluating B.
     correction: Matrix3<f64>,
+    /// Per operation, the navigation-time window that contains the turn.
+    turn_windows: Vec<(f64, f64)>,
+    window: (f64, f64),
+    earth_rate: Vector3<f64>,
     pub error: Option<S::Error>,
 }
 
@@ -283,6 +290,18 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
             cache: None,
             about: None,
             correction: Matrix3::identity(),
+            turn_windows: plan
+                .operations
+                .iter()
+                .map(|o| {
+                    (
+                        o.pre_s - TURN_MARGIN_S,
+                        o.pre_s + o.profile.duration() + TURN_MARGIN_S,
+                    )
+                })
+                .collect(),
+            window: (0.0, 0.0),
+            earth_rate: plan.site.earth_rate_enu(),
             error: None,
         }
     }
@@ -346,7 +365,12 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
         }
         self.s = [Mat7C::zeros(); 3];
         self.t_start = 0.0;
-        self.prev_rate = Some(alignment.w_mean);
+        self.window = self
+            .turn_windows
+            .get(op)
+            .copied()
+            .unwrap_or((0.0, f64::INFINITY));
+        self.prev_rate = Some(alignment.attitude.transpose() * self.earth_rate);
         if let Err(e) = self.sink.begin_operation(op, &start) {
             self.error = Some(e);
         }
@@ -354,15 +378,27 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
 
     fn on_step(&mut self, step: &StepView<'_>) {
         let s = step.sample;
-        let rate = s.dtheta / s.dt;
+        // Gyro regressors: the measured increments during the turn (its
+        // window from the plan, widened by a margin), the Earth rate in the
+        // computed frame at rest. As with f below, measured increments at
+        // rest would put the angle random walk into the regressors of the
+        // gyro scale factors and proof-mass offsets (errors in variables:
+        // z-scores of 4–6 for a MEMS unit before this).
+        let moving = step.t_nav >= self.window.0 && step.t_nav - s.dt <= self.window.1;
+        let dtheta = if moving {
+            s.dtheta
+        } else {
+            step.attitude_before.transpose() * self.earth_rate * s.dt
+        };
+        let rate = dtheta / s.dt;
         let d_rate = rate - self.prev_rate.unwrap_or(rate);
         self.prev_rate = Some(rate);
         let quad = RateProducts {
-            xy: s.dtheta.x * s.dtheta.y / s.dt,
-            xz: s.dtheta.x * s.dtheta.z / s.dt,
-            yz: s.dtheta.y * s.dtheta.z / s.dt,
+            xy: dtheta.x * dtheta.y / s.dt,
+            xz: dtheta.x * dtheta.z / s.dt,
+            yz: dtheta.y * dtheta.z / s.dt,
         };
-        let half = 0.5 * s.dtheta;
+        let half = 0.5 * dtheta;
         let c_mid = self.correction * step.attitude_before * (Matrix3::identity() + skew(&half));
         // On a fixed base with the reference point on the turn axis the
         // specific force is gravity: f_b·dt = C̃ᵀ(0, 0, g)·dt. The measured Δv
@@ -371,7 +407,7 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
         // measurement noise (errors in variables: it biased the mean scale
         // factor by 2σ in a Monte Carlo before this).
         let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * s.dt);
-        let (jf, jw) = sensitivities(&c_mid, &f_dt, &s.dtheta, &quad, &d_rate, s.dt);
+        let (jf, jw) = sensitivities(&c_mid, &f_dt, &dtheta, &quad, &d_rate, s.dt);
         let u = step.t_nav - 0.5 * s.dt - self.t_start;
         let mut db = Mat7C::zeros();
         db.fixed_rows_mut::<2>(2).copy_from(&jf.fixed_rows::<2>(0));

@@ -114,3 +114,102 @@ fn normalized_errors_are_standard_normal_200_runs() {
     let half = 2.576 * (2.0 * 27.0 / runs as f64).sqrt();
     assert!((s.nees - 27.0).abs() < half, "mean NEES {}", s.nees);
 }
+
+/// MEMS preset: bench-heading alignment and iteration (compensate, then
+/// recalibrate). Returns normalized errors and the iteration count.
+fn run_mems(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Vec<f64>, f64, usize) {
+    use sinscal::calibration::calibrate;
+    let timed = sim::timed_plan(plan);
+    let truth = sim::draw_truth(&timed, unit, seed);
+    let mut samples = Vec::new();
+    sim::simulate(&timed, unit, &truth, seed, |s| {
+        samples.push(*s);
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    let mut opts = CalibrationOptions::for_unit(unit);
+    opts.max_iterations = 5;
+    let r = calibrate(&timed, unit, &opts, || {
+        Ok::<_, sinscal::io::LogError>(samples.iter().copied().map(Ok))
+    })
+    .unwrap();
+    let z: Vec<f64> = (0..N_PARAMS)
+        .map(|i| (r.posterior.estimate[i] - truth.params[i]) / r.posterior.sigma(i))
+        .collect();
+    let e = nalgebra::DVector::from_fn(N_PARAMS, |i, _| r.posterior.estimate[i] - truth.params[i]);
+    let p = r
+        .posterior
+        .covariance
+        .view((0, 0), (N_PARAMS, N_PARAMS))
+        .into_owned();
+    let nees = (e.transpose() * p.cholesky().expect("posterior is PD").solve(&e))[0];
+    (z, nees, r.iterations)
+}
+
+fn mems_monte_carlo(runs: u64) -> (Vec<f64>, Vec<f64>, f64, usize) {
+    let plan = Plan::default_plan();
+    let unit = UnitSpec::preset("mems").unwrap();
+    let results: Vec<_> = (0..runs)
+        .into_par_iter()
+        .map(|s| run_mems(&plan, &unit, 5000 + s))
+        .collect();
+    let n = runs as f64;
+    let mean: Vec<f64> = (0..N_PARAMS)
+        .map(|i| results.iter().map(|r| r.0[i]).sum::<f64>() / n)
+        .collect();
+    let std: Vec<f64> = (0..N_PARAMS)
+        .map(|i| {
+            (results
+                .iter()
+                .map(|r| (r.0[i] - mean[i]).powi(2))
+                .sum::<f64>()
+                / (n - 1.0))
+                .sqrt()
+        })
+        .collect();
+    let nees = results.iter().map(|r| r.1).sum::<f64>() / n;
+    let iterations = results.iter().map(|r| r.2).max().unwrap_or(0);
+    for i in 0..N_PARAMS {
+        eprintln!(
+            "{:12} mean {:+.3} std {:.3}",
+            sinscal::imu::Param::ALL[i].name(),
+            mean[i],
+            std[i]
+        );
+    }
+    eprintln!("MEMS: mean NEES {nees:.2}, max iterations {iterations}, runs {runs}");
+    (mean, std, nees, iterations)
+}
+
+/// MEMS, CI version (8 runs): the iteration converges within 5 passes and
+/// the pooled normalized errors (27 × 8 values) have mean and spread of a
+/// standard normal: pooled mean within 3.29/√216, pooled std² within the
+/// 99.9% χ²(215)/215 band [0.71, 1.33].
+#[test]
+fn mems_iteration_converges_and_is_consistent_small() {
+    let runs = 8;
+    let (mean, std, _nees, iterations) = mems_monte_carlo(runs);
+    assert!(iterations <= 5, "iterations {iterations}");
+    let m = mean.iter().sum::<f64>() / N_PARAMS as f64;
+    let var = std.iter().map(|s| s * s).sum::<f64>() / N_PARAMS as f64
+        + mean.iter().map(|x| (x - m).powi(2)).sum::<f64>() / N_PARAMS as f64;
+    let total = (runs * N_PARAMS as u64) as f64;
+    assert!(m.abs() < 3.29 / total.sqrt(), "pooled mean {m}");
+    assert!(var > 0.71 && var < 1.33, "pooled variance {var}");
+}
+
+/// MEMS, the check: ≥ 50 runs, per parameter |mean| < 0.25 and
+/// std in [0.8, 1.25], iteration ≤ 5.
+#[test]
+#[ignore = "long Monte Carlo (50 MEMS runs with iteration, ~6 min on 2 cores)"]
+fn mems_iteration_converges_and_is_consistent_50_runs() {
+    let (mean, std, nees, iterations) = mems_monte_carlo(50);
+    assert!(iterations <= 5);
+    for i in 0..N_PARAMS {
+        let name = sinscal::imu::Param::ALL[i].name();
+        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
+        assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
+    }
+    let half = 2.576 * (2.0 * 27.0 / 50.0f64).sqrt();
+    assert!((nees - 27.0).abs() < half, "mean NEES {nees}");
+}
