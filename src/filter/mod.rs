@@ -15,6 +15,7 @@
 pub mod dense;
 pub mod kalman;
 pub mod sequential;
+pub mod smoother;
 pub mod structured;
 
 use nalgebra::{DMatrix, DVector};

@@ -1,0 +1,75 @@
+//! The fixed-interval smoother's attitude-error history agrees with the
+//! truth (the navigator's attitude against the simulator's) within its own
+//! σ, and its velocity residuals are at the measurement-noise level.
+
+use sinscal::calibration::{build_model, filter_setup, CalibrationOptions};
+use sinscal::filter::smoother::smooth;
+use sinscal::filter::StoredModel;
+use sinscal::imu::UnitSpec;
+use sinscal::io::ImuSample;
+use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+#[test]
+fn smoothed_attitude_history_matches_the_truth() {
+    let plan = sim::timed_plan(&Plan::default_plan());
+    let unit = UnitSpec::preset("nav").unwrap();
+    let truth = sim::draw_truth(&plan, &unit, 9);
+    let mut samples: Vec<ImuSample> = Vec::new();
+    sim::simulate(&plan, &unit, &truth, 9, |s| {
+        samples.push(*s);
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    let opts = CalibrationOptions::for_unit(&unit);
+    let mut model = StoredModel::default();
+    build_model(
+        &plan,
+        &unit,
+        &opts,
+        samples.iter().copied().map(Ok),
+        &mut model,
+        None,
+    )
+    .unwrap();
+    let mut nav = RecordCollector::default();
+    run_plan(
+        &plan,
+        samples.iter().copied().map(Ok),
+        NavOptions::default(),
+        &mut nav,
+    )
+    .unwrap();
+    let (_filter, hist) = smooth(&filter_setup(&plan, &unit, true), &model).unwrap();
+    let mut z2 = 0.0;
+    let mut count = 0.0;
+    let mut res2 = 0.0;
+    for (k, h) in hist.iter().enumerate() {
+        let recs: Vec<_> = nav
+            .records
+            .iter()
+            .filter(|r| r.op == k && r.t_nav > 0.0)
+            .collect();
+        assert_eq!(recs.len(), h.x.len());
+        for ((r, x), s) in recs.iter().zip(&h.x).zip(&h.sigma) {
+            let c_true = sim::true_attitude(&plan, &truth, k, r.t);
+            let phi = attitude_error(&r.attitude.to_rotation_matrix().into_inner(), &c_true);
+            for i in 0..3 {
+                z2 += ((x[4 + i] - phi[i]) / s[4 + i]).powi(2);
+                count += 1.0;
+            }
+        }
+        for r in &h.residual {
+            res2 += r[0] * r[0] + r[1] * r[1];
+        }
+    }
+    let rms_z = (z2 / count).sqrt();
+    let rms_res = (res2 / (count / 3.0 * 2.0)).sqrt();
+    eprintln!("attitude: RMS normalized error {rms_z:.3}; velocity residual RMS {rms_res:.3e} m/s");
+    // Normalized errors are strongly correlated in time, so the RMS over one
+    // run scatters; 0.5–1.5 brackets a consistent smoother.
+    assert!(rms_z > 0.5 && rms_z < 1.5, "{rms_z}");
+    // Residuals: the base vibration σ (1e-4 m/s) is the measurement noise.
+    assert!(rms_res > 0.5e-4 && rms_res < 1.5e-4, "{rms_res}");
+}
