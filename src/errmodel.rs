@@ -263,6 +263,10 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     turn_windows: Vec<(f64, f64)>,
     window: (f64, f64),
     earth_rate: Vector3<f64>,
+    /// Rest steps not yet added: (Σdt, Σu·dt, Σu²·dt) and the attitude.
+    rest: (f64, f64, f64),
+    rest_attitude: Matrix3<f64>,
+    was_resting: bool,
     pub error: Option<S::Error>,
 }
 
@@ -302,6 +306,9 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
                 .collect(),
             window: (0.0, 0.0),
             earth_rate: plan.site.earth_rate_enu(),
+            rest: (0.0, 0.0, 0.0),
+            rest_attitude: Matrix3::identity(),
+            was_resting: false,
             error: None,
         }
     }
@@ -348,6 +355,59 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
     }
 }
 
+impl<S: ModelSink> ModelBuilder<'_, S> {
+    /// B integrated over one step from the gyro increments used (measured
+    /// or nominal) and the computed attitude before the step.
+    fn step_regressor(
+        &mut self,
+        attitude_before: &Matrix3<f64>,
+        dtheta: &Vector3<f64>,
+        dt: f64,
+    ) -> Mat7C {
+        let rate = dtheta / dt;
+        let d_rate = rate - self.prev_rate.unwrap_or(rate);
+        self.prev_rate = Some(rate);
+        let quad = RateProducts {
+            xy: dtheta.x * dtheta.y / dt,
+            xz: dtheta.x * dtheta.z / dt,
+            yz: dtheta.y * dtheta.z / dt,
+        };
+        let half = 0.5 * dtheta;
+        let c_mid = self.correction * attitude_before * (Matrix3::identity() + skew(&half));
+        // On a fixed base with the reference point on the turn axis the
+        // specific force is gravity: f_b·dt = C̃ᵀ(0, 0, g)·dt. The measured Δv
+        // would put the base vibration and the VRW noise into the regressor
+        // of the scale factors, the very noise the filter treats as
+        // measurement noise (errors in variables: it biased the mean scale
+        // factor by 2σ in a Monte Carlo before this).
+        let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * dt);
+        let (jf, jw) = sensitivities(&c_mid, &f_dt, dtheta, &quad, &d_rate, dt);
+        let mut db = Mat7C::zeros();
+        db.fixed_rows_mut::<2>(2).copy_from(&jf.fixed_rows::<2>(0));
+        db.fixed_rows_mut::<3>(4).copy_from(&(-jw));
+        db
+    }
+
+    /// Adds the accumulated rest steps: the regressor per unit time at the
+    /// last attitude, times the moments Σdt, Σu·dt, Σu²·dt.
+    fn flush_rest(&mut self) {
+        let (m0, m1, m2) = self.rest;
+        if m0 == 0.0 {
+            return;
+        }
+        let c = self.rest_attitude;
+        // Evaluated over a nominal 1 ms step (the half-step rotation in
+        // `step_regressor` must stay a sample's, not a second's), per second.
+        let h = 1e-3;
+        let dtheta = c.transpose() * self.earth_rate * h;
+        let rate_db = self.step_regressor(&c, &dtheta, h) / h;
+        self.s[0] += rate_db * m0;
+        self.s[1] += rate_db * m1;
+        self.s[2] += rate_db * m2;
+        self.rest = (0.0, 0.0, 0.0);
+    }
+}
+
 impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
     fn on_alignment(&mut self, op: usize, alignment: &Alignment) {
         if self.error.is_some() {
@@ -371,6 +431,8 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
             .copied()
             .unwrap_or((0.0, f64::INFINITY));
         self.prev_rate = Some(alignment.attitude.transpose() * self.earth_rate);
+        self.rest = (0.0, 0.0, 0.0);
+        self.was_resting = false;
         if let Err(e) = self.sink.begin_operation(op, &start) {
             self.error = Some(e);
         }
@@ -385,33 +447,25 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
         // gyro scale factors and proof-mass offsets (errors in variables:
         // z-scores of 4–6 for a MEMS unit before this).
         let moving = step.t_nav >= self.window.0 && step.t_nav - s.dt <= self.window.1;
+        let u = step.t_nav - 0.5 * s.dt - self.t_start;
+        if !moving && self.was_resting {
+            // At rest the regressors depend on the (nearly constant) computed
+            // attitude only: accumulate the time moments and evaluate once
+            // per output interval (the attitude drifts < 1e-5 rad in 0.1 s).
+            self.rest.0 += s.dt;
+            self.rest.1 += u * s.dt;
+            self.rest.2 += u * u * s.dt;
+            self.rest_attitude = *step.attitude_before;
+            return;
+        }
+        self.flush_rest();
+        self.was_resting = !moving;
         let dtheta = if moving {
             s.dtheta
         } else {
             step.attitude_before.transpose() * self.earth_rate * s.dt
         };
-        let rate = dtheta / s.dt;
-        let d_rate = rate - self.prev_rate.unwrap_or(rate);
-        self.prev_rate = Some(rate);
-        let quad = RateProducts {
-            xy: dtheta.x * dtheta.y / s.dt,
-            xz: dtheta.x * dtheta.z / s.dt,
-            yz: dtheta.y * dtheta.z / s.dt,
-        };
-        let half = 0.5 * dtheta;
-        let c_mid = self.correction * step.attitude_before * (Matrix3::identity() + skew(&half));
-        // On a fixed base with the reference point on the turn axis the
-        // specific force is gravity: f_b·dt = C̃ᵀ(0, 0, g)·dt. The measured Δv
-        // would put the base vibration and the VRW noise into the regressor
-        // of the scale factors, the very noise the filter treats as
-        // measurement noise (errors in variables: it biased the mean scale
-        // factor by 2σ in a Monte Carlo before this).
-        let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * s.dt);
-        let (jf, jw) = sensitivities(&c_mid, &f_dt, &dtheta, &quad, &d_rate, s.dt);
-        let u = step.t_nav - 0.5 * s.dt - self.t_start;
-        let mut db = Mat7C::zeros();
-        db.fixed_rows_mut::<2>(2).copy_from(&jf.fixed_rows::<2>(0));
-        db.fixed_rows_mut::<3>(4).copy_from(&(-jw));
+        let db = self.step_regressor(step.attitude_before, &dtheta, s.dt);
         self.s[0] += db;
         self.s[1] += db * u;
         self.s[2] += db * (u * u);
@@ -425,6 +479,7 @@ impl<S: ModelSink> NavObserver for ModelBuilder<'_, S> {
         if t_nav <= 0.0 {
             return; // the navigation start itself: V = 0 by construction
         }
+        self.flush_rest();
         let t = t_nav - self.t_start;
         let (phi, q) = self.transition(t);
         let g = phi * (self.s[0] - self.a * self.s[1] + 0.5 * self.a2 * self.s[2]);
