@@ -70,9 +70,18 @@ fn analyze_agrees_with_calibrate_sigma() {
     let a = analyze(&plan, &unit, &opts, None).unwrap();
     let timed = sim::timed_plan(&plan);
     let truth = sim::draw_truth(&timed, &unit, 77);
-    let post = sim::with_stream(&timed, &unit, &truth, 77, |s| calibrate_once(&timed, &unit, &opts, s, None)).unwrap();
+    let post = sim::with_stream(&timed, &unit, &truth, 77, |s| {
+        calibrate_once(&timed, &unit, &opts, s, None)
+    })
+    .unwrap();
     for i in 0..N_PARAMS {
         let rel = (post.sigma(i) / a.rows[i].posterior_sigma - 1.0).abs();
-        assert!(rel < 0.05, "{}: calibrate σ {} vs analyze σ {}", a.rows[i].name, post.sigma(i), a.rows[i].posterior_sigma);
+        assert!(
+            rel < 0.05,
+            "{}: calibrate σ {} vs analyze σ {}",
+            a.rows[i].name,
+            post.sigma(i),
+            a.rows[i].posterior_sigma
+        );
     }
 }
