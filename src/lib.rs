@@ -27,7 +27,9 @@
 //! ```
 
 pub mod analysis;
+pub mod baseline;
 pub mod bench;
+pub mod binlog;
 pub mod calibration;
 pub mod earth;
 pub mod errmodel;
@@ -36,6 +38,9 @@ pub mod imu;
 pub mod io;
 pub mod nav;
 pub mod plan;
+pub mod report;
+pub mod segment;
 pub mod sim;
+pub mod study;
 pub mod telescope;
 pub mod units;

@@ -14,6 +14,9 @@ use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+mod cmd_compare;
+mod cmd_demo;
+mod cmd_tools;
 mod commands;
 
 #[derive(Parser)]
@@ -29,6 +32,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The whole job on a simulated unit: simulate the default plan with a
+    /// navigation-grade unit, calibrate it with the telescopic filter and the
+    /// original algorithm, write an HTML/Markdown report.
+    ///
+    /// Example: sinscal demo --out out/demo --seed 1
+    Demo(cmd_demo::DemoArgs),
     /// Simulate a calibration experiment: IMU log, truth and timed plan.
     ///
     /// Example: sinscal simulate --unit nav --seed 7 --out run1
@@ -101,6 +110,20 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Compensate a log with a calibration: invert the error model (size
+    /// effect included) with the estimates of calibration.json.
+    ///
+    /// Example: sinscal apply --calibration run1/calibration.json --imu run2/imu.csv --out run2/imu-comp.csv
+    Apply(cmd_tools::ApplyArgs),
+    /// Convert an IMU log between CSV and binary (by the output's extension).
+    ///
+    /// Example: sinscal convert --in run1/imu.csv --out run1/imu.bin
+    Convert(cmd_tools::ConvertArgs),
+    /// Monte Carlo comparison of the telescopic filter with the original
+    /// algorithm over a sweep of post-turn navigation times τ.
+    ///
+    /// Example: sinscal compare --unit nav --runs 100 --tau 30,120,600,3600 --seed 1 --out cmp
+    Compare(cmd_compare::CompareArgs),
 }
 
 fn load_plan(path: &Option<PathBuf>) -> Result<Plan> {
@@ -123,6 +146,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Demo(args) => cmd_demo::run(args),
         Command::Simulate {
             plan,
             unit,
@@ -166,6 +190,9 @@ fn run(cli: Cli) -> Result<()> {
             opts.gravity_measurement = !no_gravity_measurement;
             commands::analyze(&load_plan(&plan)?, &unit, &opts, &tau, json)
         }
+        Command::Apply(args) => cmd_tools::run_apply(args),
+        Command::Convert(args) => cmd_tools::run_convert(args),
+        Command::Compare(args) => cmd_compare::run(args),
     }
 }
 

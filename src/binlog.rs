@@ -1,0 +1,647 @@
+//! The binary IMU log: the same samples as the CSV log of [`crate::io`],
+//! as plain little-endian records: 2.5 times smaller than the CSV the
+//! simulator writes, parsed without any text conversion, and exact by
+//! construction (the f64 bits are stored, not decimals).
+//!
+//! Layout (all little-endian):
+//!
+//! ```text
+//! offset  size  field
+//!      0     8  magic "SINSLOG1" (ASCII)
+//!      8     4  version, u32 = 1
+//!     12     4  flags, u32: bit 0 = each record carries dt; other bits 0
+//!     16     8  record count, u64; 0 = not known (a streaming writer)
+//!     24        records: 7 f64 (t, dθx, dθy, dθz, dvx, dvy, dvz),
+//!               or 8 f64 with dt last when flag bit 0 is set
+//! ```
+//!
+//! The fields mean what the CSV columns mean: `t` is the end of the sample
+//! interval (s), increments in rad and m/s along the body axes, `dt` the
+//! interval (s). Without `dt`, each sample's interval is derived as in the
+//! CSV reader: the time since the previous sample, or the nominal interval
+//! for the first sample and after a gap of more than 1.5 nominal intervals.
+//!
+//! Readers stream and validate every record: a truncated record, a record
+//! count that does not match the file, a NaN or infinite field, a
+//! non-positive `dt` or a time that does not increase is a [`LogError`]
+//! naming the file and the record (numbered from 1).
+//!
+//! [`open_log`] and [`create_log`] choose the format of a path: binary by the
+//! magic (or the `.bin` extension), CSV otherwise.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Chain, Cursor, Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+
+use crate::io::{ImuCsvReader, ImuCsvWriter, ImuSample, LogError};
+
+/// First 8 bytes of every binary log.
+pub const MAGIC: [u8; 8] = *b"SINSLOG1";
+/// The format version this code reads and writes.
+pub const VERSION: u32 = 1;
+/// Flag bit 0: every record carries `dt` as its 8th field.
+pub const FLAG_DT: u32 = 1;
+/// Header length in bytes.
+pub const HEADER_LEN: usize = 24;
+/// Byte offset of the record count in the header.
+const COUNT_OFFSET: u64 = 16;
+/// Field names of a record, in order (the CSV column names).
+pub const FIELDS: [&str; 8] = [
+    "t", "dtheta_x", "dtheta_y", "dtheta_z", "dv_x", "dv_y", "dv_z", "dt",
+];
+
+/// What is wrong inside a binary log (the file name is carried by the
+/// [`LogError`] around it). Records are numbered from 1.
+#[derive(Debug, thiserror::Error)]
+pub enum BinLogProblem {
+    #[error("the file has {len} bytes, shorter than the {HEADER_LEN}-byte header")]
+    ShortHeader { len: usize },
+    #[error("magic is {found:?}, expected \"SINSLOG1\": not a sinscal binary log")]
+    Magic { found: String },
+    #[error("format version {found} is not supported (this reader reads version {VERSION})")]
+    Version { found: u32 },
+    #[error("header flags 0x{flags:08x} have unknown bits set (known: bit 0 = dt field)")]
+    Flags { flags: u32 },
+    #[error("record {record} (byte {offset}) is truncated: {bytes} of {expected} bytes")]
+    Truncated {
+        record: u64,
+        offset: u64,
+        bytes: usize,
+        expected: usize,
+    },
+    #[error("the header says {count} records, the file ends after {found}")]
+    MissingRecords { count: u64, found: u64 },
+    #[error("the header says {count} records, but more data follows them")]
+    TrailingData { count: u64 },
+    #[error("record {record}, field '{field}': {value} is not finite: expected a finite number")]
+    NotFinite {
+        record: u64,
+        field: &'static str,
+        value: f64,
+    },
+    #[error("record {record}, field 'dt': {value} is not positive: expected the sample interval in seconds")]
+    BadDt { record: u64, value: f64 },
+    #[error("record {record}, field 't': time {t} does not increase: expected a time after the previous record's {prev}")]
+    NonIncreasing { record: u64, t: f64, prev: f64 },
+}
+
+impl BinLogProblem {
+    /// As a [`LogError`] of the file `path`. `LogError` has no variant of
+    /// its own for binary logs yet, so the problem travels as the
+    /// `InvalidData` payload of [`LogError::Io`] (recover it with
+    /// [`BinLogProblem::of`]).
+    pub fn at(self, path: &str) -> LogError {
+        LogError::Io {
+            path: path.to_string(),
+            err: std::io::Error::new(std::io::ErrorKind::InvalidData, self),
+        }
+    }
+
+    /// The binary-log problem inside a [`LogError`], if it is one.
+    pub fn of(e: &LogError) -> Option<&BinLogProblem> {
+        match e {
+            LogError::Io { err, .. } => err.get_ref()?.downcast_ref::<BinLogProblem>(),
+            _ => None,
+        }
+    }
+}
+
+/// Header of a binary log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BinHeader {
+    pub version: u32,
+    pub flags: u32,
+    /// Number of records; 0 when the writer did not know it.
+    pub count: u64,
+}
+
+impl BinHeader {
+    pub fn has_dt(&self) -> bool {
+        self.flags & FLAG_DT != 0
+    }
+    pub fn record_len(&self) -> usize {
+        if self.has_dt() {
+            64
+        } else {
+            56
+        }
+    }
+    pub fn to_bytes(&self) -> [u8; HEADER_LEN] {
+        let mut b = [0u8; HEADER_LEN];
+        b[..8].copy_from_slice(&MAGIC);
+        b[8..12].copy_from_slice(&self.version.to_le_bytes());
+        b[12..16].copy_from_slice(&self.flags.to_le_bytes());
+        b[16..24].copy_from_slice(&self.count.to_le_bytes());
+        b
+    }
+    fn parse(b: &[u8]) -> Result<BinHeader, BinLogProblem> {
+        if b.len() < HEADER_LEN {
+            if b.len() >= 8 && b[..8] != MAGIC {
+                return Err(magic_problem(&b[..8]));
+            }
+            return Err(BinLogProblem::ShortHeader { len: b.len() });
+        }
+        if b[..8] != MAGIC {
+            return Err(magic_problem(&b[..8]));
+        }
+        let u32_at = |i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        let version = u32_at(8);
+        if version != VERSION {
+            return Err(BinLogProblem::Version { found: version });
+        }
+        let flags = u32_at(12);
+        if flags & !FLAG_DT != 0 {
+            return Err(BinLogProblem::Flags { flags });
+        }
+        let mut c = [0u8; 8];
+        c.copy_from_slice(&b[16..24]);
+        Ok(BinHeader {
+            version,
+            flags,
+            count: u64::from_le_bytes(c),
+        })
+    }
+}
+
+fn magic_problem(found: &[u8]) -> BinLogProblem {
+    BinLogProblem::Magic {
+        found: found.escape_ascii().to_string(),
+    }
+}
+
+/// Reads until `buf` is full or the input ends; returns the bytes read.
+fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
+/// Streaming reader of a binary log, over a file or any byte source.
+pub struct BinLogReader<R: Read> {
+    path: String,
+    input: Chain<Cursor<Vec<u8>>, R>,
+    header: BinHeader,
+    nominal_dt: f64,
+    prev_t: Option<f64>,
+    /// Records read so far (the next record's number is `read + 1`).
+    read: u64,
+    done: bool,
+}
+
+impl BinLogReader<BufReader<File>> {
+    /// Opens a binary log; `nominal_dt` None means: take the first time
+    /// difference (as [`ImuCsvReader::open`]).
+    pub fn open(path: &Path, nominal_dt: Option<f64>) -> Result<Self, LogError> {
+        let name = path.display().to_string();
+        let file = File::open(path).map_err(|err| LogError::Io {
+            path: name.clone(),
+            err,
+        })?;
+        BinLogReader::from_reader(BufReader::with_capacity(1 << 20, file), &name, nominal_dt)
+    }
+}
+
+impl<R: Read> BinLogReader<R> {
+    /// Reads the header from `input`; `name` is used in error messages.
+    pub fn from_reader(
+        mut input: R,
+        name: &str,
+        nominal_dt: Option<f64>,
+    ) -> Result<Self, LogError> {
+        let io = |err| LogError::Io {
+            path: name.to_string(),
+            err,
+        };
+        let mut h = [0u8; HEADER_LEN];
+        let n = read_full(&mut input, &mut h).map_err(io)?;
+        let header = BinHeader::parse(&h[..n]).map_err(|p| p.at(name))?;
+        // Without a nominal interval, look at the first two records (kept
+        // and replayed through the cursor, so the input is read once).
+        let mut head = Vec::new();
+        let nominal_dt = match nominal_dt {
+            Some(d) => d,
+            None => {
+                let len = header.record_len();
+                head.resize(2 * len, 0);
+                let got = read_full(&mut input, &mut head).map_err(io)?;
+                head.truncate(got);
+                let field = |rec: usize, i: usize| {
+                    let o = rec * len + 8 * i;
+                    f64::from_le_bytes(head[o..o + 8].try_into().expect("8 bytes"))
+                };
+                if got < len {
+                    if got == 0 && header.count == 0 {
+                        return Err(LogError::Empty {
+                            path: name.to_string(),
+                        });
+                    }
+                    // A truncated or missing first record: reported on reading.
+                    1.0
+                } else if got == 2 * len && field(1, 0) > field(0, 0) {
+                    field(1, 0) - field(0, 0)
+                } else if header.has_dt() && field(0, 7) > 0.0 {
+                    field(0, 7).min(1.0)
+                } else {
+                    1.0
+                }
+            }
+        };
+        Ok(BinLogReader {
+            path: name.to_string(),
+            input: Cursor::new(head).chain(input),
+            header,
+            nominal_dt,
+            prev_t: None,
+            read: 0,
+            done: false,
+        })
+    }
+
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    pub fn header(&self) -> BinHeader {
+        self.header
+    }
+
+    pub fn nominal_dt(&self) -> f64 {
+        self.nominal_dt
+    }
+
+    fn read_next(&mut self) -> Result<Option<ImuSample>, LogError> {
+        let len = self.header.record_len();
+        let record = self.read + 1;
+        let offset = HEADER_LEN as u64 + self.read * len as u64;
+        let mut buf = [0u8; 64];
+        let got = read_full(&mut self.input, &mut buf[..len]).map_err(|err| LogError::Io {
+            path: self.path.clone(),
+            err,
+        })?;
+        let problem = |p: BinLogProblem| Err(p.at(&self.path));
+        let count = self.header.count;
+        if got == 0 {
+            if count != 0 && self.read < count {
+                return problem(BinLogProblem::MissingRecords {
+                    count,
+                    found: self.read,
+                });
+            }
+            return Ok(None);
+        }
+        if got < len {
+            return problem(BinLogProblem::Truncated {
+                record,
+                offset,
+                bytes: got,
+                expected: len,
+            });
+        }
+        if count != 0 && self.read >= count {
+            return problem(BinLogProblem::TrailingData { count });
+        }
+        let mut v = [0.0f64; 8];
+        for (i, x) in v.iter_mut().enumerate().take(len / 8) {
+            *x = f64::from_le_bytes(buf[8 * i..8 * i + 8].try_into().expect("8 bytes"));
+            if !x.is_finite() {
+                return problem(BinLogProblem::NotFinite {
+                    record,
+                    field: FIELDS[i],
+                    value: *x,
+                });
+            }
+        }
+        let t = v[0];
+        if let Some(p) = self.prev_t {
+            if t <= p {
+                return problem(BinLogProblem::NonIncreasing { record, t, prev: p });
+            }
+        }
+        let dt = if self.header.has_dt() {
+            if v[7] <= 0.0 {
+                return problem(BinLogProblem::BadDt {
+                    record,
+                    value: v[7],
+                });
+            }
+            v[7]
+        } else {
+            match self.prev_t {
+                Some(p) if t - p <= 1.5 * self.nominal_dt => t - p,
+                _ => self.nominal_dt,
+            }
+        };
+        self.prev_t = Some(t);
+        self.read += 1;
+        Ok(Some(ImuSample {
+            t,
+            dt,
+            dtheta: Vector3::new(v[1], v[2], v[3]),
+            dv: Vector3::new(v[4], v[5], v[6]),
+        }))
+    }
+}
+
+impl<R: Read> Iterator for BinLogReader<R> {
+    type Item = Result<ImuSample, LogError>;
+    /// Stops after the first error: a record stream has no way to
+    /// resynchronise after a bad record.
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        let r = self.read_next().transpose();
+        if !matches!(r, Some(Ok(_))) {
+            self.done = true;
+        }
+        r
+    }
+}
+
+/// One record's bytes (7 or 8 little-endian f64).
+pub fn encode_record(s: &ImuSample, with_dt: bool, out: &mut [u8; 64]) -> usize {
+    let v = [
+        s.t, s.dtheta.x, s.dtheta.y, s.dtheta.z, s.dv.x, s.dv.y, s.dv.z, s.dt,
+    ];
+    let n = if with_dt { 8 } else { 7 };
+    for (i, x) in v.iter().take(n).enumerate() {
+        out[8 * i..8 * i + 8].copy_from_slice(&x.to_le_bytes());
+    }
+    8 * n
+}
+
+/// Streaming writer of a binary log, atomic like [`crate::io::AtomicFile`]:
+/// written under a temporary name in the target's folder, the record count
+/// patched into the header and the file renamed into place by
+/// [`BinLogWriter::commit`]. Dropped uncommitted, it vanishes.
+pub struct BinLogWriter {
+    target: PathBuf,
+    writer: BufWriter<tempfile::NamedTempFile>,
+    with_dt: bool,
+    count: u64,
+}
+
+impl BinLogWriter {
+    /// `with_dt`: store each sample's dt (flag bit 0). Without it, a reader
+    /// derives dt from the time stamps as the CSV reader does.
+    pub fn create(target: &Path, with_dt: bool) -> std::io::Result<Self> {
+        let dir = match target.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let tmp = tempfile::Builder::new()
+            .prefix(".sinscal-")
+            .suffix(".tmp")
+            .tempfile_in(dir)?;
+        let mut writer = BufWriter::with_capacity(1 << 20, tmp);
+        let header = BinHeader {
+            version: VERSION,
+            flags: if with_dt { FLAG_DT } else { 0 },
+            count: 0,
+        };
+        writer.write_all(&header.to_bytes())?;
+        Ok(BinLogWriter {
+            target: target.to_path_buf(),
+            writer,
+            with_dt,
+            count: 0,
+        })
+    }
+
+    pub fn write(&mut self, s: &ImuSample) -> std::io::Result<()> {
+        let mut buf = [0u8; 64];
+        let n = encode_record(s, self.with_dt, &mut buf);
+        self.writer.write_all(&buf[..n])?;
+        self.count += 1;
+        Ok(())
+    }
+
+    /// Samples written so far.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    pub fn commit(self) -> std::io::Result<()> {
+        let mut tmp = self.writer.into_inner().map_err(|e| e.into_error())?;
+        tmp.seek(SeekFrom::Start(COUNT_OFFSET))?;
+        tmp.write_all(&self.count.to_le_bytes())?;
+        tmp.as_file().sync_all()?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            tmp.as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644))?;
+        }
+        tmp.persist(&self.target).map_err(|e| e.error)?;
+        Ok(())
+    }
+}
+
+// ------------------------------------------------------- format by path
+
+/// The two log formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFormat {
+    Csv,
+    Binary,
+}
+
+impl LogFormat {
+    /// The format written to a path: `.bin` is binary, `.csv` is CSV
+    /// (case-insensitive); anything else is `None`.
+    pub fn from_extension(path: &Path) -> Option<LogFormat> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "bin" => Some(LogFormat::Binary),
+            "csv" => Some(LogFormat::Csv),
+            _ => None,
+        }
+    }
+
+    /// The format of an existing file: binary when it starts with the magic
+    /// or is named `.bin`, CSV otherwise.
+    pub fn detect(path: &Path) -> Result<LogFormat, LogError> {
+        let mut f = File::open(path).map_err(|err| LogError::Io {
+            path: path.display().to_string(),
+            err,
+        })?;
+        let mut m = [0u8; 8];
+        let n = read_full(&mut f, &mut m).map_err(|err| LogError::Io {
+            path: path.display().to_string(),
+            err,
+        })?;
+        if n == 8 && m == MAGIC {
+            return Ok(LogFormat::Binary);
+        }
+        Ok(match LogFormat::from_extension(path) {
+            Some(LogFormat::Binary) => LogFormat::Binary,
+            _ => LogFormat::Csv,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LogFormat::Csv => "CSV",
+            LogFormat::Binary => "binary",
+        }
+    }
+}
+
+/// A stream of samples from a log of either format.
+pub type LogSamples = Box<dyn Iterator<Item = Result<ImuSample, LogError>> + Send>;
+
+/// Opens a log of either format (see [`LogFormat::detect`]) as a sample
+/// stream; `nominal_dt` as in [`ImuCsvReader::open`].
+pub fn open_log(path: &Path, nominal_dt: Option<f64>) -> Result<LogSamples, LogError> {
+    Ok(match LogFormat::detect(path)? {
+        LogFormat::Binary => Box::new(BinLogReader::open(path, nominal_dt)?),
+        LogFormat::Csv => Box::new(ImuCsvReader::open(path, nominal_dt)?),
+    })
+}
+
+/// Whether a log stores each sample's dt (a `dt` CSV column, or flag bit 0
+/// of a binary header). Reads only the start of the file.
+pub fn log_has_dt(path: &Path) -> Result<bool, LogError> {
+    let name = path.display().to_string();
+    let io = |err| LogError::Io {
+        path: name.clone(),
+        err,
+    };
+    match LogFormat::detect(path)? {
+        LogFormat::Binary => {
+            let r = BinLogReader::open(path, Some(1.0))?;
+            Ok(r.header().has_dt())
+        }
+        LogFormat::Csv => {
+            let mut first = String::new();
+            let f = File::open(path).map_err(io)?;
+            std::io::BufRead::read_line(&mut BufReader::new(f.take(4096)), &mut first)
+                .map_err(io)?;
+            Ok(first.trim_end().rsplit(',').next().map(str::trim) == Some("dt"))
+        }
+    }
+}
+
+/// A log writer of either format, atomic (nothing appears before `commit`).
+pub enum LogWriter {
+    Csv(ImuCsvWriter),
+    Binary(BinLogWriter),
+}
+
+impl LogWriter {
+    /// `with_dt` applies to the binary format; the CSV writer writes the
+    /// seven columns without `dt`.
+    pub fn create(target: &Path, format: LogFormat, with_dt: bool) -> std::io::Result<Self> {
+        Ok(match format {
+            LogFormat::Csv => LogWriter::Csv(ImuCsvWriter::create(target)?),
+            LogFormat::Binary => LogWriter::Binary(BinLogWriter::create(target, with_dt)?),
+        })
+    }
+
+    pub fn write(&mut self, s: &ImuSample) -> std::io::Result<()> {
+        match self {
+            LogWriter::Csv(w) => w.write(s),
+            LogWriter::Binary(w) => w.write(s),
+        }
+    }
+
+    pub fn commit(self) -> std::io::Result<()> {
+        match self {
+            LogWriter::Csv(w) => w.commit(),
+            LogWriter::Binary(w) => w.commit(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t: f64) -> ImuSample {
+        ImuSample {
+            t,
+            dt: 0.01,
+            dtheta: Vector3::new(1e-7, -2e-7, 3e-7),
+            dv: Vector3::new(1e-4, 2e-4, 9.8e-2),
+        }
+    }
+
+    fn bytes(with_dt: bool, count: u64, samples: &[ImuSample]) -> Vec<u8> {
+        let header = BinHeader {
+            version: VERSION,
+            flags: if with_dt { FLAG_DT } else { 0 },
+            count,
+        };
+        let mut b = header.to_bytes().to_vec();
+        for s in samples {
+            let mut r = [0u8; 64];
+            let n = encode_record(s, with_dt, &mut r);
+            b.extend_from_slice(&r[..n]);
+        }
+        b
+    }
+
+    fn read(b: Vec<u8>) -> Result<Vec<ImuSample>, LogError> {
+        BinLogReader::from_reader(Cursor::new(b), "mem.bin", None)?.collect()
+    }
+
+    #[test]
+    fn reads_what_it_encodes_with_derived_dt() {
+        let s: Vec<_> = (1..=5).map(|i| sample(i as f64 * 0.01)).collect();
+        let got = read(bytes(false, 5, &s)).unwrap();
+        assert_eq!(got.len(), 5);
+        assert_eq!(got[3].t, s[3].t);
+        assert_eq!(got[3].dtheta, s[3].dtheta);
+        assert!((got[0].dt - 0.01).abs() < 1e-15);
+        assert_eq!(got[2].dt, s[2].t - s[1].t);
+    }
+
+    #[test]
+    fn names_the_record_of_each_problem() {
+        let mut s: Vec<_> = (1..=4).map(|i| sample(i as f64 * 0.01)).collect();
+        s[2].t = s[1].t;
+        let e = read(bytes(false, 0, &s)).unwrap_err().to_string();
+        assert!(
+            e.contains("mem.bin") && e.contains("record 3") && e.contains("does not increase"),
+            "{e}"
+        );
+        let mut s2 = s.clone();
+        s2[2].t = 1.0;
+        s2[3].dv.y = f64::NAN;
+        let e = read(bytes(false, 0, &s2)).unwrap_err().to_string();
+        assert!(e.contains("record 4, field 'dv_y'"), "{e}");
+        let mut b = bytes(true, 0, &s2[..2]);
+        b.truncate(b.len() - 3);
+        let e = read(b).unwrap_err().to_string();
+        assert!(
+            e.contains("record 2") && e.contains("61 of 64 bytes"),
+            "{e}"
+        );
+        let e = read(bytes(false, 3, &s2[..2])).unwrap_err().to_string();
+        assert!(e.contains("says 3 records, the file ends after 2"), "{e}");
+        let e = read(bytes(false, 1, &s2[..2])).unwrap_err().to_string();
+        assert!(e.contains("more data follows"), "{e}");
+        let mut b = bytes(false, 0, &s2[..2]);
+        b[8] = 2;
+        assert!(read(b).unwrap_err().to_string().contains("version 2"));
+        let e = read(
+            b"t,dtheta_x
+"
+            .to_vec(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("not a sinscal binary log"), "{e}");
+        let p = read(bytes(false, 0, &[])).unwrap_err();
+        assert!(matches!(p, LogError::Empty { .. }));
+    }
+}

@@ -1,0 +1,710 @@
+//! The article's comparison (SPEC §8, §9): a Monte Carlo on simulated data,
+//! truth drawn from the prior and noise on, that runs the telescopic Kalman
+//! filter and the original algorithm ([`crate::baseline`]) on the same data
+//! for a sweep of post-turn navigation times τ, and reports for each τ and
+//! each parameter the RMS error of both and the filter's own σ, all as
+//! fractions of the prior σ.
+//!
+//! One simulation per run serves every τ. A run simulates the plan with the
+//! longest τ; the experiment with a shorter τ is the same experiment with
+//! each operation's navigation stopped earlier, because nothing a unit
+//! outputs up to a time depends on what comes after it. Each τ window
+//! takes, in every operation, exactly the velocity outputs that the plan
+//! with that τ would have produced (the last one is the output of the
+//! plan's last sample, [`Windows`]). The runs differ in their seeds; the
+//! τ windows of one run share its noise, so the differences between τ are
+//! measured on common random numbers.
+//!
+//! The filter is run in information form ([`WindowedInformation`]): x_k =
+//! x⁰_k + S_k c splits the state of operation k into a part that does not
+//! depend on the constants c and a part linear in them; the innovations of
+//! the 7-state Kalman filter of x⁰_k whiten operation k's data, and the
+//! information each operation adds about c, Σ Ãᵀ S⁻¹ Ã, is a sum over its
+//! outputs that can be read off at every τ cut-off in one pass. The sum of
+//! the prior, the gravity measurements and every operation's information is
+//! the posterior of the telescopic filter of SPEC §7 (the telescopic state's
+//! blocks are conditionally independent given c); `tests/compare.rs` holds
+//! it to the structured filter on the same data.
+//!
+//! The runs are spread over threads with rayon and collected in run order;
+//! each run's seed is a function of (seed, run index) only, so the result
+//! is the same, bit for bit, whatever the number of threads.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix2, SMatrix, SVector, Vector2};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::baseline::{self, BaselineError, OriginalEstimate, Selection, SlopeObserver};
+use crate::calibration::{
+    check_prior, filter_setup, model_noise, CalibrationError, CalibrationOptions,
+};
+use crate::errmodel::{Interval, ModelBuilder, ModelSink, OperationStart, NC, NX};
+use crate::filter::{FilterError, Posterior};
+use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
+use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
+use crate::plan::{Plan, PlanError};
+use crate::sim::{self, Truth};
+
+/// What is wrong with a study.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    #[error("--tau: {0} s is not a positive finite navigation time")]
+    BadTau(f64),
+    #[error("--tau: give at least one navigation time")]
+    NoTau,
+    #[error("--runs: a Monte Carlo needs at least 2 runs, got {0}")]
+    TooFewRuns(usize),
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
+    #[error(transparent)]
+    Baseline(#[from] BaselineError),
+    #[error(transparent)]
+    Nav(#[from] NavError),
+    #[error("run {run} (seed {seed}): {source}")]
+    Run {
+        run: usize,
+        seed: u64,
+        #[source]
+        source: Box<StudyError>,
+    },
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+}
+
+/// The τ windows of a plan: for each τ (ascending) and each operation, the
+/// last navigation time (s since that operation's navigation start) that
+/// the plan with that τ outputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Windows {
+    pub taus: Vec<f64>,
+    /// `cutoffs[w][k]`.
+    pub cutoffs: Vec<Vec<f64>>,
+}
+
+impl Windows {
+    /// `taus` must be positive and finite; they are sorted and deduplicated.
+    pub fn new(plan: &Plan, taus: &[f64]) -> Result<Windows, StudyError> {
+        if taus.is_empty() {
+            return Err(StudyError::NoTau);
+        }
+        if let Some(&t) = taus.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+            return Err(StudyError::BadTau(t));
+        }
+        let mut sorted = taus.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        sorted.dedup();
+        let dt = 1.0 / plan.sample_rate_hz;
+        let cutoffs = sorted
+            .iter()
+            .map(|&tau| {
+                let p = plan.with_nav_time(tau)?;
+                Ok(p.operations
+                    .iter()
+                    .map(|op| {
+                        // The simulator's sample count of the operation
+                        // (sim::timed_plan): its last sample ends at n·dt
+                        // after the operation start; a quarter sample of
+                        // tolerance for the rounding of t_nav.
+                        let n = ((op.end() - op.start) / dt - 1e-9).ceil();
+                        n * dt - op.align_s + 0.25 * dt
+                    })
+                    .collect())
+            })
+            .collect::<Result<Vec<Vec<f64>>, PlanError>>()?;
+        Ok(Windows {
+            taus: sorted,
+            cutoffs,
+        })
+    }
+}
+
+type MatXC = SMatrix<f64, NX, NC>;
+type MatCC = SMatrix<f64, NC, NC>;
+type MatX = SMatrix<f64, NX, NX>;
+type VecX = SVector<f64, NX>;
+type VecCC = SVector<f64, NC>;
+
+/// The telescopic filter's posterior of the constants in information form,
+/// read off at several τ windows in one pass (see the module docs). A
+/// [`ModelSink`]: it consumes the same model stream as the filters of
+/// [`crate::filter`], in the same scaled coordinates.
+///
+/// Per operation k, with x̂ = M c + m the 7-state prediction of x_k given c
+/// (M = L_k, m = 0, P = W_k at the start) and per output
+///
+/// ```text
+/// predict:  M ← ΦM + G,  m ← Φm,  P ← ΦPΦᵀ + Q
+/// whiten:   Ã = HM,  e = z − Hm,  S = HPHᵀ + R
+/// add:      J += ÃᵀS⁻¹Ã,  h += ÃᵀS⁻¹e
+/// update:   K = PHᵀS⁻¹,  M ← M − KÃ,  m ← m + Ke,  P ← Joseph
+/// ```
+///
+/// the innovations are e − Ãc, independent N(0, S) given c. Posterior of
+/// the scaled constants: Λ = I + ΣJ (+ gravity rows), ĉ = Λ⁻¹(c̄ + Σh).
+pub struct WindowedInformation {
+    gravity: bool,
+    n_const: usize,
+    dx: [f64; NX],
+    dc: [f64; NC],
+    prior_mean: VecCC,
+    cutoffs: Vec<Vec<f64>>,
+    /// Information and information vector of each window, all operations.
+    total_j: Vec<MatCC>,
+    total_h: Vec<VecCC>,
+    // Current operation.
+    op: Option<usize>,
+    next_window: usize,
+    m_c: MatXC,
+    m_z: VecX,
+    p: MatX,
+    j_op: MatCC,
+    h_op: VecCC,
+}
+
+impl WindowedInformation {
+    pub fn new(plan: &Plan, unit: &UnitSpec, gravity: bool, cutoffs: Vec<Vec<f64>>) -> Self {
+        let setup = filter_setup(plan, unit, gravity);
+        let n_const = setup.layout.n_const();
+        let windows = cutoffs.len();
+        WindowedInformation {
+            gravity,
+            n_const,
+            dx: setup.scaling.block_scale,
+            dc: setup.scaling.const_sigma,
+            prior_mean: VecCC::zeros(),
+            cutoffs,
+            total_j: vec![MatCC::zeros(); windows],
+            total_h: vec![VecCC::zeros(); windows],
+            op: None,
+            next_window: 0,
+            m_c: MatXC::zeros(),
+            m_z: VecX::zeros(),
+            p: MatX::zeros(),
+            j_op: MatCC::zeros(),
+            h_op: VecCC::zeros(),
+        }
+    }
+
+    /// Adds the current operation's information to windows up to (not
+    /// including) `until`.
+    fn close_windows(&mut self, until: usize) {
+        while self.next_window < until {
+            let w = self.next_window;
+            self.total_j[w] += self.j_op;
+            self.total_h[w] += self.h_op;
+            self.next_window += 1;
+        }
+    }
+
+    /// Posterior of the constants (SI, 27 or 28 like the filters) of
+    /// window `w`.
+    pub fn posterior(&self, w: usize) -> Result<Posterior, FilterError> {
+        let mut lambda = self.total_j[w] + MatCC::identity();
+        lambda = 0.5 * (lambda + lambda.transpose());
+        let chol = Cholesky::new(lambda).ok_or(FilterError::NotPositiveDefinite {
+            op: self.cutoffs.get(w).map_or(0, |c| c.len()),
+            context: "information matrix",
+        })?;
+        let cov = chol.inverse();
+        let est = chol.solve(&(self.prior_mean + self.total_h[w]));
+        let n = self.n_const;
+        Ok(Posterior {
+            estimate: DVector::from_fn(n, |i, _| est[i] * self.dc[i]),
+            covariance: DMatrix::from_fn(n, n, |i, j| cov[(i, j)] * self.dc[i] * self.dc[j]),
+        })
+    }
+}
+
+impl ModelSink for WindowedInformation {
+    type Error = FilterError;
+
+    fn begin_operation(&mut self, op: usize, s: &OperationStart) -> Result<(), FilterError> {
+        if self.op.is_some_and(|k| k >= op) || self.cutoffs.iter().any(|c| c.len() <= op) {
+            return Err(FilterError::OutOfOrder { op: op + 1 });
+        }
+        self.op = Some(op);
+        self.next_window = 0;
+        let (dx, dc) = (&self.dx, &self.dc);
+        self.m_c = MatXC::from_fn(|i, j| s.link[(i, j)] * dc[j] / dx[i]);
+        self.m_z = VecX::zeros();
+        self.p = MatX::from_fn(|i, j| s.noise[(i, j)] / (dx[i] * dx[j]));
+        self.j_op = MatCC::zeros();
+        self.h_op = VecCC::zeros();
+        if self.gravity {
+            // A direct measurement of the constants, in every window.
+            let row = VecCC::from_fn(|j, _| s.gravity_row[j] * dc[j]);
+            let j = row * row.transpose() / s.gravity_r;
+            let h = row * (s.gravity_z / s.gravity_r);
+            for w in 0..self.total_j.len() {
+                self.total_j[w] += j;
+                self.total_h[w] += h;
+            }
+        }
+        Ok(())
+    }
+
+    fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+        if self.op != Some(op) {
+            return Err(FilterError::OutOfOrder { op: op + 1 });
+        }
+        // Windows that end before this output take what came before it.
+        let mut until = self.next_window;
+        while until < self.cutoffs.len() && m.t_nav > self.cutoffs[until][op] {
+            until += 1;
+        }
+        self.close_windows(until);
+        if self.next_window == self.cutoffs.len() {
+            return Ok(()); // beyond the longest window
+        }
+        let (dx, dc) = (&self.dx, &self.dc);
+        let phi = MatX::from_fn(|i, j| m.phi[(i, j)] * dx[j] / dx[i]);
+        let g = MatXC::from_fn(|i, j| m.g[(i, j)] * dc[j] / dx[i]);
+        let q = MatX::from_fn(|i, j| m.q[(i, j)] / (dx[i] * dx[j]));
+        self.m_c = phi * self.m_c + g;
+        self.m_z = phi * self.m_z;
+        let p = phi * self.p * phi.transpose() + q;
+        // z = (V_E, V_N) = (dx₂·x̃₂, dx₃·x̃₃).
+        let hs = Vector2::new(dx[2], dx[3]);
+        let a = SMatrix::<f64, 2, NC>::from_fn(|r, j| hs[r] * self.m_c[(2 + r, j)]);
+        let e = Vector2::new(m.z[0] - hs[0] * self.m_z[2], m.z[1] - hs[1] * self.m_z[3]);
+        // PHᵀ (7×2) and S = HPHᵀ + R.
+        let pht = SMatrix::<f64, NX, 2>::from_fn(|i, r| p[(i, 2 + r)] * hs[r]);
+        let s = Matrix2::from_fn(|r, c| hs[r] * pht[(2 + r, c)]) + m.r;
+        let chol = Cholesky::new(s).ok_or(FilterError::NotPositiveDefinite {
+            op: op + 1,
+            context: "innovation covariance",
+        })?;
+        let w = chol.solve(&a); // S⁻¹Ã
+        self.j_op += a.transpose() * w;
+        self.h_op += w.transpose() * e;
+        let k = chol.solve(&pht.transpose()).transpose(); // PHᵀS⁻¹
+        self.m_c -= k * a;
+        self.m_z += k * e;
+        // Joseph form with H = hs on components 2, 3.
+        let mut ikh = MatX::identity();
+        for i in 0..NX {
+            ikh[(i, 2)] -= k[(i, 0)] * hs[0];
+            ikh[(i, 3)] -= k[(i, 1)] * hs[1];
+        }
+        let p = ikh * p * ikh.transpose() + k * m.r * k.transpose();
+        self.p = 0.5 * (p + p.transpose());
+        Ok(())
+    }
+
+    fn end_operation(&mut self, _op: usize) -> Result<(), FilterError> {
+        self.close_windows(self.cutoffs.len());
+        Ok(())
+    }
+}
+
+/// Hands every navigation event to two observers (the filter's model and
+/// the original algorithm), so one navigation feeds both.
+pub struct FanOut<'a, A: NavObserver, B: NavObserver> {
+    pub first: &'a mut A,
+    pub second: &'a mut B,
+}
+
+impl<A: NavObserver, B: NavObserver> NavObserver for FanOut<'_, A, B> {
+    fn on_alignment(&mut self, op: usize, a: &Alignment) {
+        self.first.on_alignment(op, a);
+        self.second.on_alignment(op, a);
+    }
+    fn on_step(&mut self, step: &StepView<'_>) {
+        self.first.on_step(step);
+        self.second.on_step(step);
+    }
+    fn on_output(&mut self, r: &NavRecord) {
+        self.first.on_output(r);
+        self.second.on_output(r);
+    }
+    fn on_operation_end(&mut self, op: usize) {
+        self.first.on_operation_end(op);
+        self.second.on_operation_end(op);
+    }
+}
+
+/// Hands the navigation events to the filter's model builder with each
+/// output's time snapped to the sample grid it lies on (t_nav = i/f_s).
+///
+/// Only a speed matter: `ModelBuilder` caches Φ(T) and Q(T) of the output
+/// interval T and recomputes them (17 matrix exponentials) when T differs
+/// from the cached one by 1e-12 s or more; with t_nav of a few thousand
+/// seconds the rounding of t − t_start alone does that, and at τ = 3600 s
+/// half of a run's time went into recomputing the same Φ and Q. On the grid
+/// the interval is (i₂ − i₁)/f_s to the last bit or two, and the values
+/// change by less than 1e-12 s. (A relative tolerance in the cache,
+/// errmodel.rs, would make this unnecessary.)
+pub struct SampleGrid<'a, O: NavObserver> {
+    pub inner: &'a mut O,
+    pub sample_rate_hz: f64,
+}
+
+impl<O: NavObserver> NavObserver for SampleGrid<'_, O> {
+    fn on_alignment(&mut self, op: usize, a: &Alignment) {
+        self.inner.on_alignment(op, a);
+    }
+    fn on_step(&mut self, step: &StepView<'_>) {
+        self.inner.on_step(step);
+    }
+    fn on_output(&mut self, r: &NavRecord) {
+        let f = self.sample_rate_hz;
+        let mut snapped = *r;
+        snapped.t_nav = (r.t_nav * f).round() / f;
+        self.inner.on_output(&snapped);
+    }
+    fn on_operation_end(&mut self, op: usize) {
+        self.inner.on_operation_end(op);
+    }
+}
+
+/// What a comparison is asked to do.
+#[derive(Debug, Clone)]
+pub struct StudyConfig {
+    pub plan: Plan,
+    pub unit: UnitSpec,
+    pub taus: Vec<f64>,
+    pub runs: usize,
+    pub seed: u64,
+    pub options: CalibrationOptions,
+    /// Condition limit of the original algorithm's subset.
+    pub max_condition: f64,
+}
+
+impl StudyConfig {
+    pub fn new(plan: Plan, unit: UnitSpec, taus: Vec<f64>, runs: usize, seed: u64) -> Self {
+        let options = CalibrationOptions::for_unit(&unit);
+        StudyConfig {
+            plan,
+            unit,
+            taus,
+            runs,
+            seed,
+            options,
+            max_condition: baseline::DEFAULT_MAX_CONDITION,
+        }
+    }
+}
+
+/// The estimates of one run for every τ window.
+#[derive(Debug, Clone)]
+pub struct WindowResults {
+    pub kf: Vec<Posterior>,
+    pub original: Vec<OriginalEstimate>,
+}
+
+/// Errors of one run, SI, per τ (ascending).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunErrors {
+    pub seed: u64,
+    /// Filter estimate − truth.
+    pub kf_error: Vec<ParamVector>,
+    /// Filter σ.
+    pub kf_sigma: Vec<ParamVector>,
+    /// Original estimate − truth (the fitted parameters; zero estimate,
+    /// i.e. −truth, for the others).
+    pub original_error: Vec<ParamVector>,
+}
+
+/// One row of the comparison: relative values are fractions of the prior σ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub tau: f64,
+    pub param: Param,
+    pub kf_rms_rel: f64,
+    pub kf_sigma_rel: f64,
+    /// None where the original does not estimate the parameter.
+    pub original_rms_rel: Option<f64>,
+}
+
+/// A combination that the original determines only as a whole (its
+/// estimate of `param` stands for `param + Σ c·other`), with the RMS error
+/// of both algorithms for that combination, relative to `param`'s prior σ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombinationRow {
+    pub tau: f64,
+    pub name: String,
+    pub kf_rms_rel: f64,
+    pub original_rms_rel: f64,
+}
+
+/// The comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyResult {
+    pub taus: Vec<f64>,
+    pub runs: usize,
+    pub seed: u64,
+    pub plan_name: String,
+    pub unit_name: String,
+    pub prior_sigma: ParamVector,
+    pub selection: Selection,
+    /// τ-major, parameters in state order.
+    pub rows: Vec<Row>,
+    pub combinations: Vec<CombinationRow>,
+    pub per_run: Vec<RunErrors>,
+}
+
+impl StudyResult {
+    pub fn row(&self, tau_index: usize, p: Param) -> &Row {
+        &self.rows[tau_index * N_PARAMS + p.index()]
+    }
+
+    /// The comparison as JSON: `{"rows": [{"tau", "name", "kf_rms_rel",
+    /// "kf_sigma_rel", "original_rms_rel"}, …], …}` (relative values as
+    /// fractions of the prior σ, `original_rms_rel` null where the original
+    /// does not estimate the parameter), plus the setting, the original's
+    /// subset and its combinations.
+    pub fn to_json(&self) -> Value {
+        let rows: Vec<Value> = self
+            .rows
+            .iter()
+            .map(|r| {
+                json!({
+                    "tau": r.tau,
+                    "name": r.param.name(),
+                    "kf_rms_rel": r.kf_rms_rel,
+                    "kf_sigma_rel": r.kf_sigma_rel,
+                    "original_rms_rel": r.original_rms_rel,
+                })
+            })
+            .collect();
+        let s = &self.selection;
+        json!({
+            "rows": rows,
+            "combinations": self.combinations.iter().map(|c| json!({
+                "tau": c.tau, "name": c.name,
+                "kf_rms_rel": c.kf_rms_rel, "original_rms_rel": c.original_rms_rel,
+            })).collect::<Vec<_>>(),
+            "original": {
+                "estimated": s.params.iter().map(|p| p.name()).collect::<Vec<_>>(),
+                "fitted": s.fitted.iter().map(|p| p.name()).collect::<Vec<_>>(),
+                "aliases": s.aliases.iter().map(|a| a.describe()).collect::<Vec<_>>(),
+                "condition": s.condition,
+                "max_condition": s.max_condition,
+                "pivots": s.pivots.iter().map(|(p, r)| json!({"name": p.name(), "relative_pivot": r})).collect::<Vec<_>>(),
+            },
+            "taus": self.taus,
+            "runs": self.runs,
+            "seed": self.seed,
+            "plan": self.plan_name,
+            "unit": self.unit_name,
+            "prior_sigma": Param::ALL.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": self.prior_sigma[p.index()]})).collect::<Vec<_>>(),
+        })
+    }
+}
+
+/// A prepared comparison: the plan with the longest τ on the simulator's
+/// timeline, the τ windows, and the original algorithm's subset, chosen
+/// once from the plan's nominal (error-free, noise-free) run so that every
+/// run estimates the same parameters.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub config: StudyConfig,
+    pub windows: Windows,
+    pub timed: Plan,
+    pub selection: Selection,
+}
+
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl Study {
+    pub fn prepare(config: StudyConfig) -> Result<Study, StudyError> {
+        if config.runs < 2 {
+            return Err(StudyError::TooFewRuns(config.runs));
+        }
+        check_prior(&config.unit)?;
+        let windows = Windows::new(&config.plan, &config.taus)?;
+        let longest = *windows.taus.last().expect("at least one τ (checked)");
+        let timed = sim::timed_plan(&config.plan.with_nav_time(longest)?);
+        // Nominal run for the subset: the shortest τ is enough, the slope
+        // regressors do not depend on it.
+        let shortest = sim::timed_plan(&config.plan.with_nav_time(windows.taus[0])?);
+        let mut nominal = UnitSpec::preset("ideal").expect("built-in preset");
+        nominal.truth = Some(ParamVector::zeros());
+        let truth = sim::draw_truth(&shortest, &nominal, 0);
+        let mode = config.options.alignment;
+        let mut observer = SlopeObserver::whole(&shortest, &config.unit, mode);
+        let nav = NavOptions {
+            mode,
+            check_units: true,
+        };
+        sim::with_stream(&shortest, &nominal, &truth, 0, |s| {
+            run_plan(&shortest, s, nav, &mut observer)
+        })?;
+        let ops = observer.finish()?;
+        let selection =
+            baseline::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
+        Ok(Study {
+            config,
+            windows,
+            timed,
+            selection,
+        })
+    }
+
+    /// The seed of run `run`: a function of the study seed and the run
+    /// index only.
+    pub fn run_seed(&self, run: usize) -> u64 {
+        splitmix64(splitmix64(self.config.seed) ^ run as u64)
+    }
+
+    /// One simulation of the longest-τ plan with the given truth and seed;
+    /// the filter and the original algorithm for every τ window.
+    pub fn run_windows(&self, truth: &Truth, seed: u64) -> Result<WindowResults, StudyError> {
+        let (plan, unit, opts) = (&self.timed, &self.config.unit, &self.config.options);
+        let cutoffs = self.windows.cutoffs.clone();
+        let mut info =
+            WindowedInformation::new(plan, unit, opts.gravity_measurement, cutoffs.clone());
+        let mut slopes = SlopeObserver::new(plan, unit, opts.alignment, cutoffs);
+        let nav = NavOptions {
+            mode: opts.alignment,
+            check_units: true,
+        };
+        {
+            let mut builder =
+                ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info);
+            let mut grid = SampleGrid {
+                inner: &mut builder,
+                sample_rate_hz: plan.sample_rate_hz,
+            };
+            let mut fan = FanOut {
+                first: &mut grid,
+                second: &mut slopes,
+            };
+            sim::with_stream(plan, unit, truth, seed, |s| {
+                run_plan(plan, s, nav, &mut fan)
+            })?;
+            if let Some(e) = builder.error.take() {
+                return Err(e.into());
+            }
+        }
+        let ops = slopes.finish()?;
+        let noise = model_noise(plan, unit);
+        let mut kf = Vec::with_capacity(self.windows.taus.len());
+        let mut original = Vec::with_capacity(self.windows.taus.len());
+        for w in 0..self.windows.taus.len() {
+            kf.push(info.posterior(w)?);
+            original.push(baseline::solve(
+                &ops,
+                w,
+                &self.selection.fitted,
+                &unit.prior_sigma,
+                &noise,
+                plan.gravity,
+            )?);
+        }
+        Ok(WindowResults { kf, original })
+    }
+
+    fn run_errors(&self, run: usize) -> Result<RunErrors, StudyError> {
+        let seed = self.run_seed(run);
+        let truth = sim::draw_truth(&self.timed, &self.config.unit, seed);
+        let r = self
+            .run_windows(&truth, seed)
+            .map_err(|e| StudyError::Run {
+                run: run + 1,
+                seed,
+                source: Box::new(e),
+            })?;
+        let t = &truth.params;
+        Ok(RunErrors {
+            seed,
+            kf_error: r
+                .kf
+                .iter()
+                .map(|p| ParamVector::from_fn(|i, _| p.estimate[i] - t[i]))
+                .collect(),
+            kf_sigma: r
+                .kf
+                .iter()
+                .map(|p| ParamVector::from_fn(|i, _| p.sigma(i)))
+                .collect(),
+            original_error: r.original.iter().map(|o| o.estimate - t).collect(),
+        })
+    }
+
+    /// All runs, spread over the current rayon pool; `progress` is called
+    /// with the number of finished runs after each one.
+    pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<StudyResult, StudyError> {
+        let done = AtomicUsize::new(0);
+        let per_run: Vec<RunErrors> = (0..self.config.runs)
+            .into_par_iter()
+            .map(|run| {
+                let r = self.run_errors(run);
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                r
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(self.summarize(per_run))
+    }
+
+    fn summarize(&self, per_run: Vec<RunErrors>) -> StudyResult {
+        let n = per_run.len() as f64;
+        let prior = self.config.unit.prior_sigma;
+        let rms = |f: &dyn Fn(&RunErrors) -> f64| -> f64 {
+            (per_run.iter().map(|r| f(r).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        let mut rows = Vec::with_capacity(self.windows.taus.len() * N_PARAMS);
+        let mut combinations = Vec::new();
+        for (w, &tau) in self.windows.taus.iter().enumerate() {
+            for p in Param::ALL {
+                let i = p.index();
+                rows.push(Row {
+                    tau,
+                    param: p,
+                    kf_rms_rel: rms(&|r| r.kf_error[w][i]) / prior[i],
+                    kf_sigma_rel: rms(&|r| r.kf_sigma[w][i]) / prior[i],
+                    original_rms_rel: self
+                        .selection
+                        .contains(p)
+                        .then(|| rms(&|r| r.original_error[w][i]) / prior[i]),
+                });
+            }
+            for a in &self.selection.aliases {
+                // Error of the combination param + Σ c·other: e_j + Σ c·e_o.
+                // For the original, which leaves `other` at zero (e_o =
+                // −truth_o), that is its estimate minus the combination.
+                let combo = |e: &ParamVector| -> f64 {
+                    a.terms
+                        .iter()
+                        .fold(e[a.param.index()], |v, (o, c)| v + c * e[o.index()])
+                };
+                let i = a.param.index();
+                combinations.push(CombinationRow {
+                    tau,
+                    name: a.describe(),
+                    kf_rms_rel: rms(&|r| combo(&r.kf_error[w])) / prior[i],
+                    original_rms_rel: rms(&|r| combo(&r.original_error[w])) / prior[i],
+                });
+            }
+        }
+        StudyResult {
+            taus: self.windows.taus.clone(),
+            runs: per_run.len(),
+            seed: self.config.seed,
+            plan_name: self.config.plan.name.clone(),
+            unit_name: self.config.unit.name.clone(),
+            prior_sigma: prior,
+            selection: self.selection.clone(),
+            rows,
+            combinations,
+            per_run,
+        }
+    }
+}
+
+/// Prepares and runs a comparison.
+pub fn compare(
+    config: StudyConfig,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<StudyResult, StudyError> {
+    Study::prepare(config)?.run(progress)
+}
