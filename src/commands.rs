@@ -225,3 +225,65 @@ pub fn analyze(
     }
     Ok(())
 }
+
+/// `calibrate --algorithm original`: the per-operation short-time algorithm
+/// (SPEC §8). Parameters it does not estimate are written with
+/// `"estimated": false`, estimate 0 and their prior σ.
+pub fn calibrate_original(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    imu: &Path,
+    out: &Path,
+    as_json: bool,
+) -> Result<()> {
+    let dt = 1.0 / plan.sample_rate_hz;
+    let reader = ImuCsvReader::open(imu, Some(dt))?;
+    let r = sinscal::baseline::calibrate_original(plan, unit, opts, reader)
+        .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
+    let params: Vec<Value> = Param::ALL
+        .iter()
+        .map(|p| {
+            let prior = unit.prior_sigma[p.index()];
+            match r.parameter(*p) {
+                Some((e, s)) => json!({"name": p.name(), "unit": p.unit(), "estimate": e, "sigma": s, "prior_sigma": prior, "estimated": true}),
+                None => json!({"name": p.name(), "unit": p.unit(), "estimate": 0.0, "sigma": prior, "prior_sigma": prior, "estimated": false}),
+            }
+        })
+        .collect();
+    let doc = json!({
+        "schema": "sinscal-calibration",
+        "schema_version": 1,
+        "tool": format!("sinscal {}", env!("CARGO_PKG_VERSION")),
+        "algorithm": "original",
+        "parameters": params,
+        "estimated": r.selection.params.iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "log": imu.display().to_string(),
+        "plan": plan.to_toml(),
+    });
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create folder", out.display()))?;
+    let path = out.join("calibration.json");
+    write_atomic(&path, serde_json::to_string_pretty(&doc)?.as_bytes())
+        .with_context(|| format!("{}: write failed", path.display()))?;
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    println!(
+        "{:<12} {:>12} {:>14} {:>12}",
+        "parameter", "unit", "estimate", "sigma"
+    );
+    for p in &r.selection.params {
+        let (u, f) = eng_unit(p.index());
+        if let Some((e, s)) = r.parameter(*p) {
+            println!("{:<12} {:>12} {:>14.4} {:>12.4}", p.name(), u, e / f, s / f);
+        }
+    }
+    println!(
+        "estimated {} of 27 parameters; calibration -> {}",
+        r.selection.params.len(),
+        path.display()
+    );
+    Ok(())
+}

@@ -79,6 +79,10 @@ enum Command {
         /// Print the result as JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// telescopic (the Kalman filter on all 27) or original (the
+        /// short-time per-operation algorithm, for comparison).
+        #[arg(long, default_value = "telescopic")]
+        algorithm: String,
     },
     /// Achievable accuracy of a plan without data (covariance analysis).
     ///
@@ -168,6 +172,7 @@ fn run(cli: Cli) -> Result<()> {
             iterate,
             alignment,
             json,
+            algorithm,
         } => {
             let unit = UnitSpec::load(&prior)?;
             let mut opts = CalibrationOptions::for_unit(&unit);
@@ -176,7 +181,15 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(a) = alignment {
                 opts.alignment = parse_alignment(&a)?;
             }
-            commands::calibrate(&load_plan(&plan)?, &unit, &opts, &imu, &out, json)
+            match algorithm.as_str() {
+                "telescopic" => {
+                    commands::calibrate(&load_plan(&plan)?, &unit, &opts, &imu, &out, json)
+                }
+                "original" => {
+                    commands::calibrate_original(&load_plan(&plan)?, &unit, &opts, &imu, &out, json)
+                }
+                other => anyhow::bail!("--algorithm '{other}': expected telescopic or original"),
+            }
         }
         Command::Analyze {
             plan,
