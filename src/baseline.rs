@@ -442,6 +442,9 @@ pub fn scaled_regressors(ops: &[OperationSlopes], prior_sigma: &ParamVector) -> 
 }
 
 fn condition_number(a: &DMatrix<f64>, cols: &[usize]) -> f64 {
+    if cols.len() > a.nrows() {
+        return f64::INFINITY; // more unknowns than slope equations
+    }
     let sub = a.select_columns(cols);
     let sv = sub.singular_values();
     let max = sv.iter().copied().fold(0.0, f64::max);

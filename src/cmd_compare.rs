@@ -311,8 +311,16 @@ fn plot_group(
         chart
             .configure_mesh()
             .x_desc("navigation time after each turn τ (s)")
-            .y_desc("error / prior σ")
-            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .y_desc("error / prior σ (%)")
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| {
+                let p = 100.0 * v;
+                if p >= 1.0 {
+                    format!("{p:.0}")
+                } else {
+                    format!("{p}")
+                }
+            })
             .draw()?;
         for (i, &p) in params.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];

@@ -12,7 +12,7 @@ use sinscal::calibration::{
 };
 use sinscal::earth::WGS84_OMEGA;
 use sinscal::imu::{AlignmentMode, Param, UnitSpec, N_PARAMS};
-use sinscal::io::{write_atomic, ImuCsvReader};
+use sinscal::io::write_atomic;
 use sinscal::plan::Plan;
 use sinscal::units::Dimension;
 
@@ -65,8 +65,10 @@ pub fn calibrate(
         eprintln!("{w}");
     }
     let dt = 1.0 / plan.sample_rate_hz;
-    let result = run_calibration(plan, unit, opts, || ImuCsvReader::open(imu, Some(dt)))
-        .with_context(|| format!("calibrating {}", imu.display()))?;
+    let result = run_calibration(plan, unit, opts, || {
+        sinscal::binlog::open_log(imu, Some(dt))
+    })
+    .with_context(|| format!("calibrating {}", imu.display()))?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create folder", out.display()))?;
     let doc = calibration_json(plan, unit, opts, &result, &imu.display().to_string());
@@ -238,7 +240,7 @@ pub fn calibrate_original(
     as_json: bool,
 ) -> Result<()> {
     let dt = 1.0 / plan.sample_rate_hz;
-    let reader = ImuCsvReader::open(imu, Some(dt))?;
+    let reader = sinscal::binlog::open_log(imu, Some(dt))?;
     let r = sinscal::baseline::calibrate_original(plan, unit, opts, reader)
         .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
     let params: Vec<Value> = Param::ALL

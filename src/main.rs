@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Param, UnitSpec};
-use sinscal::io::{write_atomic, AtomicFile, ImuCsvReader, ImuCsvWriter};
+use sinscal::io::{write_atomic, AtomicFile, ImuCsvWriter};
 use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
 use sinscal::plan::Plan;
 use sinscal::sim;
@@ -53,6 +53,9 @@ enum Command {
         /// Output folder: imu.csv, truth.json, plan.toml.
         #[arg(long)]
         out: PathBuf,
+        /// Print a JSON summary instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Calibrate: estimate all 27 parameters with the telescopic Kalman filter.
     ///
@@ -113,6 +116,9 @@ enum Command {
         alignment: String,
         #[arg(long)]
         out: PathBuf,
+        /// Print a JSON summary instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Compensate a log with a calibration: invert the error model (size
     /// effect included) with the estimates of calibration.json.
@@ -137,6 +143,26 @@ fn load_plan(path: &Option<PathBuf>) -> Result<Plan> {
     })
 }
 
+/// The plan with absolute times: as written when it carries them, else
+/// found from the log (rest and turn intervals, checked against the plan).
+pub fn timed_for_log(plan: Plan, imu: &Path) -> Result<Plan> {
+    if plan.has_times() {
+        return Ok(plan);
+    }
+    let samples = sinscal::binlog::open_log(imu, Some(1.0 / plan.sample_rate_hz))?;
+    let seg = sinscal::segment::segment(&plan, samples).with_context(|| {
+        format!(
+            "segmenting {} against the plan (it has no start_s times)",
+            imu.display()
+        )
+    })?;
+    eprintln!(
+        "{} has no operation times: found them in the log\n{seg}",
+        plan.name
+    );
+    Ok(seg.plan)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
@@ -156,13 +182,27 @@ fn run(cli: Cli) -> Result<()> {
             unit,
             seed,
             out,
-        } => simulate(&load_plan(&plan)?, &UnitSpec::load(&unit)?, seed, &out),
+            json,
+        } => simulate(
+            &load_plan(&plan)?,
+            &UnitSpec::load(&unit)?,
+            seed,
+            &out,
+            json,
+        ),
         Command::Navigate {
             plan,
             imu,
             alignment,
             out,
-        } => navigate(&load_plan(&plan)?, &imu, &alignment, &out),
+            json,
+        } => navigate(
+            &timed_for_log(load_plan(&plan)?, &imu)?,
+            &imu,
+            &alignment,
+            &out,
+            json,
+        ),
         Command::Calibrate {
             plan,
             imu,
@@ -183,10 +223,12 @@ fn run(cli: Cli) -> Result<()> {
             }
             match algorithm.as_str() {
                 "telescopic" => {
-                    commands::calibrate(&load_plan(&plan)?, &unit, &opts, &imu, &out, json)
+                    let plan = timed_for_log(load_plan(&plan)?, &imu)?;
+                    commands::calibrate(&plan, &unit, &opts, &imu, &out, json)
                 }
                 "original" => {
-                    commands::calibrate_original(&load_plan(&plan)?, &unit, &opts, &imu, &out, json)
+                    let plan = timed_for_log(load_plan(&plan)?, &imu)?;
+                    commands::calibrate_original(&plan, &unit, &opts, &imu, &out, json)
                 }
                 other => anyhow::bail!("--algorithm '{other}': expected telescopic or original"),
             }
@@ -217,7 +259,7 @@ fn parse_alignment(text: &str) -> Result<sinscal::imu::AlignmentMode> {
     }
 }
 
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64, out: &Path) -> Result<()> {
+fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64, out: &Path, as_json: bool) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create folder", out.display()))?;
     let truth = sim::draw_truth(plan, unit, seed);
@@ -246,6 +288,11 @@ fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64, out: &Path) -> Result<()> {
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     write_atomic(&out.join("plan.toml"), run.plan.to_toml().as_bytes())?;
+    if as_json {
+        let summary = serde_json::json!({"operations": run.plan.operations.len(), "samples": run.samples, "sample_rate_hz": plan.sample_rate_hz, "out": out.display().to_string()});
+        println!("{summary}");
+        return Ok(());
+    }
     println!(
         "simulated {} operations, {} samples at {} Hz -> {}",
         run.plan.operations.len(),
@@ -286,9 +333,9 @@ impl NavObserver for CsvOutput {
     }
 }
 
-fn navigate(plan: &Plan, imu: &Path, alignment: &str, out: &Path) -> Result<()> {
+fn navigate(plan: &Plan, imu: &Path, alignment: &str, out: &Path, json: bool) -> Result<()> {
     let mode = parse_alignment(alignment)?;
-    let reader = ImuCsvReader::open(imu, Some(1.0 / plan.sample_rate_hz))?;
+    let reader = sinscal::binlog::open_log(imu, Some(1.0 / plan.sample_rate_hz))?;
     let mut file =
         AtomicFile::create(out).with_context(|| format!("{}: cannot create", out.display()))?;
     writeln!(file, "t,op,v_e,v_n,x_e,x_n,q0,q1,q2,q3")?;
@@ -307,6 +354,13 @@ fn navigate(plan: &Plan, imu: &Path, alignment: &str, out: &Path) -> Result<()> 
         return Err(e).with_context(|| format!("{}: write failed", out.display()));
     }
     sink.file.commit()?;
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({"out": out.display().to_string(), "operations": plan.operations.len()})
+        );
+        return Ok(());
+    }
     println!("navigation output -> {}", out.display());
     Ok(())
 }

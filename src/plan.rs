@@ -457,6 +457,12 @@ impl Plan {
         })
     }
 
+    /// Whether every operation carries an absolute start time (`start_s`);
+    /// without them the log must be segmented first.
+    pub fn has_times(&self) -> bool {
+        self.file.operations.iter().all(|o| o.start_s.is_some())
+    }
+
     /// End of the last operation (s).
     pub fn end(&self) -> f64 {
         self.operations.last().map_or(0.0, |o| o.end())
