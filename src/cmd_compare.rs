@@ -156,7 +156,7 @@ fn print_tables(r: &StudyResult) {
         "  (condition number of the fitted prior-scaled slope regressors {:.1}, limit {})",
         s.condition, s.max_condition
     );
-    let tables: [(&str, &dyn Fn(usize, Param) -> Option<f64>); 3] = [
+    let tables: [(&str, &CellValue); 3] = [
         ("Kalman filter: RMS error, % of prior sigma", &|w, p| {
             Some(r.row(w, p).kf_rms_rel)
         }),
@@ -364,3 +364,6 @@ fn plot_group(
     }
     Ok(svg)
 }
+
+/// A table cell as a function of (window, parameter).
+type CellValue<'a> = dyn Fn(usize, Param) -> Option<f64> + 'a;
