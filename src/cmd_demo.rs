@@ -3,12 +3,10 @@
 //! calibrate with the telescopic filter (plus smoother) and with the
 //! original algorithm, analyse the accuracy against τ, write a report.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 use sinscal::analysis::analyze;
@@ -28,7 +26,7 @@ use sinscal::report::{
 };
 use sinscal::sim;
 
-use crate::commands::{calibration_json, eng_unit};
+use crate::commands::{calibration_json, eng_unit, spinner};
 
 #[derive(clap::Args)]
 pub struct DemoArgs {
@@ -76,20 +74,6 @@ impl ModelSink for SigmaRecorder {
     fn end_operation(&mut self, op: usize) -> Result<(), FilterError> {
         self.filter.end_operation(op)
     }
-}
-
-fn spinner(msg: &str) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new_spinner();
-    pb.set_style(
-        ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-    );
-    pb.set_message(msg.to_string());
-    pb.enable_steady_tick(std::time::Duration::from_millis(120));
-    pb
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {

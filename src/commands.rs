@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
+use std::io::IsTerminal;
 
 use sinscal::analysis::{analyze as run_analysis, Analysis};
 use sinscal::calibration::{
@@ -64,11 +66,11 @@ pub fn calibrate(
     if let Some(w) = alignment_warning(plan, unit, opts.alignment) {
         eprintln!("{w}");
     }
-    let dt = 1.0 / plan.sample_rate_hz;
-    let result = run_calibration(plan, unit, opts, || {
-        sinscal::binlog::open_log(imu, Some(dt))
-    })
-    .with_context(|| format!("calibrating {}", imu.display()))?;
+    let pb = spinner("calibrating: alignment, navigation, telescopic Kalman filter");
+    let result = run_calibration(plan, unit, opts, || sinscal::binlog::open_log(imu, None))
+        .with_context(|| format!("calibrating {}", imu.display()));
+    pb.finish_and_clear();
+    let result = result?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create folder", out.display()))?;
     let doc = calibration_json(plan, unit, opts, &result, &imu.display().to_string());
@@ -239,8 +241,7 @@ pub fn calibrate_original(
     out: &Path,
     as_json: bool,
 ) -> Result<()> {
-    let dt = 1.0 / plan.sample_rate_hz;
-    let reader = sinscal::binlog::open_log(imu, Some(dt))?;
+    let reader = sinscal::binlog::open_log(imu, None)?;
     let r = sinscal::baseline::calibrate_original(plan, unit, opts, reader)
         .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
     let params: Vec<Value> = Param::ALL
@@ -288,4 +289,19 @@ pub fn calibrate_original(
         path.display()
     );
     Ok(())
+}
+
+/// A spinner on a terminal only (hidden when stderr is not a TTY).
+pub fn spinner(msg: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new_spinner();
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
+    pb.set_message(msg.to_string());
+    pb.enable_steady_tick(std::time::Duration::from_millis(120));
+    pb
 }
