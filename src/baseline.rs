@@ -41,7 +41,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
 use crate::calibration::{check_prior, model_noise, CalibrationError, CalibrationOptions};
 use crate::earth::Site;
-use crate::errmodel::{operation_start, sensitivities, ModelNoise};
+use crate::errmodel::{operation_start, sensitivities, ModelNoise, TURN_MARGIN_S};
 use crate::imu::{AlignmentMode, Param, ParamVector, RateProducts, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
@@ -54,15 +54,15 @@ pub const SLOPES_PER_OPERATION: usize = 2;
 ///
 /// A parameter whose slope signature, after removing what the parameters
 /// already chosen explain, is below 1/κ of the strongest signature moves the
-/// slopes by less than 1/κ of what a 1σ accelerometer-bias or misalignment
-/// error does. At τ = 120 s the terms the short-time model neglects are
-/// already a few percent of that strongest signal (gyro-bias growth and
-/// Earth-rate coupling, see the module docs), so a parameter weaker than a
-/// few percent would be estimated from the model error rather than from the
+/// slopes by less than 1/κ of what a 1σ accelerometer-bias error does. The
+/// terms the short-time model neglects are already a few percent of that
+/// strongest signal at short τ (gyro-bias growth and Earth-rate coupling,
+/// see the module docs: 1–2% at τ = 30 s), so a parameter weaker than a few
+/// percent would be estimated from the model error rather than from the
 /// data: κ = 30 keeps what stands above that floor. On the default plan the
-/// singular values fall off a cliff (see docs/comparison.md): the kept
-/// parameters are all above 1/6 of the strongest and the first rejected one
-/// is below 1/40, so any κ between ~8 and ~40 gives the same subset.
+/// pivots fall off a cliff (docs/comparison.md): the last one kept is 0.19
+/// of the strongest (condition 7.8), the first one left out (b_gz) 7e-4, so
+/// any κ from 8 to ~1000 gives the same subset.
 pub const DEFAULT_MAX_CONDITION: f64 = 30.0;
 
 /// What is wrong with a baseline estimation.
@@ -173,9 +173,9 @@ struct Current {
     /// Coefficients of φ(t) in p (rows E, N, U): the alignment link minus
     /// the gyro errors integrated so far.
     phi: SMatrix<f64, 3, N_PARAMS>,
-    prev_rate: Vector3<f64>,
     /// Computed attitude at the end of the turn, once reached.
     final_attitude: Option<Matrix3<f64>>,
+    turn_start: f64,
     turn_end: f64,
     align_s: f64,
     fits: Vec<[LineFit; 2]>,
@@ -189,8 +189,8 @@ pub struct SlopeObserver {
     g: f64,
     mode: AlignmentMode,
     noise: ModelNoise,
-    /// Turn end (t_nav, s) and alignment time of each operation.
-    timing: Vec<(f64, f64)>,
+    /// Turn start and end (t_nav, s) and alignment time of each operation.
+    timing: Vec<(f64, f64, f64)>,
     /// Last t_nav (s) of each window, per window then per operation.
     cutoffs: Vec<Vec<f64>>,
     current: Option<(usize, Current)>,
@@ -209,7 +209,13 @@ impl SlopeObserver {
             timing: plan
                 .operations
                 .iter()
-                .map(|o| (o.turn_end() - o.nav_start(), o.align_s))
+                .map(|o| {
+                    (
+                        o.turn_start() - o.nav_start(),
+                        o.turn_end() - o.nav_start(),
+                        o.align_s,
+                    )
+                })
                 .collect(),
             cutoffs,
             current: None,
@@ -286,13 +292,14 @@ impl NavObserver for SlopeObserver {
                 phi[(i, j)] = start.link[(4 + i, j)];
             }
         }
-        let (turn_end, align_s) = self.timing.get(op).copied().unwrap_or((0.0, 0.0));
+        let (turn_start, turn_end, align_s) =
+            self.timing.get(op).copied().unwrap_or((0.0, 0.0, 0.0));
         self.current = Some((
             op,
             Current {
                 phi,
-                prev_rate: alignment.w_mean,
                 final_attitude: None,
+                turn_start,
                 turn_end,
                 align_s,
                 fits: vec![[LineFit::default(); 2]; self.cutoffs.len()],
@@ -315,20 +322,27 @@ impl NavObserver for SlopeObserver {
             cur.final_attitude = Some(*step.attitude_before);
             return;
         }
-        // Same discretization as the filter's model (errmodel::ModelBuilder):
-        // midpoint attitude, nominal specific force, rate change between
-        // consecutive mean rates.
-        let rate = s.dtheta / s.dt;
-        let d_rate = rate - cur.prev_rate;
-        cur.prev_rate = rate;
-        let quad = RateProducts {
-            xy: s.dtheta.x * s.dtheta.y / s.dt,
-            xz: s.dtheta.x * s.dtheta.z / s.dt,
-            yz: s.dtheta.y * s.dtheta.z / s.dt,
+        // The gyro regressors as in the filter's model (errmodel::ModelBuilder):
+        // midpoint attitude; the measured increments during the turn (from
+        // TURN_MARGIN_S before it), the Earth rate in the computed frame at
+        // rest before it (measured increments there would put the angle
+        // random walk into the regressors). Only the rate part of the
+        // sensitivities is used: the specific-force arguments are zero.
+        let dtheta = if step.t_nav >= cur.turn_start - TURN_MARGIN_S {
+            s.dtheta
+        } else {
+            step.attitude_before.transpose() * self.site.earth_rate_enu() * s.dt
         };
-        let c_mid = step.attitude_before * (Matrix3::identity() + skew(&(0.5 * s.dtheta)));
-        let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * s.dt);
-        let (_, jw) = sensitivities(&c_mid, &f_dt, &s.dtheta, &quad, &d_rate, s.dt);
+        let c_mid = step.attitude_before * (Matrix3::identity() + skew(&(0.5 * dtheta)));
+        let zero = Vector3::zeros();
+        let (_, jw) = sensitivities(
+            &c_mid,
+            &zero,
+            &dtheta,
+            &RateProducts::default(),
+            &zero,
+            s.dt,
+        );
         for i in 0..3 {
             for j in 0..N_PARAMS {
                 cur.phi[(i, j)] -= jw[(i, j)];

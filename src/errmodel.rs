@@ -329,7 +329,8 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
     /// integrand varies on the scale 1/g ≫ T/16), cached by T.
     fn transition(&mut self, t: f64) -> (Mat7, Mat7) {
         if let Some((tc, phi, q)) = self.cache {
-            if (tc - t).abs() < 1e-12 {
+            // Relative: output times accumulate rounding at long τ.
+            if (tc - t).abs() <= 1e-9 * t.abs() {
                 return (phi, q);
             }
         }

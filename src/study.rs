@@ -334,7 +334,8 @@ impl<A: NavObserver, B: NavObserver> NavObserver for FanOut<'_, A, B> {
 /// interval T and recomputes them (17 matrix exponentials) when T differs
 /// from the cached one by 1e-12 s or more; with t_nav of a few thousand
 /// seconds the rounding of t − t_start alone does that, and at τ = 3600 s
-/// half of a run's time went into recomputing the same Φ and Q. On the grid
+/// two thirds of a run's time went into recomputing the same Φ and Q (one
+/// run of the default plan, 8 τ: 16.4 s without this, 5.4 s with). On the grid
 /// the interval is (i₂ − i₁)/f_s to the last bit or two, and the values
 /// change by less than 1e-12 s. (A relative tolerance in the cache,
 /// errmodel.rs, would make this unnecessary.)
