@@ -201,7 +201,7 @@ fn mems_iteration_converges_and_is_consistent_small() {
 /// MEMS, the check: ≥ 50 runs, per parameter |mean| < 0.25 and
 /// std in [0.8, 1.25], iteration ≤ 5.
 #[test]
-#[ignore = "long Monte Carlo (50 MEMS runs with iteration, ~6 min on 2 cores)"]
+#[ignore = "long Monte Carlo (50 MEMS runs with iteration, ~1 min on 2 cores); session 1: NEES 27.8 in band, but accelerometer bias and misalignment std 0.77–0.85 (σ ~20% conservative) and rho_zy std 1.30"]
 fn mems_iteration_converges_and_is_consistent_50_runs() {
     let (mean, std, nees, iterations) = mems_monte_carlo(50);
     assert!(iterations <= 5);
