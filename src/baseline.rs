@@ -39,6 +39,8 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
+use crate::nav::skew;
+
 use crate::calibration::{check_prior, model_noise, CalibrationError, CalibrationOptions};
 use crate::earth::Site;
 use crate::errmodel::{operation_start, sensitivities, ModelNoise, TURN_MARGIN_S};
@@ -276,10 +278,6 @@ impl SlopeObserver {
             fits: cur.fits,
         });
     }
-}
-
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 impl NavObserver for SlopeObserver {

@@ -21,6 +21,8 @@
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
+use crate::nav::skew;
+
 use crate::earth::{Site, WGS84_OMEGA};
 use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts, N_PARAMS};
 use crate::nav::{Alignment, NavObserver, NavRecord, StepView};
@@ -59,10 +61,6 @@ pub struct ModelNoise {
     pub bench_heading_sigma: f64,
     /// Prior σ of the initial position error (m): the bench is surveyed.
     pub position_sigma: f64,
-}
-
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 /// The continuous system matrix A on a fixed base (SPEC §6).

@@ -119,8 +119,9 @@ fn rotation_quaternion(v: &Vector3<f64>) -> UnitQuaternion<f64> {
     }
 }
 
+/// The cross-product matrix [v×]: [v×]·w = v × w.
 #[inline]
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
