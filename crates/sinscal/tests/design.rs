@@ -455,3 +455,33 @@ fn contradictory_or_unsupported_limits_are_refused() {
         Err(DesignError::UnknownGroup { .. })
     ));
 }
+
+/// Same seed, same plan whatever the thread count (scores collected in
+/// candidate order, reductions on a total order).
+#[test]
+fn same_plan_with_one_or_three_threads() {
+    let unit = UnitSpec::preset("nav").unwrap();
+    let bench = small_bench(
+        &["+z", "+x", "+y"],
+        &["U", "E", "N"],
+        true,
+        60.0,
+        (30.0, 300.0),
+    );
+    let opts = options(&unit, Objective::Worst, &["s_a"]);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let c =
+                    Candidates::prepare(&bench, &unit, &opts.calibration, &no_progress).unwrap();
+                design(&c, 3000.0, &opts, &no_progress)
+                    .unwrap()
+                    .plan
+                    .to_toml()
+            })
+    };
+    assert_eq!(run(1), run(3));
+}
