@@ -16,11 +16,15 @@
 //! its increments and u_i its midpoint in the interval; Φ(−u) is expanded to
 //! second order (the third-order term is ~(ω_s·T)²·gT ≈ 1e-8 relative). The
 //! ω̇ terms of the size effect are integrated as rate differences
-//! (integration by parts): the rate change between consecutive steps' mean
-//! rates, which telescopes exactly over a turn.
+//! (integration by parts): the change of the plan's nominal body rate over
+//! each step, which telescopes exactly over a turn. Not the measured rates:
+//! their differences telescope to the gyro noise of the one sample that
+//! ends each output interval (1.7e-3 rad/s for a MEMS unit at 400 Hz), a
+//! regressor the filter took for information on ρ (docs/model.md §6 (b)).
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
+use crate::bench::BenchMotion;
 use crate::nav::skew;
 
 use crate::earth::{Site, WGS84_OMEGA};
@@ -310,15 +314,20 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     // Moments Σ u^j ΔB_i over the current interval (rows δV_E..φ_U).
     s: [Mat7C; 3],
     t_start: f64,
-    prev_rate: Option<Vector3<f64>>,
     cache: Option<(f64, Mat7, Mat7)>,
     /// Constants to linearize about (see [`ModelBuilder::linearize_about`]).
     about: Option<VecC>,
     /// Rotation applied to the computed attitude before evaluating B.
     correction: Matrix3<f64>,
-    /// Per operation, the navigation-time window that contains the turn.
+    /// Per operation, the window of the plan's timeline (absolute, s) that
+    /// contains the turn. The plan's times, not the navigation's: the
+    /// turn is where the plan puts it, whichever sample navigation starts.
     turn_windows: Vec<(f64, f64)>,
     window: (f64, f64),
+    /// Per operation, the nominal motion and the operation start (its time
+    /// origin, absolute s), for the ω̇ regressor.
+    motions: Vec<(BenchMotion, f64)>,
+    motion: Option<(BenchMotion, f64)>,
     earth_rate: Vector3<f64>,
     /// Rest steps not yet added: (Σdt, Σu·dt, Σu²·dt) and the attitude.
     rest: (f64, f64, f64),
@@ -346,21 +355,21 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
             q_c,
             s: [Mat7C::zeros(); 3],
             t_start: 0.0,
-            prev_rate: None,
             cache: None,
             about: None,
             correction: Matrix3::identity(),
             turn_windows: plan
                 .operations
                 .iter()
-                .map(|o| {
-                    (
-                        o.pre_s - TURN_MARGIN_S,
-                        o.pre_s + o.profile.duration() + TURN_MARGIN_S,
-                    )
-                })
+                .map(|o| (o.turn_start() - TURN_MARGIN_S, o.turn_end() + TURN_MARGIN_S))
                 .collect(),
             window: (0.0, 0.0),
+            motions: plan
+                .operations
+                .iter()
+                .map(|o| (o.motion(&plan.site), o.start))
+                .collect(),
+            motion: None,
             earth_rate: plan.site.earth_rate_enu(),
             rest: (0.0, 0.0, 0.0),
             rest_attitude: Matrix3::identity(),
@@ -412,17 +421,31 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
 }
 
 impl<S: ModelSink> ModelBuilder<'_, S> {
+    /// ∫ω̇ over the step ending at `t` (absolute, s): the change of the
+    /// plan's nominal body rate (zero outside the turn). The timeline
+    /// enters continuously: a start found a millisecond off moves it by
+    /// ω̇·1 ms during the ramps only.
+    fn nominal_rate_change(&self, t: f64, dt: f64) -> Vector3<f64> {
+        let Some((m, start)) = &self.motion else {
+            return Vector3::zeros();
+        };
+        let (b, a) = (t - start, t - start - dt);
+        if b <= m.turn_start || a >= m.turn_end() {
+            return Vector3::zeros();
+        }
+        m.kinematics(b).rate - m.kinematics(a).rate
+    }
+
     /// B integrated over one step from the gyro increments used (measured
-    /// or nominal) and the computed attitude before the step.
+    /// or nominal), the rate change `d_rate` = ∫ω̇ and the computed attitude
+    /// before the step.
     fn step_regressor(
         &mut self,
         attitude_before: &Matrix3<f64>,
         dtheta: &Vector3<f64>,
+        d_rate: &Vector3<f64>,
         dt: f64,
     ) -> Mat7C {
-        let rate = dtheta / dt;
-        let d_rate = rate - self.prev_rate.unwrap_or(rate);
-        self.prev_rate = Some(rate);
         let quad = RateProducts {
             xy: dtheta.x * dtheta.y / dt,
             xz: dtheta.x * dtheta.z / dt,
@@ -437,7 +460,7 @@ impl<S: ModelSink> ModelBuilder<'_, S> {
         // measurement noise (errors in variables: it biased the mean scale
         // factor by 2σ in a Monte Carlo before this).
         let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * dt);
-        let (jf, jw) = sensitivities(&c_mid, &f_dt, dtheta, &quad, &d_rate, dt);
+        let (jf, jw) = sensitivities(&c_mid, &f_dt, dtheta, &quad, d_rate, dt);
         let mut db = Mat7C::zeros();
         // Rows δV_E, δV_N take Δf_E, Δf_N; rows φ_E..φ_U take −Δω.
         db.fixed_rows_mut::<2>(DV_E)
@@ -458,7 +481,7 @@ impl<S: ModelSink> ModelBuilder<'_, S> {
         // `step_regressor` must stay a sample's, not a second's), per second.
         let h = 1e-3;
         let dtheta = c.transpose() * self.earth_rate * h;
-        let rate_db = self.step_regressor(&c, &dtheta, h) / h;
+        let rate_db = self.step_regressor(&c, &dtheta, &Vector3::zeros(), h) / h;
         self.s[0] += rate_db * m0;
         self.s[1] += rate_db * m1;
         self.s[2] += rate_db * m2;
@@ -489,8 +512,8 @@ where
             .turn_windows
             .get(op)
             .copied()
-            .unwrap_or((0.0, f64::INFINITY));
-        self.prev_rate = Some(alignment.attitude.transpose() * self.earth_rate);
+            .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        self.motion = self.motions.get(op).cloned();
         self.rest = (0.0, 0.0, 0.0);
         self.was_resting = false;
         self.sink
@@ -506,7 +529,7 @@ where
         // rest would put the angle random walk into the regressors of the
         // gyro scale factors and proof-mass offsets (errors in variables:
         // z-scores of 4–6 for a MEMS unit before this).
-        let moving = step.t_nav >= self.window.0 && step.t_nav - s.dt <= self.window.1;
+        let moving = s.t >= self.window.0 && s.t - s.dt <= self.window.1;
         let u = step.t_nav - 0.5 * s.dt - self.t_start;
         if !moving && self.was_resting {
             // At rest the regressors depend on the (nearly constant) computed
@@ -525,7 +548,8 @@ where
         } else {
             step.attitude_before.transpose() * self.earth_rate * s.dt
         };
-        let db = self.step_regressor(step.attitude_before, &dtheta, s.dt);
+        let d_rate = self.nominal_rate_change(s.t, s.dt);
+        let db = self.step_regressor(step.attitude_before, &dtheta, &d_rate, s.dt);
         self.s[0] += db;
         self.s[1] += db * u;
         self.s[2] += db * (u * u);

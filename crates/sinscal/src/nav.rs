@@ -355,7 +355,9 @@ pub fn attitude_error(computed: &Matrix3<f64>, truth: &Matrix3<f64>) -> Vector3<
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavRecord {
     pub t: f64,
-    /// Time since this operation's navigation start (s).
+    /// Time since this operation's navigation start (s): since the end of
+    /// its last alignment sample, where the navigator starts integrating
+    /// (the plan's `nav_start` up to half a sample).
     pub t_nav: f64,
     /// Operation number, from 0 inside the library (files write it from 1).
     pub op: usize,
@@ -372,7 +374,8 @@ pub struct StepView<'a> {
     pub sample: &'a ImuSample,
     /// C_b^n before the step.
     pub attitude_before: &'a Matrix3<f64>,
-    /// Time since the navigation start of the operation (end of sample).
+    /// Time since the navigation start of the operation (end of sample),
+    /// as [`NavRecord::t_nav`].
     pub t_nav: f64,
 }
 
@@ -439,12 +442,25 @@ struct OpState {
     last_dt: f64,
     covered: f64,
     next_out: f64,
+    /// Where navigation starts: the end of the last alignment sample.
+    t0: f64,
     last_sample: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 /// Runs alignment and navigation for every operation of the plan over a
 /// time-ordered stream of samples. Samples outside operations are skipped.
 /// Stops at the first error of the log, the navigation or the observer.
+///
+/// Timing: a sample belongs to the operation, to its alignment or to its
+/// navigation by the midpoint of its interval (t − dt/2), so a plan whose
+/// times fall on the log's sample instants is half a sample away from
+/// every change of which samples are used. The outputs are counted from
+/// where navigation starts in the data (the end of the last alignment
+/// sample), every `1/output_rate_hz` to the nearest sample: the choice of
+/// output samples does not move with the plan's times at all, and the error
+/// model's intervals are exactly the integrated ones. (The outputs used to
+/// sit at `nav_start + m/output_rate_hz` within a quarter sample, so a
+/// timeline 0.7 ms later at 400 Hz moved every output one sample.)
 pub fn run_plan<I, O>(
     plan: &Plan,
     samples: I,
@@ -466,6 +482,7 @@ where
         last_dt: 0.0,
         covered: 0.0,
         next_out: 0.0,
+        t0: 0.0,
         last_sample: None,
     };
     for s in samples {
@@ -473,9 +490,12 @@ where
         if k >= ops.len() {
             break;
         }
+        // Gaps: a quarter interval of timing jitter. Boundaries: the
+        // sample's midpoint (half an interval).
         let tol = 0.25 * s.dt;
+        let half = 0.5 * s.dt;
         // Move past operations that end before this sample.
-        while k < ops.len() && s.t > ops[k].end() + tol {
+        while k < ops.len() && s.t > ops[k].end() + half {
             finish_operation(plan, k, st.take(), observer)?;
             k += 1;
         }
@@ -483,8 +503,8 @@ where
             break;
         }
         let op = &ops[k];
-        if s.t - s.dt < op.start - tol {
-            continue; // before this operation (or straddling its start)
+        if s.t - s.dt < op.start - half {
+            continue; // before this operation (or mostly before its start)
         }
         let state = st.get_or_insert_with(new_state);
         if let Some(prev) = state.last_t {
@@ -500,9 +520,10 @@ where
         state.last_t = Some(s.t);
         state.last_dt = s.dt;
         state.covered += s.dt;
-        if s.t <= op.nav_start() + tol {
+        if s.t <= op.nav_start() + half {
             state.align.add(&s);
             state.last_sample = Some((s.dtheta, s.dv));
+            state.t0 = s.t;
             continue;
         }
         if state.nav.is_none() {
@@ -512,14 +533,14 @@ where
         let nav = state.nav.as_mut().expect("navigator started above");
         let before = nav.attitude();
         nav.step(&s);
-        let t_nav = s.t - op.nav_start();
+        let t_nav = s.t - state.t0;
         observer.on_step(&StepView {
             op: k,
             sample: &s,
             attitude_before: &before,
             t_nav,
         })?;
-        if t_nav >= state.next_out - tol {
+        if t_nav >= state.next_out - half {
             emit(observer, k, s.t, t_nav, nav)?;
             state.next_out += out_dt;
         }
@@ -577,7 +598,7 @@ fn start_navigation<O: NavObserver + ?Sized>(
     if let Some((dth, dv)) = state.last_sample {
         nav.set_previous(dth, dv);
     }
-    emit(observer, k, op.nav_start(), 0.0, &nav)?;
+    emit(observer, k, state.t0, 0.0, &nav)?;
     state.next_out = 1.0 / plan.output_rate_hz;
     Ok(nav)
 }
