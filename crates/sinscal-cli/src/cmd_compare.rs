@@ -2,16 +2,17 @@
 //! Kalman filter with the original algorithm over a sweep of τ
 //! ([`sinscal::study`]). Prints the tables, writes compare.csv,
 //! compare.json and one SVG plot per parameter group into the output
-//! folder, all atomically.
+//! folder, committed together at the end: a failure leaves no file and no
+//! folder behind (`sinscal::io::Outputs`).
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use sinscal::baseline::DEFAULT_MAX_CONDITION;
 use sinscal::imu::UnitSpec;
-use sinscal::io::write_atomic;
+use sinscal::io::Outputs;
 use sinscal::plan::Plan;
 use sinscal::report::compare::{compare_charts, compare_csv, compare_tables};
 use sinscal::study::{Study, StudyConfig};
@@ -74,7 +75,16 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let mut config = StudyConfig::new(plan, unit, args.tau.clone(), args.runs, args.seed);
     config.options.gravity_measurement = !args.no_gravity_measurement;
     config.max_condition = args.max_condition;
-    sinscal::io::output::prepare(&args.out, &[], &[])?;
+    let mut inputs: Vec<(PathBuf, &'static str)> = Vec::new();
+    if let Some(p) = &args.plan {
+        inputs.push((p.clone(), "plan"));
+    }
+    if Path::new(&args.unit).is_file() {
+        inputs.push((PathBuf::from(&args.unit), "unit file"));
+    }
+    // A bad output is refused before the long work; nothing is created
+    // until the results are there.
+    Outputs::new(&crate::refs(&inputs)).check_planned(&args.out.join("compare.csv"))?;
 
     let started = Instant::now();
     let study = Study::prepare(config)?;
@@ -105,20 +115,18 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let elapsed = started.elapsed().as_secs_f64();
 
     print!("{}", compare_tables(&result));
+    let mut outputs = Outputs::new(&crate::refs(&inputs));
     let csv_path = args.out.join("compare.csv");
-    write_atomic(&csv_path, compare_csv(&result)?.as_bytes())
-        .with_context(|| format!("{}: write failed", csv_path.display()))?;
+    outputs.add(&csv_path, compare_csv(&result)?.as_bytes())?;
     let json_path = args.out.join("compare.json");
     let mut doc = result.to_json();
     doc["tool"] = serde_json::json!(sinscal::TOOL);
-    write_atomic(&json_path, serde_json::to_string_pretty(&doc)?.as_bytes())
-        .with_context(|| format!("{}: write failed", json_path.display()))?;
+    outputs.add(&json_path, serde_json::to_string_pretty(&doc)?.as_bytes())?;
     let charts = compare_charts(&result);
     for (name, svg) in &charts {
-        let path = args.out.join(name);
-        write_atomic(&path, svg.as_bytes())
-            .with_context(|| format!("{}: write failed", path.display()))?;
+        outputs.add(&args.out.join(name), svg.as_bytes())?;
     }
+    outputs.commit()?;
     let plots = charts.len();
     println!(
         "{} runs × {} τ in {:.1} s on {} threads -> {}, {}, {} plots",

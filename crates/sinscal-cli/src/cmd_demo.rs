@@ -2,8 +2,10 @@
 //! Simulate the default plan with a navigation-grade unit (seeded truth),
 //! calibrate with the telescopic filter (plus smoother) and with the
 //! original algorithm, analyse the accuracy against τ, write a report.
+//! The outputs are checked first and committed together at the end: a
+//! failure leaves no file and no folder behind.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -15,10 +17,10 @@ use sinscal::calibration::detailed::calibrate_detailed;
 use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
-use sinscal::io::{write_atomic, ImuSample};
+use sinscal::io::{ImuSample, Outputs};
 use sinscal::plan::Plan;
 use sinscal::report::tables::truth_table;
-use sinscal::report::{write_report, AccuracySweep, ParamRow, ReportData};
+use sinscal::report::{render_html, render_markdown, AccuracySweep, ParamRow, ReportData, SVG_DIR};
 use sinscal::sim;
 use sinscal::sim::truth_file::TruthFile;
 
@@ -42,6 +44,16 @@ pub struct DemoArgs {
 
 pub fn run(args: DemoArgs) -> Result<()> {
     let t0 = Instant::now();
+    // Refuse a bad output, or a τ the sweep cannot run, before the work.
+    let planned = Outputs::new(&[]);
+    for name in ["calibration.json", "truth.json", "report.html", "report.md"] {
+        planned.check_planned(&args.out.join(name))?;
+    }
+    for &t in &args.tau {
+        Plan::default_plan()
+            .with_nav_time(t)
+            .with_context(|| format!("--tau {t}"))?;
+    }
     let plan = sim::timed_plan(&Plan::default_plan());
     let unit = UnitSpec::preset("nav").expect("built-in preset");
     let opts = CalibrationOptions::for_unit(&unit);
@@ -72,11 +84,11 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let posterior = &result.posterior;
     let prior_sigma = &result.prior_sigma;
     let weakest = &result.weakest;
-    sinscal::io::output::prepare(&args.out, &[], &[])?;
+    let mut outputs = Outputs::new(&[]);
     let cal =
         CalibrationFile::from_telescopic(&plan, &unit, &opts, result, "simulated (sinscal demo)");
-    cal.write(&args.out.join("calibration.json"))?;
-    write_atomic(
+    outputs.add(&args.out.join("calibration.json"), cal.to_json().as_bytes())?;
+    outputs.add(
         &args.out.join("truth.json"),
         TruthFile::new(&truth, &unit, args.seed)
             .to_json()
@@ -146,8 +158,15 @@ pub fn run(args: DemoArgs) -> Result<()> {
             "The direction δg ↔ mean accelerometer scale factor stays at its prior: the gravity measurement sees only g·s̄ + δg.".into(),
         ],
     };
-    let (html, md) = write_report(&data, &args.out)
-        .with_context(|| format!("{}: cannot write the report", args.out.display()))?;
+    let (md_text, svgs) = render_markdown(&data, SVG_DIR);
+    for (name, svg) in &svgs {
+        outputs.add(&args.out.join(SVG_DIR).join(name), svg.as_bytes())?;
+    }
+    let md = args.out.join("report.md");
+    outputs.add(&md, md_text.as_bytes())?;
+    let html = args.out.join("report.html");
+    outputs.add(&html, render_html(&data).as_bytes())?;
+    outputs.commit()?;
     let elapsed = t0.elapsed().as_secs_f64();
     if args.json {
         println!(
@@ -165,6 +184,5 @@ pub fn run(args: DemoArgs) -> Result<()> {
     );
     println!("report: {}  ({:.1} s)", html.display(), elapsed);
     println!("        {}", md.display());
-    let _ = Path::new(&args.out);
     Ok(())
 }

@@ -227,21 +227,19 @@ static LOG_SETUP: Mutex<Option<LogSetup>> = Mutex::new(None);
 /// (refused below it, a warning in the grey zone) and the sensor range its
 /// turns imply, for a unit with `noise` (VRW, ARW; default: the noisiest
 /// preset, mems). Refuses the plan's own sample rate when too low.
-fn configure_log(plan: &Plan, noise: Option<(f64, f64)>, reject_outliers: bool) -> Result<()> {
+fn configure_log(plan: &Plan, unit: Option<&UnitSpec>, reject_outliers: bool) -> Result<()> {
     if let Some(w) = plan.check_sample_rate()? {
         eprintln!("warning: {w}");
     }
-    let (vrw, arw) = noise.unwrap_or_else(|| {
-        let m = UnitSpec::preset("mems").expect("built-in preset");
-        (m.vrw, m.arw)
-    });
+    // Without a unit, the noisier preset's noise (a wider bound).
+    let mems = UnitSpec::preset("mems").expect("built-in preset");
+    let unit = unit.unwrap_or(&mems);
     let limit = plan.sample_rate_limit();
     let opts = LogOptions {
         nominal_dt: None,
-        bounds: Some(SampleBounds::for_plan(
+        bounds: Some(SampleBounds::for_unit(
             plan,
-            vrw,
-            arw,
+            unit,
             1.0 / plan.sample_rate_hz,
         )),
         reject_outliers,
@@ -482,7 +480,7 @@ fn run(cli: Cli) -> Result<()> {
                 inputs.push((PathBuf::from(&prior), "unit file"));
             }
             let plan = load_plan(&plan_path)?;
-            configure_log(&plan, Some((unit.vrw, unit.arw)), reject_outliers)?;
+            configure_log(&plan, Some(&unit), reject_outliers)?;
             Outputs::new(&refs(&inputs)).check_planned(&out.join("calibration.json"))?;
             let passes = match algorithm {
                 Algorithm::Telescopic => iterate,

@@ -430,6 +430,12 @@ impl NavObserver for SlopeObserver {
 /// their differences, never their mean, docs/plan.md).
 pub const ALIAS_LIMIT: f64 = 0.1;
 
+/// Relative difference below which two pivots of [`select_identifiable`]
+/// are a tie: far above the rounding of the Gram–Schmidt sums (~1e-13 on
+/// the default plan), far below any difference in signature that means
+/// something (the pivots that matter differ by percents).
+pub const PIVOT_TIE_TOLERANCE: f64 = 1e-9;
+
 /// A fitted parameter that the slopes determine only in combination with
 /// left-out ones: its estimate stands for `param + Σ c·other`.
 #[derive(Debug, Clone, PartialEq)]
@@ -522,7 +528,10 @@ fn condition_number(a: &DMatrix<f64>, cols: &[usize]) -> f64 {
 /// regressors: at each step the parameter with the largest remaining
 /// signature; it is fitted while the condition number of the fitted
 /// columns stays at or below `max_condition`. The pivot order is completed
-/// for the report. Then the alias matrix M = (A_SᵀA_S)⁻¹A_SᵀA_O tells how
+/// for the report. Pivots within [`PIVOT_TIE_TOLERANCE`] (relative) of the
+/// largest are a tie, broken by the parameter order (`Param::ALL`): on the
+/// default plan s_ax and s_ay have the same signature to 13 digits, and the
+/// rounding of the sums must not decide which one is fitted. Then the alias matrix M = (A_SᵀA_S)⁻¹A_SᵀA_O tells how
 /// the left-out parameters shift each fitted estimate; a fitted parameter
 /// counts as estimated when its RMS shift is at most [`ALIAS_LIMIT`].
 pub fn select_identifiable(
@@ -535,11 +544,17 @@ pub fn select_identifiable(
     let mut remaining: Vec<usize> = (0..N_PARAMS).collect();
     let mut order: Vec<(usize, f64)> = Vec::with_capacity(N_PARAMS);
     while !remaining.is_empty() {
-        let (pos, norm) = remaining
+        let norms: Vec<f64> = remaining
             .iter()
-            .enumerate()
-            .map(|(pos, &j)| (pos, residual.column(j).norm()))
-            .fold((0, -1.0), |best, x| if x.1 > best.1 { x } else { best });
+            .map(|&j| residual.column(j).norm())
+            .collect();
+        let largest = norms.iter().copied().fold(0.0, f64::max);
+        // `remaining` stays in parameter order: the first near the largest.
+        let pos = norms
+            .iter()
+            .position(|&n| n >= largest * (1.0 - PIVOT_TIE_TOLERANCE))
+            .unwrap_or(0);
+        let norm = norms[pos];
         let j = remaining.remove(pos);
         order.push((j, norm));
         if norm > 0.0 {
@@ -917,5 +932,58 @@ mod tests {
         short.add(0.0, 1.0);
         short.add(1.0, 2.0);
         assert!(short.slope().is_none());
+    }
+}
+
+#[cfg(test)]
+mod tie_tests {
+    use super::*;
+
+    /// Three operations whose only signatures are s_ax (rows E) and s_ay
+    /// (rows N, scaled by 1 + ε): equal norms when ε = 0.
+    fn ops(eps: f64) -> Vec<OperationSlopes> {
+        (0..3)
+            .map(|k| {
+                let mut regressor = SMatrix::<f64, SLOPES_PER_OPERATION, N_PARAMS>::zeros();
+                regressor[(0, Param::SAx.index())] = 1.0 + 0.1 * k as f64;
+                regressor[(1, Param::SAy.index())] = (1.0 + 0.1 * k as f64) * (1.0 + eps);
+                OperationSlopes {
+                    regressor,
+                    turn_end: 0.0,
+                    align_s: 1.0,
+                    fits: Vec::new(),
+                    curvature: SMatrix::zeros(),
+                    schuler_rate2: 0.0,
+                    coriolis_rate: 0.0,
+                    bench_curvature_sigma: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    fn first_pivot(eps: f64) -> Param {
+        let s = select_identifiable(&ops(eps), &ParamVector::repeat(1.0), DEFAULT_MAX_CONDITION);
+        s.pivots[0].0
+    }
+
+    #[test]
+    fn a_pivot_tie_is_broken_by_the_parameter_order() {
+        // A difference of rounding size either way is a tie: s_ax (first in
+        // Param::ALL) is taken, whichever sum rounded up. The largest norm
+        // alone took s_ay at ε = +1e-14.
+        for eps in [0.0, 1e-14, -1e-14, 3e-10, -3e-10] {
+            assert_eq!(first_pivot(eps), Param::SAx, "ε = {eps:e}");
+        }
+        // A real difference is not a tie.
+        assert_eq!(first_pivot(1e-6), Param::SAy);
+        assert_eq!(first_pivot(-1e-6), Param::SAx);
+        // Both are fitted either way (orthogonal signatures).
+        let s = select_identifiable(
+            &ops(1e-14),
+            &ParamVector::repeat(1.0),
+            DEFAULT_MAX_CONDITION,
+        );
+        assert_eq!(s.fitted, vec![Param::SAx, Param::SAy]);
+        assert_eq!(s.pivots[1].0, Param::SAy);
     }
 }

@@ -183,6 +183,18 @@ pub struct UnitSpec {
     pub noise_terms: NoiseTerms,
     /// Fixed true parameter values; drawn from the prior when absent.
     pub truth: Option<ParamVector>,
+    /// The sensors' stated measurement range (unit file `[range]`); the
+    /// log checks use it instead of the range the plan implies.
+    pub range: SensorRange,
+}
+
+/// Measurement range of the sensors, per axis, SI; `None`: not stated.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorRange {
+    /// Largest |ω| a gyro axis measures (rad/s).
+    pub gyro_rate_rad_s: Option<f64>,
+    /// Largest |f| an accelerometer axis measures (m/s²).
+    pub accel_m_s2: Option<f64>,
 }
 
 /// Sensor noise beyond the white VRW/ARW, per sensor group, SI, the same on
@@ -296,6 +308,7 @@ impl UnitSpec {
             bench_heading_sigma: 30.0 * ARCSEC,
             noise: noise.4,
             noise_terms: NoiseTerms::default(),
+            range: SensorRange::default(),
             truth: if name == "ideal" {
                 Some(ParamVector::zeros())
             } else {

@@ -230,6 +230,11 @@ impl Plan {
 
     pub fn from_path(path: &Path) -> Result<Plan, PlanError> {
         let name = path.display().to_string();
+        // A set whose commit was killed is finished first (io::output).
+        crate::io::output::settle_input(path).map_err(|err| PlanError::Io {
+            source_name: name.clone(),
+            err,
+        })?;
         let text = std::fs::read_to_string(path).map_err(|err| PlanError::Io {
             source_name: name.clone(),
             err,

@@ -29,6 +29,10 @@ pub struct ImuSample {
 pub struct SampleBounds {
     pub max_rate_rad_s: f64,
     pub max_specific_force_m_s2: f64,
+    /// Whether each bound holds per axis (a stated sensor range) rather
+    /// than for the vector's norm (the range the plan implies).
+    pub rate_per_axis: bool,
+    pub force_per_axis: bool,
     /// How the bounds were obtained, for messages.
     pub basis: String,
 }
@@ -69,6 +73,8 @@ impl SampleBounds {
         SampleBounds {
             max_rate_rad_s: max_rate,
             max_specific_force_m_s2: max_force,
+            rate_per_axis: false,
+            force_per_axis: false,
             basis: format!(
                 "the plan's turns (up to {:.1}°/s, {:.0}°/s²), gravity and {k} σ of noise",
                 w.to_degrees(),
@@ -77,33 +83,70 @@ impl SampleBounds {
         }
     }
 
+    /// [`SampleBounds::for_plan`] with the unit's stated sensor range,
+    /// where it gives one, in place of the implied bound (per axis: a
+    /// sensor cannot output more than its range on any axis).
+    pub fn for_unit(plan: &Plan, unit: &crate::imu::UnitSpec, dt: f64) -> SampleBounds {
+        let mut b = SampleBounds::for_plan(plan, unit.vrw, unit.arw, dt);
+        let mut stated = Vec::new();
+        if let Some(r) = unit.range.gyro_rate_rad_s {
+            b.max_rate_rad_s = r;
+            b.rate_per_axis = true;
+            stated.push(format!("gyro range {:.3}°/s", r.to_degrees()));
+        }
+        if let Some(r) = unit.range.accel_m_s2 {
+            b.max_specific_force_m_s2 = r;
+            b.force_per_axis = true;
+            stated.push(format!("accelerometer range {r:.3} m/s²"));
+        }
+        if !stated.is_empty() {
+            b.basis = format!(
+                "the unit's {} (per axis), else {}",
+                stated.join(", "),
+                b.basis
+            );
+        }
+        b
+    }
+
     /// Which bound a sample breaks: (quantity, value, limit, unit).
     pub fn violation(&self, s: &ImuSample) -> Option<(&'static str, f64, f64, &'static str)> {
-        // The common case in squares, without a root or a division.
-        let (w, f) = (
-            self.max_rate_rad_s * s.dt,
-            self.max_specific_force_m_s2 * s.dt,
-        );
-        if s.dtheta.norm_squared() <= w * w && s.dv.norm_squared() <= f * f {
-            return None;
+        let size = |v: &Vector3<f64>, per_axis: bool| {
+            if per_axis {
+                v.amax()
+            } else {
+                v.norm()
+            }
+        };
+        // The common case of the norms in squares, without a root or a
+        // division.
+        if !self.rate_per_axis && !self.force_per_axis {
+            let (w, f) = (
+                self.max_rate_rad_s * s.dt,
+                self.max_specific_force_m_s2 * s.dt,
+            );
+            if s.dtheta.norm_squared() <= w * w && s.dv.norm_squared() <= f * f {
+                return None;
+            }
         }
-        let rate = s.dtheta.norm() / s.dt;
-        if rate.is_nan() || rate > self.max_rate_rad_s {
-            return Some((
-                "angular rate |dtheta|/dt",
-                rate,
-                self.max_rate_rad_s,
-                "rad/s",
-            ));
+        let rate = size(&s.dtheta, self.rate_per_axis) / s.dt;
+        if s.dtheta.iter().any(|x| x.is_nan()) || rate.is_nan() || rate > self.max_rate_rad_s {
+            let what = if self.rate_per_axis {
+                "angular rate |dtheta_i|/dt on an axis"
+            } else {
+                "angular rate |dtheta|/dt"
+            };
+            return Some((what, rate, self.max_rate_rad_s, "rad/s"));
         }
-        let force = s.dv.norm() / s.dt;
-        if force.is_nan() || force > self.max_specific_force_m_s2 {
-            return Some((
-                "specific force |dv|/dt",
-                force,
-                self.max_specific_force_m_s2,
-                "m/s²",
-            ));
+        let force = size(&s.dv, self.force_per_axis) / s.dt;
+        if s.dv.iter().any(|x| x.is_nan()) || force.is_nan() || force > self.max_specific_force_m_s2
+        {
+            let what = if self.force_per_axis {
+                "specific force |dv_i|/dt on an axis"
+            } else {
+                "specific force |dv|/dt"
+            };
+            return Some((what, force, self.max_specific_force_m_s2, "m/s²"));
         }
         None
     }

@@ -914,6 +914,45 @@ fn unit_cases() -> Vec<UnitCase> {
             "preset = \"nav\"\n[prior\nb_a = 1e-3\n",
             &["line 2", "invalid table header"],
         ),
+        unit_case(
+            "gyro range zero",
+            "[range]\ngyro = 0\n",
+            &[
+                "field 'range.gyro'",
+                "a measurement range must be positive, got 0",
+            ],
+        ),
+        unit_case(
+            "accelerometer range negative",
+            "[range]\naccel = \"-10 g\"\n",
+            &[
+                "field 'range.accel'",
+                "a measurement range must be positive",
+            ],
+        ),
+        unit_case(
+            "gyro range in an acceleration unit",
+            "[range]\ngyro = \"10 g\"\n",
+            &["field 'range.gyro'", "expected a angular rate such as"],
+        ),
+        unit_case(
+            "accelerometer range not finite",
+            "[range]\naccel = inf\n",
+            &["field 'range.accel'", "expected a finite value"],
+        ),
+        unit_case(
+            "range as a string without a unit",
+            "[range]\ngyro = \"fast\"\n",
+            &["field 'range.gyro'", "is not '<number> <unit>'"],
+        ),
+        unit_case(
+            "unknown range key",
+            "[range]\nmagnetometer = 1\n",
+            &[
+                "field 'range.magnetometer'",
+                "unknown field (expected gyro or accel",
+            ],
+        ),
     ]
 }
 
@@ -949,6 +988,62 @@ fn unknown_unit_argument_is_named() {
         .to_string();
     assert!(msg.contains("'/nonexistent/unit.toml'"), "{msg}");
     assert!(msg.contains("presets: nav, mems, ideal"), "{msg}");
+}
+
+#[test]
+fn a_stated_sensor_range_replaces_the_implied_bound() {
+    use sinscal::io::{ImuSample, SampleBounds};
+    let u = UnitSpec::from_toml_str(
+        "preset = \"mems\"\n[range]\ngyro = \"400 deg/s\"\naccel = \"4 g\"\n",
+        "range.toml",
+    )
+    .unwrap();
+    assert!((u.range.gyro_rate_rad_s.unwrap() - 400f64.to_radians()).abs() < 1e-12);
+    assert!((u.range.accel_m_s2.unwrap() - 4.0 * 9.80665).abs() < 1e-12);
+    let plan = sinscal::plan::Plan::default_plan();
+    let dt = 1.0 / plan.sample_rate_hz;
+    let implied = SampleBounds::for_plan(&plan, u.vrw, u.arw, dt);
+    let stated = SampleBounds::for_unit(&plan, &u, dt);
+    assert!(stated.basis.contains("gyro range 400"), "{}", stated.basis);
+    // 200°/s on one axis: beyond the plan's 30°/s turns, within the range.
+    let fast = ImuSample {
+        t: 1.0,
+        dt,
+        dtheta: nalgebra::Vector3::new(200f64.to_radians() * dt, 0.0, 0.0),
+        dv: nalgebra::Vector3::new(0.0, 0.0, 9.8 * dt),
+    };
+    assert!(implied.violation(&fast).is_some());
+    assert!(stated.violation(&fast).is_none());
+    // 300°/s on each axis: |ω| = 520°/s, within the range on every axis.
+    let w = 300f64.to_radians() * dt;
+    let diagonal = ImuSample {
+        dtheta: nalgebra::Vector3::new(w, w, -w),
+        ..fast
+    };
+    assert!(stated.violation(&diagonal).is_none());
+    // Beyond the range on one axis: the rate, then the specific force.
+    let over = ImuSample {
+        dtheta: nalgebra::Vector3::new(0.0, -401f64.to_radians() * dt, 0.0),
+        ..fast
+    };
+    let (what, value, limit, unit) = stated.violation(&over).unwrap();
+    assert!(what.contains("on an axis") && unit == "rad/s", "{what}");
+    assert!((value - 401f64.to_radians()).abs() < 1e-9 && limit < value);
+    let heavy = ImuSample {
+        dv: nalgebra::Vector3::new(0.0, 0.0, 4.1 * 9.80665 * dt),
+        ..fast
+    };
+    let (what, ..) = stated.violation(&heavy).unwrap();
+    assert!(what.starts_with("specific force"), "{what}");
+    // NaN on one axis is never within a range.
+    let nan = ImuSample {
+        dv: nalgebra::Vector3::new(f64::NAN, 0.0, 9.8 * dt),
+        ..fast
+    };
+    assert!(stated.violation(&nan).is_some());
+    // Without [range] the bounds are the implied ones.
+    let plain = UnitSpec::preset("mems").unwrap();
+    assert_eq!(SampleBounds::for_unit(&plan, &plain, dt), implied);
 }
 
 #[test]

@@ -72,6 +72,16 @@ pub struct NoiseTable {
     pub accel_quantization: Option<Quantity>,
 }
 
+/// `[range]`: the sensors' measurement range, per axis.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeTable {
+    /// Gyro rate range (e.g. "400 deg/s").
+    pub gyro: Option<Quantity>,
+    /// Accelerometer range (e.g. "10 g").
+    pub accel: Option<Quantity>,
+}
+
 /// `noise = true/false` (every random input of the simulator on or off),
 /// or a `[noise]` table.
 #[derive(Debug, Clone, PartialEq)]
@@ -116,6 +126,8 @@ pub struct UnitFile {
     pub prior: Option<BTreeMap<String, Quantity>>,
     /// Fixed true values by parameter name (simulation only).
     pub truth: Option<BTreeMap<String, Quantity>>,
+    /// The sensors' measurement range.
+    pub range: Option<RangeTable>,
 }
 
 /// serde's message in the file's terms: backticks dropped, the expected
@@ -280,6 +292,26 @@ impl UnitFile {
             }
             for p in params {
                 unit.prior_sigma[p.index()] = s;
+            }
+        }
+        if let Some(r) = &self.range {
+            for (key, q, dim) in [
+                ("gyro", &r.gyro, Dimension::AngularRate),
+                ("accel", &r.accel, Dimension::Acceleration),
+            ] {
+                let Some(q) = q else { continue };
+                let field = format!("range.{key}");
+                let v = quantity(&field, q, dim)?;
+                if v <= 0.0 {
+                    return Err(ferr(
+                        &field,
+                        format!("a measurement range must be positive, got {v}"),
+                    ));
+                }
+                match key {
+                    "gyro" => unit.range.gyro_rate_rad_s = Some(v),
+                    _ => unit.range.accel_m_s2 = Some(v),
+                }
             }
         }
         if let Some(t) = &self.truth {

@@ -129,6 +129,11 @@ const CHUNK: usize = 4096;
 /// samples are then parsed on a second thread, ahead of the consumer.
 pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogReport), LogError> {
     let name = display_name(path);
+    // A set whose commit was killed is finished first (output module).
+    output::settle_input(path).map_err(|err| LogError::Io {
+        path: name.clone(),
+        err,
+    })?;
     let mut input = open_input(path)?;
     let mut head = [0u8; 8];
     let n = read_full(&mut input, &mut head).map_err(|err| LogError::Io {

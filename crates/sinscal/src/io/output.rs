@@ -13,11 +13,21 @@
 //! - [`Outputs::commit`] renames a set of complete, synced files into place
 //!   one after the other; a failed rename puts back the files already
 //!   replaced, so the folder holds the earlier complete set, never a mix.
+//!   A set of several files is crash-consistent too: before the first
+//!   rename a commit journal ([`JOURNAL_NAME`], the list of temporary files
+//!   and their targets) is written beside the first target, and removed
+//!   after the last. A run killed in between leaves the journal and the
+//!   remaining complete temporary files; the next sinscal run that writes
+//!   into that folder, or reads a log, plan or truth file from it, first
+//!   finishes the renames ([`complete_interrupted_commit`]), so what any
+//!   later command sees is the whole new set, never a new log beside an
+//!   old truth.
 //! - Temporary files of a killed run are removed by the next run writing
 //!   into the same folder ([`clean_stale_temporaries`]).
 //! - Every error names the path.
 
 use std::path::{Component, Path, PathBuf};
+use std::sync::Mutex;
 
 use super::atomic::{named, AtomicFile, Staged, TEMP_PREFIX, TEMP_SUFFIX};
 
@@ -129,11 +139,114 @@ pub fn resolve_target(path: &Path) -> Result<PathBuf, OutputError> {
     }
 }
 
+/// The commit journal of a set of files, in the folder of its first target.
+pub const JOURNAL_NAME: &str = ".sinscal-commit.json";
+const JOURNAL_SCHEMA: &str = "sinscal-commit";
+
+/// Journals of this process's commits between their writing and their
+/// removal: a journal with this process's id and not listed is stale.
+static JOURNALS_IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// A journal's path in one spelling (its folder resolved).
+fn journal_key(journal: &Path) -> PathBuf {
+    match journal.parent() {
+        Some(d) if !d.as_os_str().is_empty() => normalize(d).join(JOURNAL_NAME),
+        _ => normalize(Path::new(".")).join(JOURNAL_NAME),
+    }
+}
+
+fn in_flight() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    JOURNALS_IN_FLIGHT.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Journal {
+    schema: String,
+    pid: u32,
+    /// (temporary file, target), absolute, in commit order.
+    files: Vec<(PathBuf, PathBuf)>,
+}
+
+/// Whether process `pid` may still be running (no process table: only a
+/// journal older than a day counts as dead).
+fn writer_alive(pid: u32, journal: &Path) -> bool {
+    if pid == std::process::id() {
+        let key = journal_key(journal);
+        return in_flight().iter().any(|j| *j == key);
+    }
+    if Path::new("/proc/self").exists() {
+        return Path::new("/proc").join(pid.to_string()).exists();
+    }
+    std::fs::metadata(journal)
+        .ok()
+        .and_then(|m| m.modified().ok())
+        .and_then(|m| m.elapsed().ok())
+        .is_none_or(|age| age.as_secs() <= 86_400)
+}
+
+/// Finishes a commit of a set that was killed between its renames (see the
+/// module doc): renames the temporary files still there onto their targets
+/// and removes the journal. Nothing to do without a journal, or while its
+/// writer still runs. Errors name the journal.
+pub fn complete_interrupted_commit(dir: &Path) -> std::io::Result<()> {
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let path = dir.join(JOURNAL_NAME);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(named(&path, "read the commit journal", e)),
+    };
+    let journal: Journal = serde_json::from_str(&text)
+        .ok()
+        .filter(|j: &Journal| j.schema == JOURNAL_SCHEMA)
+        .ok_or_else(|| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "{}: not a sinscal commit journal: expected the list of files of an interrupted commit",
+                    path.display()
+                ),
+            )
+        })?;
+    if writer_alive(journal.pid, &path) {
+        return Ok(());
+    }
+    for (temp, target) in &journal.files {
+        if temp.exists() {
+            std::fs::rename(temp, target).map_err(|e| {
+                named(
+                    &path,
+                    &format!("complete the interrupted commit of {}", target.display()),
+                    e,
+                )
+            })?;
+        }
+    }
+    std::fs::remove_file(&path).map_err(|e| named(&path, "remove the commit journal", e))
+}
+
+/// For readers of a set's files: completes an interrupted commit in the
+/// folder of `input` first ([`complete_interrupted_commit`]); `-`
+/// (standard input) has none.
+pub fn settle_input(input: &Path) -> std::io::Result<()> {
+    if input.as_os_str() == "-" {
+        return Ok(());
+    }
+    complete_interrupted_commit(input.parent().unwrap_or(Path::new(".")))
+}
+
 /// Removes the temporary files of dead sinscal processes from `dir`
 /// (`.sinscal-<pid>-*.tmp` whose process no longer runs; without a process
 /// table, or for a name without a pid, those older than a day). Files of
-/// running processes are never touched. Best effort: errors are ignored.
+/// running processes are never touched. An interrupted commit is finished
+/// first (its temporary files are the new set). Best effort: errors are
+/// ignored.
 pub fn clean_stale_temporaries(dir: &Path) {
+    let _ = complete_interrupted_commit(dir);
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
@@ -356,12 +469,36 @@ impl Outputs {
 
     /// Renames every staged file into place. When a rename fails, the files
     /// already replaced are put back (from hard-linked copies made first)
-    /// and the new ones removed.
-    pub fn commit(mut self) -> Result<(), OutputError> {
+    /// and the new ones removed. Several files are journaled (module doc).
+    pub fn commit(self) -> Result<(), OutputError> {
+        self.commit_stopping_after(usize::MAX)
+    }
+
+    /// [`Outputs::commit`] that stops, as a kill would, after `renames`
+    /// renames: journal and remaining temporary files stay. For the tests
+    /// of the recovery.
+    #[doc(hidden)]
+    pub fn commit_stopping_after(mut self, renames: usize) -> Result<(), OutputError> {
         let staged = std::mem::take(&mut self.staged);
+        let journal_path = staged.first().filter(|_| staged.len() > 1).map(|s| {
+            s.target()
+                .parent()
+                .unwrap_or(Path::new("."))
+                .join(JOURNAL_NAME)
+        });
+        let _in_flight = InFlight::new(journal_path.clone());
+        let journal = match &journal_path {
+            Some(p) => Some(self.write_journal(&staged, p)?),
+            None => None,
+        };
         let mut backups: Vec<(PathBuf, Option<PathBuf>)> = Vec::new();
         let mut result = Ok(());
-        for s in staged {
+        for (i, s) in staged.into_iter().enumerate() {
+            if i >= renames {
+                // Killed: nothing is cleaned up.
+                std::mem::forget(s);
+                continue;
+            }
             let target = s.target().to_path_buf();
             let backup = if target.exists() {
                 let b = backup_name(&target);
@@ -380,12 +517,19 @@ impl Outputs {
                 }
             }
         }
+        if renames < usize::MAX {
+            self.created.clear();
+            return result;
+        }
         match result {
             Ok(()) => {
                 for b in backups.into_iter().filter_map(|(_, b)| b) {
                     let _ = std::fs::remove_file(b);
                 }
                 self.created.clear();
+                if let Some(j) = journal {
+                    std::fs::remove_file(&j).map_err(|e| io_error(&j, "remove", e))?;
+                }
                 Ok(())
             }
             Err(e) => {
@@ -399,7 +543,66 @@ impl Outputs {
                         }
                     }
                 }
+                if let Some(j) = journal {
+                    let _ = std::fs::remove_file(j);
+                }
                 Err(e)
+            }
+        }
+    }
+
+    /// Writes the journal of `staged` (atomically, synced) beside the
+    /// first target; returns its path.
+    fn write_journal(&self, staged: &[Staged], path: &Path) -> Result<PathBuf, OutputError> {
+        let absolute = |p: &Path| -> PathBuf {
+            match (p.parent(), p.file_name()) {
+                (Some(d), Some(n)) => normalize(if d.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    d
+                })
+                .join(n),
+                _ => normalize(p),
+            }
+        };
+        let files = staged
+            .iter()
+            .map(|s| (absolute(s.tmp.path()), absolute(s.target())))
+            .collect();
+        let journal = Journal {
+            schema: JOURNAL_SCHEMA.to_string(),
+            pid: std::process::id(),
+            files,
+        };
+        let path = path.to_path_buf();
+        let text = serde_json::to_string_pretty(&journal).expect("a journal serializes");
+        let io = |err| io_error(&path, "write the commit journal", err);
+        let mut f = AtomicFile::create(&path).map_err(io)?;
+        std::io::Write::write_all(&mut f, text.as_bytes()).map_err(io)?;
+        f.commit().map_err(io)?;
+        Ok(path)
+    }
+}
+
+/// Lists a journaled commit of this process while it runs.
+struct InFlight(Option<PathBuf>);
+
+impl InFlight {
+    fn new(journal: Option<PathBuf>) -> Self {
+        let key = journal.map(|j| journal_key(&j));
+        if let Some(k) = &key {
+            in_flight().push(k.clone());
+        }
+        InFlight(key)
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        if let Some(j) = &self.0 {
+            let mut list = in_flight();
+            if let Some(i) = list.iter().position(|x| x == j) {
+                list.swap_remove(i);
             }
         }
     }

@@ -87,6 +87,11 @@ impl TruthFile {
     /// parameters once with their SI unit.
     pub fn read(path: &Path) -> Result<TruthFile, TruthFileError> {
         let name = path.display().to_string();
+        // A set whose commit was killed is finished first (io::output).
+        crate::io::output::settle_input(path).map_err(|err| TruthFileError::Io {
+            path: name.clone(),
+            err,
+        })?;
         let text = std::fs::read_to_string(path).map_err(|err| TruthFileError::Io {
             path: name.clone(),
             err,
