@@ -79,15 +79,25 @@ fn innovation_failure(inn: &InnovationEntry) -> String {
     )
 }
 
-pub fn calibrate(
-    plan: &Plan,
-    unit: &UnitSpec,
-    opts: &CalibrationOptions,
-    imu: &Path,
-    out: &Path,
-    as_json: bool,
-    strict: bool,
-) -> Result<()> {
+/// What one `calibrate` run works on, whichever the algorithm.
+pub struct CalibrateJob<'a> {
+    pub plan: &'a Plan,
+    pub unit: &'a UnitSpec,
+    pub opts: &'a CalibrationOptions,
+    pub imu: &'a Path,
+    pub out: &'a Path,
+    pub as_json: bool,
+}
+
+pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
+    let CalibrateJob {
+        plan,
+        unit,
+        opts,
+        imu,
+        out,
+        as_json,
+    } = *job;
     if let Some(w) = alignment_warning(plan, unit, opts.alignment) {
         eprintln!("{w}");
     }
@@ -189,19 +199,13 @@ pub fn analyze(
 /// `calibrate --algorithm original`: the per-operation short-time algorithm
 /// (docs/comparison.md). Parameters it does not estimate are written with
 /// `"estimated": false`, estimate 0 and their prior σ.
-pub fn calibrate_original(
-    plan: &Plan,
-    unit: &UnitSpec,
-    opts: &CalibrationOptions,
-    imu: &Path,
-    out: &Path,
-    as_json: bool,
-) -> Result<()> {
+pub fn calibrate_original(job: &CalibrateJob) -> Result<()> {
+    let imu = job.imu;
     let reader = crate::open_imu(imu)?;
-    let r = sinscal::baseline::calibrate_original(plan, unit, opts, reader)
+    let r = sinscal::baseline::calibrate_original(job.plan, job.unit, job.opts, reader)
         .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
-    let doc = CalibrationFile::from_original(plan, unit, &r, &imu.display().to_string());
-    let Some(path) = write_calibration(&doc, out, as_json)? else {
+    let doc = CalibrationFile::from_original(job.plan, job.unit, &r, &imu.display().to_string());
+    let Some(path) = write_calibration(&doc, job.out, job.as_json)? else {
         return Ok(());
     };
     print!("{}", original_table(&r));

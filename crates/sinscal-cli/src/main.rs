@@ -301,30 +301,36 @@ fn print_log_summary() {
         sinscal::io::stream::Place::Line => "line",
         sinscal::io::stream::Place::Record => "record",
     };
-    if r.gap_count > 0 {
-        eprintln!(
-            "note: {}: {} gap(s) in the time stamps, at {what} {} (allowed between operations; inside one it is an error)",
-            r.path,
-            r.gap_count,
-            lines(r.gaps.iter().map(|g| g.line), r.gap_count)
-        );
-    }
-    if r.duplicate_count > 0 {
-        eprintln!(
-            "warning: {}: {} row(s) identical to the previous one dropped, at {what} {}",
-            r.path,
-            r.duplicate_count,
-            lines(r.duplicates.iter().map(|d| d.line), r.duplicate_count)
-        );
-    }
-    if r.outlier_count > 0 {
-        eprintln!(
-            "warning: {}: {} sample(s) beyond the sensor range replaced by the previous sample's rates, at {what} {}",
-            r.path,
-            r.outlier_count,
-            lines(r.outliers.iter().map(|o| o.line), r.outlier_count)
-        );
-    }
+    let say = |level: &str, count: u64, at: Vec<u64>, what_happened: &str, why: &str| {
+        if count > 0 {
+            let at = lines(at.into_iter(), count);
+            eprintln!(
+                "{level}: {}: {count} {what_happened}, at {what} {at}{why}",
+                r.path
+            );
+        }
+    };
+    say(
+        "note",
+        r.gap_count,
+        r.gaps.iter().map(|g| g.line).collect(),
+        "gap(s) in the time stamps",
+        " (allowed between operations; inside one it is an error)",
+    );
+    say(
+        "warning",
+        r.duplicate_count,
+        r.duplicates.iter().map(|d| d.line).collect(),
+        "row(s) identical to the previous one dropped",
+        "",
+    );
+    say(
+        "warning",
+        r.outlier_count,
+        r.outliers.iter().map(|o| o.line).collect(),
+        "sample(s) beyond the sensor range replaced by the previous sample's rates",
+        "",
+    );
 }
 
 /// The log's own words on a navigation gap: its line and the samples
@@ -494,13 +500,17 @@ fn run(cli: Cli) -> Result<()> {
             if !is_stream(&imu) {
                 cmd_noise::warn_prior(&plan, &unit, &imu);
             }
+            let job = commands::CalibrateJob {
+                plan: &plan,
+                unit: &unit,
+                opts: &opts,
+                imu: &imu,
+                out: &out,
+                as_json: json,
+            };
             match algorithm {
-                Algorithm::Telescopic => {
-                    commands::calibrate(&plan, &unit, &opts, &imu, &out, json, strict)?
-                }
-                Algorithm::Original => {
-                    commands::calibrate_original(&plan, &unit, &opts, &imu, &out, json)?
-                }
+                Algorithm::Telescopic => commands::calibrate(&job, strict)?,
+                Algorithm::Original => commands::calibrate_original(&job)?,
             }
             print_log_summary();
             Ok(())

@@ -345,7 +345,7 @@ proptest! {
                         drain(r);
                     }
                 }
-                if let Ok(r) = BinLogReader::from_reader(std::io::Cursor::new(bytes.clone()), name, nominal) {
+                if let Ok(r) = BinLogReader::from_reader(std::io::Cursor::new(bytes.clone()), name, &sinscal::io::LogOptions::with_nominal_dt(nominal)) {
                     drain(r);
                 }
                 if let Ok(r) = open_log(&path, nominal) {

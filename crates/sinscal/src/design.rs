@@ -33,6 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{analyze, Analysis, NominalModel};
 use crate::bench::TurnProfile;
 use crate::calibration::{CalibrationError, CalibrationOptions};
+use crate::file_error::FileError;
 use crate::imu::{Group, Param, UnitSpec, N_PARAMS};
 use crate::plan::{
     parse_axis, parse_orientation, parse_tilts, BenchFile as PlanBenchFile, DefaultsFile,
@@ -52,22 +53,9 @@ const NULL_FRACTION: f64 = 1e-3;
 /// What is wrong with a bench file or a design request.
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
-    #[error("{source_name}: cannot read: {err}")]
-    Io {
-        source_name: String,
-        err: std::io::Error,
-    },
-    #[error("{source_name}: {message}")]
-    Syntax {
-        source_name: String,
-        message: String,
-    },
-    #[error("{source_name}: field '{field}': {message}")]
-    Field {
-        source_name: String,
-        field: String,
-        message: String,
-    },
+    /// The bench file: unreadable, not TOML, or a wrong field.
+    #[error(transparent)]
+    Bench(#[from] FileError),
     #[error("budget {budget_s} s is not positive and finite")]
     BadBudget { budget_s: f64 },
     #[error("budget {budget_s:.0} s is too small for any operation: the shortest candidate takes {cheapest_s:.0} s")]
@@ -86,7 +74,7 @@ pub enum DesignError {
     #[error("analysis: {0}")]
     Analysis(#[from] CalibrationError),
     #[error("building a plan: {0}")]
-    Plan(#[from] PlanError),
+    Plan(PlanError),
 }
 
 // ---------------------------------------------------------------- file form
@@ -276,27 +264,19 @@ impl Bench {
     }
 
     pub fn from_path(path: &Path) -> Result<Bench, DesignError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|err| DesignError::Io {
-            source_name: name.clone(),
-            err,
-        })?;
-        Bench::from_toml_str(&text, &name)
+        let text = crate::file_error::read_text(path)?;
+        Bench::from_toml_str(&text, &path.display().to_string())
     }
 
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Bench, DesignError> {
-        let file: BenchFile = toml::from_str(text).map_err(|e| DesignError::Syntax {
-            source_name: source_name.to_string(),
-            message: e.to_string(),
-        })?;
+        let file: BenchFile =
+            toml::from_str(text).map_err(|e| FileError::syntax(source_name, e.to_string()))?;
         Bench::from_file(file, source_name)
     }
 
     pub fn from_file(file: BenchFile, source_name: &str) -> Result<Bench, DesignError> {
-        let err = |field: &str, message: String| DesignError::Field {
-            source_name: source_name.to_string(),
-            field: field.to_string(),
-            message,
+        let err = |field: &str, message: String| {
+            DesignError::Bench(FileError::field(source_name, field, message))
         };
         let pos = |field: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -728,11 +708,7 @@ impl Candidates {
         let mut geometries = Vec::new();
         for m in 0..bench.mountings.len() {
             for axis in &bench.turn_axes {
-                parse_axis(axis).map_err(|e| DesignError::Field {
-                    source_name: bench.name.clone(),
-                    field: "axes.bench".into(),
-                    message: e,
-                })?;
+                parse_axis(axis).map_err(|e| FileError::field(&bench.name, "axes.bench", e))?;
                 for &angle in &bench.angles {
                     for &align_s in &bench.align_s {
                         geometries.push((m, axis.clone(), angle, align_s));
@@ -756,11 +732,7 @@ impl Candidates {
             .par_iter()
             .map(|(m, axis, angle, align_s)| {
                 let profile = TurnProfile::new(*angle, bench.max_rate, bench.max_accel, None)
-                    .map_err(|e| DesignError::Field {
-                        source_name: bench.name.clone(),
-                        field: "axes".into(),
-                        message: e.to_string(),
-                    })?;
+                    .map_err(|e| FileError::field(&bench.name, "axes", e.to_string()))?;
                 let mut c = Candidate {
                     mounting: *m,
                     axis: axis.clone(),

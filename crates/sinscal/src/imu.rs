@@ -17,6 +17,7 @@ pub mod unit_file;
 
 use nalgebra::{Matrix3, SVector, Vector3};
 
+use crate::file_error::FileError;
 use crate::units::Dimension;
 
 /// Number of instrument parameters.
@@ -431,16 +432,8 @@ pub fn size_effect_jacobian(
 /// What is wrong with a unit file.
 #[derive(Debug, thiserror::Error)]
 pub enum UnitFileError {
-    #[error("{path}: cannot read: {err}")]
-    Io { path: String, err: std::io::Error },
-    #[error("{path}: {message}")]
-    Syntax { path: String, message: String },
-    #[error("{path}: field '{field}': {message}")]
-    Field {
-        path: String,
-        field: String,
-        message: String,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("unknown unit '{0}': not a file, and not a preset (presets: nav, mems, ideal)")]
     Unknown(String),
 }
@@ -455,10 +448,7 @@ impl UnitSpec {
         if !path.exists() {
             return Err(UnitFileError::Unknown(arg.to_string()));
         }
-        let text = std::fs::read_to_string(path).map_err(|err| UnitFileError::Io {
-            path: arg.to_string(),
-            err,
-        })?;
+        let text = crate::file_error::read_text(path)?;
         UnitSpec::from_toml_str(&text, arg)
     }
 

@@ -103,6 +103,7 @@ pub mod calibration;
 pub mod design;
 pub mod earth;
 pub mod errmodel;
+pub mod file_error;
 pub mod filter;
 pub mod imu;
 pub mod io;

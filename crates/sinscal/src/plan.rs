@@ -18,26 +18,9 @@ use crate::earth::Site;
 /// The default 14-operation plan, shipped as `plans/default.toml`.
 pub const DEFAULT_PLAN_TOML: &str = include_str!("../../../plans/default.toml");
 
-/// What is wrong with a plan; `source` names the file (or `<built-in>`).
-#[derive(Debug, thiserror::Error)]
-pub enum PlanError {
-    #[error("{source_name}: cannot read: {err}")]
-    Io {
-        source_name: String,
-        err: std::io::Error,
-    },
-    #[error("{source_name}: {message}")]
-    Syntax {
-        source_name: String,
-        message: String,
-    },
-    #[error("{source_name}: field '{field}': {message}")]
-    Field {
-        source_name: String,
-        field: String,
-        message: String,
-    },
-}
+/// What is wrong with a plan: the file's error type, naming the file (or
+/// `<built-in>`) and the field.
+pub type PlanError = crate::file_error::FileError;
 
 // ---------------------------------------------------------------- file form
 
@@ -229,19 +212,13 @@ impl Plan {
     }
 
     pub fn from_path(path: &Path) -> Result<Plan, PlanError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|err| PlanError::Io {
-            source_name: name.clone(),
-            err,
-        })?;
-        Plan::from_toml_str(&text, &name)
+        let text = crate::file_error::read_text(path)?;
+        Plan::from_toml_str(&text, &path.display().to_string())
     }
 
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Plan, PlanError> {
-        let file: PlanFile = toml::from_str(text).map_err(|e| PlanError::Syntax {
-            source_name: source_name.to_string(),
-            message: syntax_message(&e, text),
-        })?;
+        let file: PlanFile = toml::from_str(text)
+            .map_err(|e| PlanError::syntax(source_name, syntax_message(&e, text)))?;
         Plan::from_file(file, source_name)
     }
 
@@ -288,11 +265,7 @@ impl Plan {
     }
 
     pub fn from_file(file: PlanFile, source_name: &str) -> Result<Plan, PlanError> {
-        let err = |field: String, message: String| PlanError::Field {
-            source_name: source_name.to_string(),
-            field,
-            message,
-        };
+        let err = |field: String, message: String| PlanError::field(source_name, field, message);
         let s = &file.site;
         finite_in("site.lat_deg", s.lat_deg, -89.0, 89.0)
             .map_err(|m| err("site.lat_deg".into(), m))?;
@@ -630,15 +603,15 @@ impl Plan {
         let l = self.sample_rate_limit();
         let rate = self.sample_rate_hz;
         if rate < l.refuse_below_hz {
-            return Err(PlanError::Field {
-                source_name: self.name.clone(),
-                field: "bench.sample_rate_hz".into(),
-                message: format!(
+            return Err(PlanError::field(
+                &self.name,
+                "bench.sample_rate_hz",
+                format!(
                     "{rate} Hz is below {:.1} Hz, the lowest at which the plan's turns are \
                      resolved: {}; expected at least {:.1} Hz (or slower turns)",
                     l.refuse_below_hz, l.why, l.refuse_below_hz
                 ),
-            });
+            ));
         }
         Ok((rate < l.warn_below_hz).then(|| {
             format!(

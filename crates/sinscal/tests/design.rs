@@ -12,6 +12,7 @@ use sinscal::design::{
     design, parse_group, Bench, BenchFile, Candidates, Design, DesignError, DesignOptions,
     Objective,
 };
+use sinscal::file_error::FileError;
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
 use sinscal::plan::Plan;
 use sinscal::sim;
@@ -435,7 +436,7 @@ fn single_vertical_axis_bench_names_what_it_cannot_determine() {
 #[test]
 fn contradictory_or_unsupported_limits_are_refused() {
     let field = |text: &str| match Bench::from_toml_str(text, "b.toml") {
-        Err(DesignError::Field { field, message, .. }) => (field, message),
+        Err(DesignError::Bench(FileError::Field { field, message, .. })) => (field, message),
         other => panic!("expected a field error, got {other:?}"),
     };
     let (f, m) = field("[timing]\ngap_s = 60.0\nremount_s = 60.0\nalign_min_s = 600.0\nalign_max_s = 300.0\nrest_min_s = 30.0\nrest_max_s = 600.0\n");

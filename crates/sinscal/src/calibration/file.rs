@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{CalibrationOptions, CalibrationResult, WeakDirection};
 use crate::baseline::OriginalResult;
+use crate::file_error::FileError;
 use crate::imu::{AlignmentMode, Param, ParamVector, UnitSpec, N_PARAMS};
 use crate::plan::Plan;
 
@@ -334,20 +335,8 @@ impl InnovationEntry {
     }
 }
 
-/// What is wrong with a calibration file; every variant names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum CalibrationFileError {
-    #[error("{path}: cannot read: {err}")]
-    Io { path: String, err: std::io::Error },
-    #[error("{path}: not valid JSON: {message}")]
-    Syntax { path: String, message: String },
-    #[error("{path}: field '{field}': {message}")]
-    Field {
-        path: String,
-        field: String,
-        message: String,
-    },
-}
+/// What is wrong with a calibration file.
+pub type CalibrationFileError = FileError;
 
 fn weak_entries(w: &[WeakDirection]) -> Vec<WeakDirectionEntry> {
     w.iter()
@@ -500,26 +489,15 @@ impl CalibrationFile {
 
     /// Reads and validates a calibration file; `path` names it in errors.
     pub fn read(path: &Path) -> Result<CalibrationFile, CalibrationFileError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|err| CalibrationFileError::Io {
-            path: name.clone(),
-            err,
-        })?;
-        CalibrationFile::from_json_str(&text, &name)
+        let text = crate::file_error::read_text(path)?;
+        CalibrationFile::from_json_str(&text, &path.display().to_string())
     }
 
     /// Parses and validates calibration JSON; `name` labels errors.
     pub fn from_json_str(text: &str, name: &str) -> Result<CalibrationFile, CalibrationFileError> {
-        let doc: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| CalibrationFileError::Syntax {
-                path: name.into(),
-                message: e.to_string(),
-            })?;
-        let field = |f: &str, message: String| CalibrationFileError::Field {
-            path: name.into(),
-            field: f.into(),
-            message,
-        };
+        let doc: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| FileError::syntax(name, format!("not valid JSON: {e}")))?;
+        let field = |f: &str, message: String| FileError::field(name, f, message);
         if !doc.is_object() {
             // serde would read a struct from an array, by position.
             return Err(field(

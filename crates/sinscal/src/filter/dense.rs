@@ -50,10 +50,7 @@ impl DenseFilter {
         let n = self.p.nrows();
         let pht = &self.p * h.transpose();
         let s = h * &pht + r;
-        let chol = s.cholesky().ok_or(FilterError::NotPositiveDefinite {
-            op: op + 1,
-            context: "innovation covariance",
-        })?;
+        let chol = super::kalman::cholesky(s, op, "innovation covariance")?;
         let k = chol.solve(&pht.transpose()).transpose();
         self.x += &k * (z - h * &self.x);
         let i_kh = DMatrix::<f64>::identity(n, n) - &k * h;

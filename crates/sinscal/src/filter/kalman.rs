@@ -13,7 +13,7 @@
 
 use std::ops::Range;
 
-use nalgebra::{Cholesky, DMatrix, DVector, Matrix2, SMatrix, SVector, Vector2};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Matrix2, SMatrix, SVector, Vector2};
 
 use super::{FilterError, ScaledInterval, ScaledStart};
 use crate::errmodel::{Interval, Mat7, Mat7C, OperationStart, Vec7, VecC, DV_E, DV_N, NC, NX};
@@ -98,13 +98,7 @@ pub fn update_sparse(
         }
     }
     let s = &hpht + r;
-    let chol = s
-        .clone()
-        .cholesky()
-        .ok_or(FilterError::NotPositiveDefinite {
-            op: op + 1,
-            context: "innovation covariance",
-        })?;
+    let chol = cholesky(s.clone(), op, "innovation covariance")?;
     // K = PHᵀ S⁻¹ (solve, never invert).
     let k = chol.solve(&pht.transpose()).transpose();
     let mut hx = DVector::zeros(m);
@@ -155,15 +149,26 @@ pub fn symmetrize(p: &mut DMatrix<f64>) {
     }
 }
 
-/// Positive definiteness check (Cholesky) of a covariance.
-pub fn check_pd(p: &DMatrix<f64>, op: usize, context: &'static str) -> Result<(), FilterError> {
-    if p.iter().any(|v| !v.is_finite()) || p.clone().cholesky().is_none() {
-        return Err(FilterError::NotPositiveDefinite {
+/// The Cholesky factor of a covariance, or the error naming operation
+/// `op` (from 0) and what the matrix was.
+pub fn cholesky(
+    p: DMatrix<f64>,
+    op: usize,
+    context: &'static str,
+) -> Result<Cholesky<f64, Dyn>, FilterError> {
+    let finite = p.iter().all(|v| v.is_finite());
+    finite
+        .then(|| p.cholesky())
+        .flatten()
+        .ok_or(FilterError::NotPositiveDefinite {
             op: op + 1,
             context,
-        });
-    }
-    Ok(())
+        })
+}
+
+/// Positive definiteness check (Cholesky) of a covariance.
+pub fn check_pd(p: &DMatrix<f64>, op: usize, context: &'static str) -> Result<(), FilterError> {
+    cholesky(p.clone(), op, context).map(|_| ())
 }
 
 /// Seeds block x_k of the reduced state (x_k at 0, c at NX) from the

@@ -10,7 +10,7 @@
 
 use nalgebra::DMatrix;
 
-use super::kalman::{reduced_step, symmetrize};
+use super::kalman::{cholesky, reduced_step, symmetrize};
 use super::structured::StructuredFilter;
 use super::{FilterError, FilterSetup, StoredModel};
 use crate::errmodel::{ModelSink, DV_E, DV_N, NX};
@@ -78,13 +78,7 @@ pub fn smooth(
                 let mut qf = DMatrix::zeros(n, n);
                 qf.view_mut((0, 0), (NX, NX)).copy_from(&scaled[m + 1].q);
                 let p_pred = &f * &ps[m] * f.transpose() + qf;
-                let chol = p_pred
-                    .clone()
-                    .cholesky()
-                    .ok_or(FilterError::NotPositiveDefinite {
-                        op: k + 1,
-                        context: "smoother prediction",
-                    })?;
+                let chol = cholesky(p_pred.clone(), k, "smoother prediction")?;
                 // J = P⁺ Fᵀ (P⁻)⁻¹, by a solve.
                 let j = chol.solve(&(&f * &ps[m])).transpose();
                 x_s = &xs[m] + &j * (&x_s - &f * &xs[m]);

@@ -8,6 +8,7 @@ use serde::de::{self, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use super::{Group, Param, ParamVector, UnitFileError, UnitSpec};
+use crate::file_error::FileError;
 use crate::units::{parse_quantity, Dimension};
 
 /// A quantity as written: a bare number (SI), a string with a unit, or
@@ -137,10 +138,8 @@ fn plain_message(message: &str) -> String {
 impl UnitFile {
     /// Parses a unit file; `path` names it in errors.
     pub fn from_toml_str(text: &str, path: &str) -> Result<UnitFile, UnitFileError> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| UnitFileError::Syntax {
-            path: path.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| FileError::syntax(path, e.to_string().trim_end()))?;
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let at = e.path().to_string();
             let message = e.into_inner().to_string();
@@ -150,20 +149,14 @@ impl UnitFile {
             } else {
                 at
             };
-            UnitFileError::Field {
-                path: path.to_string(),
-                field,
-                message: plain_message(&message),
-            }
+            FileError::field(path, field, plain_message(&message)).into()
         })
     }
 
     /// The validated unit.
     pub fn into_unit(self, path: &str) -> Result<UnitSpec, UnitFileError> {
-        let ferr = |field: &str, message: String| UnitFileError::Field {
-            path: path.to_string(),
-            field: field.to_string(),
-            message,
+        let ferr = |field: &str, message: String| -> UnitFileError {
+            FileError::field(path, field, message).into()
         };
         let quantity = |field: &str, q: &Quantity, dim: Dimension| -> Result<f64, UnitFileError> {
             let x = match q {

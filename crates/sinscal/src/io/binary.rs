@@ -29,12 +29,11 @@
 //! [`open_log`] and [`create_log`] choose the format of a path: binary by the
 //! magic (or the `.bin` extension), CSV otherwise.
 
-use std::fs::File;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
-use super::stream::{LogOptions, LogReport, LogSummary, Place, RawRecord, RawSource, SampleStream};
+use super::stream::{LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
 use super::LogFormat;
 use crate::sample::{ImuSample, LogError};
 
@@ -187,7 +186,7 @@ pub(crate) fn read_full<R: Read>(r: &mut R, buf: &mut [u8]) -> std::io::Result<u
 }
 
 /// The records of a binary log, read in blocks of whole records.
-pub(crate) struct BinRecords<R: Read> {
+pub struct BinRecords<R: Read> {
     path: String,
     input: R,
     header: BinHeader,
@@ -227,6 +226,14 @@ impl<R: Read> BinRecords<R> {
 }
 
 impl<R: Read> RawSource for BinRecords<R> {
+    fn non_increasing(&self, record: u64, t: f64, prev: f64) -> LogError {
+        BinLogProblem::NonIncreasing { record, t, prev }.at(&self.path)
+    }
+
+    fn bad_dt(&self, record: u64, value: f64) -> LogError {
+        BinLogProblem::BadDt { record, value }.at(&self.path)
+    }
+
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
         let len = self.header.record_len();
         if self.end - self.start < len && !self.eof {
@@ -282,48 +289,21 @@ impl<R: Read> RawSource for BinRecords<R> {
     }
 }
 
-fn non_increasing(path: &str, record: u64, t: f64, prev: f64) -> LogError {
-    BinLogProblem::NonIncreasing { record, t, prev }.at(path)
-}
-
-fn bad_dt(path: &str, record: u64, value: f64) -> LogError {
-    BinLogProblem::BadDt { record, value }.at(path)
-}
-
 /// Streaming reader of a binary log, over a file or any byte source.
-pub struct BinLogReader<R: Read = Box<dyn Read + Send>> {
-    stream: SampleStream<BinRecords<R>>,
-}
+pub type BinLogReader<R = Box<dyn Read + Send>> = LogReader<BinRecords<R>>;
 
 impl BinLogReader {
     /// Opens a binary log; `nominal_dt` None means: the median of the
     /// first time differences (as [`super::ImuCsvReader::open`]).
     pub fn open(path: &Path, nominal_dt: Option<f64>) -> Result<Self, LogError> {
-        let name = path.display().to_string();
-        let file = File::open(path).map_err(|err| LogError::Io {
-            path: name.clone(),
-            err,
-        })?;
-        let opts = LogOptions {
-            nominal_dt,
-            ..LogOptions::default()
-        };
-        BinLogReader::with_options(Box::new(file), &name, &opts)
+        let (file, name) = super::open_file(path)?;
+        BinLogReader::from_reader(file, &name, &LogOptions::with_nominal_dt(nominal_dt))
     }
 }
 
 impl<R: Read> BinLogReader<R> {
     /// Reads the header from `input`; `name` is used in error messages.
-    pub fn from_reader(input: R, name: &str, nominal_dt: Option<f64>) -> Result<Self, LogError> {
-        let opts = LogOptions {
-            nominal_dt,
-            ..LogOptions::default()
-        };
-        BinLogReader::with_options(input, name, &opts)
-    }
-
-    /// As [`Self::from_reader`], with all the options of a log.
-    pub fn with_options(mut input: R, name: &str, opts: &LogOptions) -> Result<Self, LogError> {
+    pub fn from_reader(mut input: R, name: &str, opts: &LogOptions) -> Result<Self, LogError> {
         let mut h = [0u8; HEADER_LEN];
         let n = read_full(&mut input, &mut h).map_err(|err| LogError::Io {
             path: name.to_string(),
@@ -341,42 +321,20 @@ impl<R: Read> BinLogReader<R> {
             read: 0,
         };
         let summary = LogSummary::start(name, LogFormat::Binary, Place::Record, header.has_dt());
-        let stream = match SampleStream::new(records, summary, opts) {
+        match LogReader::new(records, summary, opts) {
             Err(LogError::Empty { .. }) if header.count != 0 => {
-                return Err(BinLogProblem::MissingRecords {
+                Err(BinLogProblem::MissingRecords {
                     count: header.count,
                     found: 0,
                 }
                 .at(name))
             }
-            r => r?,
-        };
-        Ok(BinLogReader { stream })
-    }
-
-    pub fn path(&self) -> &str {
-        &self.stream.source().path
+            r => r,
+        }
     }
 
     pub fn header(&self) -> BinHeader {
-        self.stream.source().header
-    }
-
-    pub fn nominal_dt(&self) -> f64 {
-        self.stream.nominal_dt()
-    }
-
-    pub fn report(&self) -> LogReport {
-        self.stream.report()
-    }
-}
-
-impl<R: Read> Iterator for BinLogReader<R> {
-    type Item = Result<ImuSample, LogError>;
-    /// Stops after the first error: a record stream has no way to
-    /// resynchronise after a bad record.
-    fn next(&mut self) -> Option<Self::Item> {
-        self.stream.next_item(non_increasing, bad_dt)
+        self.source().header
     }
 }
 
@@ -477,7 +435,7 @@ mod tests {
     }
 
     fn read(b: Vec<u8>) -> Result<Vec<ImuSample>, LogError> {
-        BinLogReader::from_reader(Cursor::new(b), "mem.bin", None)?.collect()
+        BinLogReader::from_reader(Cursor::new(b), "mem.bin", &LogOptions::default())?.collect()
     }
 
     #[test]

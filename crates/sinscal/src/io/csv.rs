@@ -11,12 +11,11 @@
 //! newline, the last one included: a file cut inside its last number
 //! would otherwise read as a value 10ⁿ times too small or too large.
 
-use std::fs::File;
 use std::io::{Read, Write};
 use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
-use super::stream::{LogOptions, LogReport, LogSummary, Place, RawRecord, RawSource, SampleStream};
+use super::stream::{LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
 use super::LogFormat;
 use crate::sample::{ImuSample, LogError};
 
@@ -67,7 +66,7 @@ fn not_text(line: &[u8]) -> Option<String> {
 }
 
 /// The rows of a CSV log as parsed records.
-pub(crate) struct CsvRows<R: Read> {
+pub struct CsvRows<R: Read> {
     path: String,
     input: R,
     buf: Vec<u8>,
@@ -320,6 +319,25 @@ fn trim(raw: &[u8]) -> &[u8] {
 }
 
 impl<R: Read> RawSource for CsvRows<R> {
+    fn non_increasing(&self, line: u64, t: f64, prev: f64) -> LogError {
+        LogError::NonIncreasing {
+            path: self.path.clone(),
+            line,
+            t,
+            prev,
+        }
+    }
+
+    fn bad_dt(&self, line: u64, d: f64) -> LogError {
+        LogError::Cell {
+            path: self.path.clone(),
+            line,
+            column: "dt".into(),
+            value: d.to_string(),
+            message: "is not positive: expected the sample interval in seconds".into(),
+        }
+    }
+
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
         loop {
             match self.take_line(MAX_LINE)? {
@@ -343,47 +361,18 @@ impl<R: Read> RawSource for CsvRows<R> {
     }
 }
 
-pub(crate) fn non_increasing(path: &str, line: u64, t: f64, prev: f64) -> LogError {
-    LogError::NonIncreasing {
-        path: path.to_string(),
-        line,
-        t,
-        prev,
-    }
-}
-
-pub(crate) fn bad_dt(path: &str, line: u64, d: f64) -> LogError {
-    LogError::Cell {
-        path: path.to_string(),
-        line,
-        column: "dt".into(),
-        value: d.to_string(),
-        message: "is not positive: expected the sample interval in seconds".into(),
-    }
-}
-
 /// Streaming reader of an IMU CSV log over any byte source. Each sample's
 /// `dt` is the `dt` column when present, else the time since the previous
 /// sample, or the nominal interval after a gap (more than 1.5 nominal
 /// intervals). See [`super::stream`] for the checks.
-pub struct ImuCsvReader<R: Read = Box<dyn Read + Send>> {
-    stream: SampleStream<CsvRows<R>>,
-}
+pub type ImuCsvReader<R = Box<dyn Read + Send>> = LogReader<CsvRows<R>>;
 
 impl ImuCsvReader {
     /// Opens a log; `nominal_dt` None means: the median of the first time
     /// differences.
     pub fn open(path: &Path, nominal_dt: Option<f64>) -> Result<Self, LogError> {
-        let name = path.display().to_string();
-        let file = File::open(path).map_err(|err| LogError::Io {
-            path: name.clone(),
-            err,
-        })?;
-        let opts = LogOptions {
-            nominal_dt,
-            ..LogOptions::default()
-        };
-        ImuCsvReader::from_reader(Box::new(file), &name, &opts)
+        let (file, name) = super::open_file(path)?;
+        ImuCsvReader::from_reader(file, &name, &LogOptions::with_nominal_dt(nominal_dt))
     }
 }
 
@@ -392,33 +381,11 @@ impl<R: Read> ImuCsvReader<R> {
     pub fn from_reader(input: R, name: &str, opts: &LogOptions) -> Result<Self, LogError> {
         let (rows, has_dt) = CsvRows::new(input, name)?;
         let summary = LogSummary::start(name, LogFormat::Csv, Place::Line, has_dt);
-        Ok(ImuCsvReader {
-            stream: SampleStream::new(rows, summary, opts)?,
-        })
-    }
-
-    pub fn path(&self) -> &str {
-        &self.stream.source().path
-    }
-
-    pub fn nominal_dt(&self) -> f64 {
-        self.stream.nominal_dt()
+        LogReader::new(rows, summary, opts)
     }
 
     pub fn has_dt(&self) -> bool {
-        self.stream.source().columns == 8
-    }
-
-    pub fn report(&self) -> LogReport {
-        self.stream.report()
-    }
-}
-
-impl<R: Read> Iterator for ImuCsvReader<R> {
-    type Item = Result<ImuSample, LogError>;
-    /// Stops after the first error.
-    fn next(&mut self) -> Option<Self::Item> {
-        self.stream.next_item(non_increasing, bad_dt)
+        self.source().columns == 8
     }
 }
 

@@ -19,7 +19,7 @@ use self::binary::{read_full, MAGIC};
 pub use self::binary::{BinLogReader, BinLogWriter};
 pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
 pub use self::output::{OutputError, Outputs};
-pub use self::stream::{LogOptions, LogReport, LogSummary};
+pub use self::stream::{LogOptions, LogReader, LogReport, LogSummary, RawSource};
 pub use crate::sample::{ImuSample, LogError, SampleBounds};
 
 /// The two log formats.
@@ -110,6 +110,15 @@ fn open_input(path: &Path) -> Result<Box<dyn Read + Send>, LogError> {
     Ok(Box::new(f))
 }
 
+/// A log file opened for reading, with its name for messages.
+fn open_file(path: &Path) -> Result<(Box<dyn Read + Send>, String), LogError> {
+    let name = path.display().to_string();
+    match File::open(path) {
+        Ok(f) => Ok((Box::new(f), name)),
+        Err(err) => Err(LogError::Io { path: name, err }),
+    }
+}
+
 /// The name of a log in messages.
 fn display_name(path: &Path) -> String {
     if is_stdin(path) {
@@ -138,7 +147,7 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
     let input: Box<dyn Read + Send> = Box::new(Cursor::new(head[..n].to_vec()).chain(input));
     match LogFormat::sniff(&head[..n], path) {
         LogFormat::Binary => {
-            let r = BinLogReader::with_options(input, &name, opts)?;
+            let r = BinLogReader::from_reader(input, &name, opts)?;
             let report = r.report();
             Ok((prefetch(r), report))
         }

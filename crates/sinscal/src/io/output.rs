@@ -54,6 +54,26 @@ impl From<OutputError> for std::io::Error {
     }
 }
 
+/// The folders of `dir` and its parents that do not exist, innermost first;
+/// an error if one of them is not a folder.
+fn missing_folders(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
+    let mut missing = Vec::new();
+    let mut d = Some(dir);
+    while let Some(p) = d.filter(|p| !p.as_os_str().is_empty()) {
+        match std::fs::metadata(p) {
+            Ok(m) if m.is_dir() => break,
+            Ok(_) => {
+                return Err(OutputError::NotAFolder {
+                    path: p.display().to_string(),
+                })
+            }
+            Err(_) => missing.push(p.to_path_buf()),
+        }
+        d = p.parent();
+    }
+    Ok(missing)
+}
+
 fn io_error(path: &Path, action: &'static str, err: std::io::Error) -> OutputError {
     OutputError::Io {
         path: path.display().to_string(),
@@ -258,21 +278,7 @@ impl Outputs {
         if dir.as_os_str().is_empty() {
             return Ok(());
         }
-        let mut missing = Vec::new();
-        let mut d = Some(dir);
-        while let Some(p) = d.filter(|p| !p.as_os_str().is_empty()) {
-            match std::fs::metadata(p) {
-                Ok(m) if m.is_dir() => break,
-                Ok(_) => {
-                    return Err(OutputError::NotAFolder {
-                        path: p.display().to_string(),
-                    })
-                }
-                Err(_) => missing.push(p.to_path_buf()),
-            }
-            d = p.parent();
-        }
-        for p in missing.into_iter().rev() {
+        for p in missing_folders(dir)?.into_iter().rev() {
             match std::fs::create_dir(&p) {
                 Ok(()) => self.created.push(p),
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && p.is_dir() => {}
@@ -296,17 +302,8 @@ impl Outputs {
     /// command that refuses a bad output before its long work.
     pub fn check_planned(&self, target: &Path) -> Result<PathBuf, OutputError> {
         // A missing folder is fine (created later); a file in its place not.
-        let mut d = target.parent();
-        while let Some(p) = d.filter(|p| !p.as_os_str().is_empty()) {
-            match std::fs::metadata(p) {
-                Ok(m) if m.is_dir() => break,
-                Ok(_) => {
-                    return Err(OutputError::NotAFolder {
-                        path: p.display().to_string(),
-                    })
-                }
-                Err(_) => d = p.parent(),
-            }
+        if let Some(parent) = target.parent() {
+            missing_folders(parent)?;
         }
         let real = resolve_target(target)?;
         let norm = normalize(&real);

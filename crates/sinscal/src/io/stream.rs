@@ -21,7 +21,7 @@ pub const GAP_FACTOR: f64 = 1.5;
 
 /// One parsed record, before any check that needs its neighbours.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct RawRecord {
+pub struct RawRecord {
     /// CSV line or binary record number (from 1).
     pub line: u64,
     pub t: f64,
@@ -29,9 +29,53 @@ pub(crate) struct RawRecord {
     pub dt: Option<f64>,
 }
 
-/// A source of parsed records (the CSV rows or the binary records).
-pub(crate) trait RawSource {
+/// A source of parsed records (the CSV rows or the binary records): what
+/// one log format adds to the checks every log gets.
+pub trait RawSource {
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError>;
+    /// The error of a time that does not increase at record `n`.
+    fn non_increasing(&self, n: u64, t: f64, prev: f64) -> LogError;
+    /// The error of a sample interval column that is not positive.
+    fn bad_dt(&self, n: u64, dt: f64) -> LogError;
+}
+
+/// Streaming reader of a log in the format of its record source `S`: the
+/// samples after the checks of [`SampleStream`], and the log's report.
+/// Stops after the first error: a stream cannot resynchronise.
+pub struct LogReader<S: RawSource> {
+    stream: SampleStream<S>,
+}
+
+impl<S: RawSource> LogReader<S> {
+    pub(crate) fn new(source: S, summary: LogSummary, opts: &LogOptions) -> Result<Self, LogError> {
+        Ok(LogReader {
+            stream: SampleStream::new(source, summary, opts)?,
+        })
+    }
+
+    pub fn path(&self) -> &str {
+        &self.stream.path
+    }
+
+    pub fn nominal_dt(&self) -> f64 {
+        self.stream.nominal_dt
+    }
+
+    pub fn report(&self) -> LogReport {
+        self.stream.report.clone()
+    }
+
+    /// The format's own record source (its header, its columns).
+    pub fn source(&self) -> &S {
+        &self.stream.source
+    }
+}
+
+impl<S: RawSource> Iterator for LogReader<S> {
+    type Item = Result<ImuSample, LogError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        self.stream.next_item()
+    }
 }
 
 /// How the records of a format are named in messages.
@@ -170,8 +214,19 @@ pub struct LogOptions {
     pub min_rate: Option<(f64, String)>,
 }
 
+impl LogOptions {
+    /// No checks beyond the format's, with this nominal interval (or the
+    /// median when `None`).
+    pub fn with_nominal_dt(nominal_dt: Option<f64>) -> LogOptions {
+        LogOptions {
+            nominal_dt,
+            ..LogOptions::default()
+        }
+    }
+}
+
 /// Checks and completes the records of a [`RawSource`] (see the module doc).
-pub(crate) struct SampleStream<S: RawSource> {
+struct SampleStream<S: RawSource> {
     source: S,
     path: String,
     place: Place,
@@ -189,9 +244,6 @@ pub(crate) struct SampleStream<S: RawSource> {
     count: u64,
     done: bool,
 }
-
-/// Builds the error of a time that does not increase (format-specific).
-pub(crate) type NonIncreasing = fn(&str, u64, f64, f64) -> LogError;
 
 impl<S: RawSource> SampleStream<S> {
     pub(crate) fn new(
@@ -270,18 +322,6 @@ impl<S: RawSource> SampleStream<S> {
         })
     }
 
-    pub(crate) fn report(&self) -> LogReport {
-        self.report.clone()
-    }
-
-    pub(crate) fn nominal_dt(&self) -> f64 {
-        self.nominal_dt
-    }
-
-    pub(crate) fn source(&self) -> &S {
-        &self.source
-    }
-
     fn next_record(&mut self) -> Result<Option<RawRecord>, LogError> {
         if let Some(r) = self.ahead.pop_front() {
             return Ok(Some(r));
@@ -294,11 +334,7 @@ impl<S: RawSource> SampleStream<S> {
 
     /// The next sample, with the format's errors for a time that does not
     /// increase and a non-positive dt.
-    pub(crate) fn next_sample(
-        &mut self,
-        non_increasing: NonIncreasing,
-        bad_dt: fn(&str, u64, f64) -> LogError,
-    ) -> Result<Option<ImuSample>, LogError> {
+    fn next_sample(&mut self) -> Result<Option<ImuSample>, LogError> {
         loop {
             let r = match self.next_record() {
                 Ok(Some(r)) => r,
@@ -330,12 +366,12 @@ impl<S: RawSource> SampleStream<S> {
                     continue;
                 }
                 if r.t <= p.t {
-                    return Err(non_increasing(&self.path, r.line, r.t, p.t));
+                    return Err(self.source.non_increasing(r.line, r.t, p.t));
                 }
             }
             let dt = match r.dt {
                 Some(d) if d > 0.0 => d,
-                Some(d) => return Err(bad_dt(&self.path, r.line, d)),
+                Some(d) => return Err(self.source.bad_dt(r.line, d)),
                 None => match self.prev {
                     Some(p) if r.t - p.t <= GAP_FACTOR * self.nominal_dt => r.t - p.t,
                     _ => self.nominal_dt,
@@ -367,8 +403,8 @@ impl<S: RawSource> SampleStream<S> {
             self.prev = Some(r);
             if let Some(b) = &self.bounds {
                 if let Some((quantity, value, limit, unit)) = b.violation(&s) {
-                    if !self.reject {
-                        return Err(LogError::OutOfRange(Box::new(OutOfRange {
+                    let out_of_range = || {
+                        LogError::OutOfRange(Box::new(OutOfRange {
                             path: self.path.clone(),
                             place: self.place.at(r.line),
                             quantity,
@@ -376,21 +412,14 @@ impl<S: RawSource> SampleStream<S> {
                             limit,
                             unit,
                             basis: b.basis.clone(),
-                        })));
-                    }
-                    // Hold the previous rates over this interval (at rest,
-                    // the noise level; in a turn, the rate a sample ago).
-                    // The first sample has nothing to hold: an error anyway.
-                    let Some((w, f)) = self.last_rates else {
-                        return Err(LogError::OutOfRange(Box::new(OutOfRange {
-                            path: self.path.clone(),
-                            place: self.place.at(r.line),
-                            quantity,
-                            value,
-                            limit,
-                            unit,
-                            basis: b.basis.clone(),
-                        })));
+                        }))
+                    };
+                    // Rejecting holds the previous rates over this interval
+                    // (at rest, the noise level; in a turn, the rate a
+                    // sample ago). The first sample has nothing to hold.
+                    let held = if self.reject { self.last_rates } else { None };
+                    let Some((w, f)) = held else {
+                        return Err(out_of_range());
                     };
                     s.dtheta = w * dt;
                     s.dv = f * dt;
@@ -419,15 +448,11 @@ impl<S: RawSource> SampleStream<S> {
     }
 
     /// As [`Self::next_sample`], stopping for good after the first error.
-    pub(crate) fn next_item(
-        &mut self,
-        non_increasing: NonIncreasing,
-        bad_dt: fn(&str, u64, f64) -> LogError,
-    ) -> Option<Result<ImuSample, LogError>> {
+    fn next_item(&mut self) -> Option<Result<ImuSample, LogError>> {
         if self.done {
             return None;
         }
-        let r = self.next_sample(non_increasing, bad_dt).transpose();
+        let r = self.next_sample().transpose();
         if !matches!(r, Some(Ok(_))) {
             self.done = true;
         }

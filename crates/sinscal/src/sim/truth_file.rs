@@ -46,14 +46,8 @@ pub struct TruthFile {
     pub bench_heading_errors_rad: Vec<f64>,
 }
 
-/// What is wrong with a truth file; every variant names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum TruthFileError {
-    #[error("{path}: cannot read: {err}")]
-    Io { path: String, err: std::io::Error },
-    #[error("{path}: {message}")]
-    Invalid { path: String, message: String },
-}
+/// What is wrong with a truth file.
+pub type TruthFileError = crate::file_error::FileError;
 
 impl TruthFile {
     pub fn new(truth: &Truth, unit: &UnitSpec, seed: u64) -> Self {
@@ -87,14 +81,8 @@ impl TruthFile {
     /// parameters once with their SI unit.
     pub fn read(path: &Path) -> Result<TruthFile, TruthFileError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|err| TruthFileError::Io {
-            path: name.clone(),
-            err,
-        })?;
-        let invalid = |message: String| TruthFileError::Invalid {
-            path: name.clone(),
-            message,
-        };
+        let text = crate::file_error::read_text(path)?;
+        let invalid = |message: String| TruthFileError::syntax(&name, message);
         let f: TruthFile = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
         if f.schema != TRUTH_SCHEMA || f.schema_version != TRUTH_SCHEMA_VERSION {
             return Err(invalid(format!(
