@@ -70,13 +70,6 @@ pub struct Analysis {
     pub posterior: Posterior,
 }
 
-impl Analysis {
-    /// Constants whose posterior σ is above `fraction` of the prior.
-    pub fn poorly_observed(&self, fraction: f64) -> Vec<&AccuracyRow> {
-        self.rows.iter().filter(|r| r.ratio() > fraction).collect()
-    }
-}
-
 /// Number of velocity outputs (t_nav > 0) of an operation whose navigation
 /// lasts `nav_total_s` (pre-turn rest + turn + post-turn time), as
 /// [`crate::nav::run_plan`] emits them on the sample grid.

@@ -96,6 +96,23 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
         }
     }
     eprintln!("whole state vs dense:     estimate {ex:.2e}, covariance {px:.2e}");
+    // One block expanded on demand, in SI (the accessors a user calls).
+    let d = setup.scaling.block_scale;
+    let (mut eb, mut sb): (f64, f64) = (0.0, 0.0);
+    for k in 0..run.plan.operations.len() {
+        let b = structured
+            .block_posterior(k)
+            .expect("every block has started");
+        for (i, di) in d.iter().enumerate() {
+            let j = 7 * k + i;
+            let sigma = dense.p[(j, j)].sqrt() * di;
+            let x = dense.x[j] * di;
+            eb = eb.max((b.estimate[i] - x).abs() / (sigma + x.abs()));
+            sb = sb.max((b.covariance[(i, i)].sqrt() - sigma).abs() / sigma);
+            sb = sb.max((structured.state_sigma(j) - sigma).abs() / sigma);
+        }
+    }
+    eprintln!("blocks on demand vs dense: estimate {eb:.2e}, σ {sb:.2e}");
     for (name, v) in [
         ("seq est", e1),
         ("seq cov", p1),
@@ -103,6 +120,8 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
         ("dense cov", p2),
         ("whole-state est", ex),
         ("whole-state cov", px),
+        ("block est", eb),
+        ("block σ", sb),
     ] {
         assert!(v < 1e-9, "{name}: {v}");
     }

@@ -228,13 +228,6 @@ impl Iterator for Prefetched {
     }
 }
 
-/// Whether a log stores each sample's dt (a `dt` CSV column, or flag bit 0
-/// of a binary header). Reads only the start of the file.
-pub fn log_has_dt(path: &Path) -> Result<bool, LogError> {
-    let (_, report) = open_log_with(path, &LogOptions::default())?;
-    Ok(report.get().has_dt)
-}
-
 /// A log writer of either format, atomic (nothing appears before `commit`).
 pub enum LogWriter {
     Csv(ImuCsvWriter),

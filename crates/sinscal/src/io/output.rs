@@ -19,7 +19,7 @@
 
 use std::path::{Component, Path, PathBuf};
 
-use super::atomic::{named, AtomicFile, Staged, TEMP_PREFIX, TEMP_SUFFIX};
+use super::atomic::{AtomicFile, Staged, TEMP_PREFIX, TEMP_SUFFIX};
 
 /// What is wrong with an output; every variant names the path.
 #[derive(Debug, thiserror::Error)]
@@ -438,9 +438,4 @@ pub fn prepare(
     // The folder stays: the command writes into it next.
     o.created.clear();
     Ok(())
-}
-
-/// `named` for callers outside the module (an I/O error with its path).
-pub fn with_path(path: &Path, action: &str, e: std::io::Error) -> std::io::Error {
-    named(path, action, e)
 }
