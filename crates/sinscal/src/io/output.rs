@@ -192,7 +192,7 @@ struct Journal {
 fn writer_alive(pid: u32, journal: &Path) -> bool {
     if pid == std::process::id() {
         let key = journal_key(journal);
-        return in_flight().iter().any(|j| *j == key);
+        return in_flight().contains(&key);
     }
     if Path::new("/proc/self").exists() {
         return Path::new("/proc").join(pid.to_string()).exists();
@@ -201,7 +201,7 @@ fn writer_alive(pid: u32, journal: &Path) -> bool {
         .ok()
         .and_then(|m| m.modified().ok())
         .and_then(|m| m.elapsed().ok())
-        .is_none_or(|age| age.as_secs() <= 86_400)
+        .map_or(true, |age| age.as_secs() <= 86_400)
 }
 
 /// Finishes a commit of a set that was killed between its renames (see the

@@ -1,0 +1,92 @@
+//! Issue 9, "What must hold": a 10 Hz log of turns at 30°/s fails the
+//! innovation test every time. A 90° heading mislabel in the plan does not
+//! (measured: it passes with the orientation check off, seed 1, MEMS,
+//! τ = 30 s); the direct orientation check refuses it every time.
+
+use sinscal::calibration::{calibrate, CalibrationOptions};
+use sinscal::imu::UnitSpec;
+use sinscal::io::{ImuSample, LogError};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Plan, Vec<ImuSample>) {
+    let truth = sim::draw_truth(plan, unit, seed);
+    let mut samples = Vec::new();
+    let run = sim::simulate(plan, unit, &truth, seed, |s| {
+        samples.push(*s);
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    (run.plan, samples)
+}
+
+/// Failed operations and whether the overall test failed, at α = 0.01.
+fn innovation_failures(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: &[ImuSample],
+) -> (Vec<usize>, bool) {
+    let r = calibrate(plan, unit, opts, || {
+        Ok::<_, LogError>(samples.iter().copied().map(Ok))
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let t = r.innovations.chi_square_test(0.01);
+    let overall = t.overall.as_ref().is_some_and(|o| !o.passed());
+    (t.failed_operations(), overall)
+}
+
+#[test]
+fn a_10_hz_log_fails_the_innovation_test_every_time() {
+    let unit = UnitSpec::preset("nav").unwrap();
+    let mut file = Plan::default_plan().with_nav_time(30.0).unwrap().to_file();
+    file.bench.sample_rate_hz = 10.0;
+    let plan = sim::timed_plan(&Plan::from_file(file, "10 Hz").unwrap());
+    let opts = CalibrationOptions::for_unit(&unit);
+    for seed in 1..=4 {
+        let (timed, samples) = simulate(&plan, &unit, seed);
+        let (failed, overall) = innovation_failures(&timed, &unit, &opts, &samples);
+        eprintln!(
+            "seed {seed}: {} operations failed, overall failed: {overall}",
+            failed.len()
+        );
+        assert!(overall && !failed.is_empty(), "seed {seed}: {failed:?}");
+    }
+}
+
+#[test]
+fn a_90_degree_heading_mislabel_is_refused_every_time() {
+    let unit = UnitSpec::preset("mems").unwrap();
+    let mut file = Plan::default_plan().with_nav_time(30.0).unwrap().to_file();
+    file.bench.sample_rate_hz = 100.0;
+    let truth_plan = sim::timed_plan(&Plan::from_file(file.clone(), "true").unwrap());
+    // Operation 1 written 90° off in heading (x East, y North → y East, x
+    // South: the same up axis).
+    assert_eq!(file.operations[0].orientation, "E=+x N=+y U=+z");
+    file.operations[0].orientation = "E=+y N=-x U=+z".into();
+    let opts = CalibrationOptions::for_unit(&unit);
+    for seed in 1..=4 {
+        let (timed, samples) = simulate(&truth_plan, &unit, seed);
+        let starts: Vec<f64> = timed.operations.iter().map(|o| o.start).collect();
+        let wrong = Plan::from_file(file.clone(), "mislabelled")
+            .unwrap()
+            .with_start_times(&starts)
+            .unwrap();
+        let e = calibrate(&wrong, &unit, &opts, || {
+            Ok::<_, LogError>(samples.iter().copied().map(Ok))
+        })
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("operation 1"), "seed {seed}: {e}");
+        if seed == 1 {
+            // What the innovation test alone says (not asserted: it passes).
+            let mut off = opts;
+            off.check_orientation = false;
+            let (failed, overall) = innovation_failures(&wrong, &unit, &off, &samples);
+            eprintln!(
+                "orientation check off: failed operations {failed:?}, overall failed: {overall}"
+            );
+        }
+    }
+}
