@@ -12,65 +12,18 @@
 //! --imu target/noise-bench-10M.bin`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use nalgebra::Vector3;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
-use sinscal::io::{BinLogWriter, ImuSample};
 use sinscal::noise::{self, NoiseOptions};
-use sinscal::sim::AxisNoise;
 
-const N: usize = 10_000_000;
-const DT: f64 = 1.0 / 400.0;
-
-/// A MEMS-like static unit: white, bias random walk and quantization on
-/// every axis, Earth rate and gravity as the mean.
-fn samples() -> impl Iterator<Item = ImuSample> {
-    let mut r = ChaCha8Rng::seed_from_u64(1);
-    let (n_g, n_a) = (0.3f64.to_radians() / 60.0, 5e-4);
-    let mut gyro: Vec<AxisNoise> = (0..3)
-        .map(|_| AxisNoise::new(0.0, 1e-6, 1e-7, DT, &mut r))
-        .collect();
-    let mut accel: Vec<AxisNoise> = (0..3)
-        .map(|_| AxisNoise::new(0.0, 1e-5, 1e-6, DT, &mut r))
-        .collect();
-    (1..=N).map(move |i| {
-        let mut z = || -> f64 { StandardNormal.sample(&mut r) };
-        let mut w = [0.0; 3];
-        let mut v = [0.0; 3];
-        for j in 0..3 {
-            w[j] = n_g * DT.sqrt() * z() + 4e-5 * DT;
-            v[j] = n_a * DT.sqrt() * z() + if j == 2 { 9.81 * DT } else { 0.0 };
-        }
-        let mut dtheta = Vector3::zeros();
-        let mut dv = Vector3::zeros();
-        for j in 0..3 {
-            dtheta[j] = gyro[j].apply(w[j], &mut r);
-            dv[j] = accel[j].apply(v[j], &mut r);
-        }
-        ImuSample {
-            t: i as f64 * DT,
-            dt: DT,
-            dtheta,
-            dv,
-        }
-    })
-}
+#[path = "common/noise_data.rs"]
+mod noise_data;
+use noise_data::{samples, DT};
 
 fn bench(c: &mut Criterion) {
     let opts = NoiseOptions {
         nominal_dt: Some(DT),
         ..NoiseOptions::default()
     };
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/noise-bench-10M.bin");
-    if !path.exists() {
-        let mut w = BinLogWriter::create(&path, false).unwrap();
-        for s in samples() {
-            w.write(&s).unwrap();
-        }
-        w.commit().unwrap();
-    }
+    let path = noise_data::binary_log();
     let collected = noise::collect(samples().map(Ok), "bench", None, &opts).unwrap();
     let mut g = c.benchmark_group("noise, 6 sensors, 10M samples");
     g.sample_size(10);

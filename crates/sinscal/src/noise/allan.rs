@@ -130,8 +130,31 @@ impl AllanSums {
 }
 
 /// Σ_{i} (x_{i+2m} − 2x_{i+m} + x_i)² over i = 0 … N−2m−1 (0 when N ≤ 2m).
-/// Eight independent accumulators let the compiler vectorise the loop.
+///
+/// Eight independent accumulators let the compiler vectorise the loop. On
+/// an x86-64 CPU with AVX2 the same code runs compiled for AVX2 (four
+/// lanes instead of SSE2's two): every lane does the same IEEE operations
+/// in the same order (no fused multiply-add), so the result is the same
+/// bit for bit; only the instruction count halves.
 pub fn second_difference_sum(x: &[f64], m: usize) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { second_difference_sum_avx2(x, m) };
+        }
+    }
+    second_difference_sum_body(x, m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn second_difference_sum_avx2(x: &[f64], m: usize) -> f64 {
+    second_difference_sum_body(x, m)
+}
+
+#[inline(always)]
+fn second_difference_sum_body(x: &[f64], m: usize) -> f64 {
     if x.len() <= 2 * m || m == 0 {
         return 0.0;
     }
@@ -488,6 +511,18 @@ mod tests {
             for (a, b) in fused[j].iter().zip(&plain) {
                 assert!((a - b).abs() <= 1e-9 * b.abs(), "m {m}: {a} vs {b}");
             }
+        }
+    }
+
+    #[test]
+    fn vectorised_sum_is_the_plain_sum_bit_for_bit() {
+        let x: Vec<f64> = (0..10_007)
+            .map(|i| ((i * 7919) % 10007) as f64 * 1e-3 + (i as f64).sqrt())
+            .collect();
+        for m in [1, 2, 5, 64, 2000] {
+            let a = second_difference_sum(&x, m);
+            let b = second_difference_sum_body(&x, m);
+            assert_eq!(a.to_bits(), b.to_bits(), "m {m}: {a} vs {b}");
         }
     }
 

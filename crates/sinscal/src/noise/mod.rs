@@ -323,12 +323,14 @@ impl SegmentData {
         }
     }
 
-    /// The phase run of channel j (mean increment removed, which the second
-    /// difference ignores but which keeps the sums well-conditioned),
-    /// consuming the channel's chunks.
-    fn take_phase(&mut self, j: usize) -> Vec<f64> {
+    /// The phase run of channel j into `x` (mean increment removed, which
+    /// the second difference ignores but which keeps the sums
+    /// well-conditioned), consuming the channel's chunks. `x` is reused
+    /// from channel to channel: its pages are touched once per analysis.
+    fn take_phase(&mut self, j: usize, x: &mut Vec<f64>) {
         let mean = self.sum[j] / self.n.max(1) as f64;
-        let mut x = Vec::with_capacity(self.n + 1);
+        x.clear();
+        x.reserve(self.n + 1);
         x.push(0.0);
         let mut acc = 0.0;
         for chunk in std::mem::take(&mut self.chunks[j]) {
@@ -337,7 +339,6 @@ impl SegmentData {
                 acc
             }));
         }
-        x
     }
 }
 
@@ -538,9 +539,10 @@ fn compute(
     // Second-difference sums per channel, segment by segment; each
     // channel's increments are freed as its phase is built.
     let mut sums: Vec<AllanSums> = (0..6).map(|_| AllanSums::new(tau0, m.clone())).collect();
+    let mut x = Vec::new();
     for d in data.iter_mut() {
         for (j, s) in sums.iter_mut().enumerate() {
-            let x = d.take_phase(j);
+            d.take_phase(j, &mut x);
             let blocks = allan::all_block_sums(&x, &m);
             s.add_blocks(x.len(), &blocks);
         }
