@@ -16,9 +16,10 @@ use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
 use sinscal::io::{write_atomic, ImuSample};
+use sinscal::noise;
 use sinscal::plan::Plan;
 use sinscal::report::tables::truth_table;
-use sinscal::report::{write_report, AccuracySweep, ParamRow, ReportData};
+use sinscal::report::{write_report, AccuracySweep, AllanSection, ParamRow, ReportData};
 use sinscal::sim;
 use sinscal::sim::truth_file::TruthFile;
 
@@ -49,11 +50,24 @@ pub fn run(args: DemoArgs) -> Result<()> {
 
     let pb = spinner("simulating the default plan (14 operations, 400 Hz)");
     let mut samples: Vec<ImuSample> = Vec::new();
+    // The report's Allan section: the rests, collected as the log is made.
+    let (rest_segs, noise_opts) = noise::plan_rests(&plan, 1);
+    let mut rests = noise::Collector::new("the simulated log", Some(&rest_segs), &noise_opts);
     sim::simulate(&plan, &unit, &truth, args.seed, |s| {
         samples.push(*s);
+        rests.push(s);
         Ok::<(), ()>(())
     })
     .map_err(|()| anyhow::anyhow!("simulation failed"))?;
+    let allan = AllanSection::new(
+        rests.finish().and_then(|c| c.analyse(&noise_opts)),
+        unit.arw,
+        unit.vrw,
+        format!(
+            "the {} alignments and rests of the simulated calibration log",
+            rest_segs.len()
+        ),
+    );
     pb.set_message("telescopic Kalman filter and smoother");
     let detailed = calibrate_detailed(&plan, &unit, &opts, samples.iter().copied().map(Ok), 20)?;
     pb.set_message("original algorithm");
@@ -136,6 +150,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         residuals: detailed.residuals.clone(),
         weakest: weakest.iter().map(|w| (w.ratio, w.describe())).collect(),
         accuracy: Some(accuracy),
+        allan: Some(allan),
         notes: vec![
             format!(
                 "The original algorithm estimates {} of the 27 parameters on this plan: {}.",

@@ -50,10 +50,9 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     let segments = match &args.plan {
         Some(p) => {
             let plan = crate::timed_for_log(Plan::from_path(p)?, &args.imu)?;
-            opts.nominal_dt = Some(1.0 / plan.sample_rate_hz);
-            // Half a second at each end: turn starts and stops.
-            opts.margin_s = 0.5;
-            Some(noise::rest_segments(&plan, false))
+            let (segs, o) = noise::plan_rests(&plan, opts.per_octave);
+            opts = o;
+            Some(segs)
         }
         None => None,
     };

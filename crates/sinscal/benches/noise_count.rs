@@ -28,7 +28,9 @@ fn cpu_s() -> f64 {
     // Fields 14 and 15 (utime, stime, in clock ticks of 1/100 s) are the
     // 12th and 13th after ')'.
     let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok());
-    tick(11).zip(tick(12)).map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
+    tick(11)
+        .zip(tick(12))
+        .map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
 }
 
 fn load() -> String {
@@ -83,6 +85,9 @@ fn main() {
         load(),
         report.samples,
         report.sensors[0].tau.len(),
-        report.sensors[0].fit.as_ref().map_or(f64::NAN, |f| f.get(noise::Term::White).value)
+        report.sensors[0]
+            .fit
+            .as_ref()
+            .map_or(f64::NAN, |f| f.get(noise::Term::White).value)
     );
 }

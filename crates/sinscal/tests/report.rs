@@ -100,6 +100,7 @@ fn synthetic() -> ReportData {
             (0.41, "+0.707·rho_zx -0.707·rho_zy".into()),
         ],
         accuracy: Some(AccuracySweep { tau, ratio }),
+        allan: None,
         notes: vec![
             "<script>alert('x')</script> must stay text".into(),
             "mean accelerometer scale factor: fixed by the gravity measurement".into(),

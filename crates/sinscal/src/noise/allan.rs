@@ -109,23 +109,28 @@ impl AllanSums {
     /// weights w_r = their term counts, so by Satterthwaite's rule
     /// edf = (Σ w_r)² / Σ (w_r² / edf_r).
     pub fn edf(&self, j: usize, alpha: i32) -> f64 {
-        let m = self.m[j];
-        let (mut w_sum, mut den) = (0.0, 0.0);
-        for &n in &self.runs {
-            if n > 2 * m {
-                let w = (n - 2 * m) as f64;
-                let e = edf_oavar(n as f64, m as f64, alpha);
-                if e > 0.0 {
-                    w_sum += w;
-                    den += w * w / e;
-                }
+        pooled_edf(&self.runs, self.m[j], alpha)
+    }
+}
+
+/// EDF of the overlapping Allan variance at factor `m` pooled over
+/// independent runs of the given phase lengths (see [`AllanSums::edf`]).
+pub fn pooled_edf(runs: &[usize], m: usize, alpha: i32) -> f64 {
+    let (mut w_sum, mut den) = (0.0, 0.0);
+    for &n in runs {
+        if n > 2 * m {
+            let w = (n - 2 * m) as f64;
+            let e = edf_oavar(n as f64, m as f64, alpha);
+            if e > 0.0 {
+                w_sum += w;
+                den += w * w / e;
             }
         }
-        if den > 0.0 {
-            w_sum * w_sum / den
-        } else {
-            0.0
-        }
+    }
+    if den > 0.0 {
+        w_sum * w_sum / den
+    } else {
+        0.0
     }
 }
 

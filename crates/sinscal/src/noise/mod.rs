@@ -237,6 +237,20 @@ pub fn rest_segments(plan: &Plan, alignments_only: bool) -> Vec<Segment> {
     out
 }
 
+/// The analysis of a calibration log's rests (`sinscal noise --plan`, the
+/// report's Allan section): the segments of [`rest_segments`] (alignments
+/// and rests), 0.5 s trimmed at each end against turn transients, at the
+/// plan's sample interval. `per_octave` as [`NoiseOptions::per_octave`].
+pub fn plan_rests(plan: &Plan, per_octave: usize) -> (Vec<Segment>, NoiseOptions) {
+    let opts = NoiseOptions {
+        per_octave,
+        nominal_dt: Some(1.0 / plan.sample_rate_hz),
+        margin_s: 0.5,
+        ..NoiseOptions::default()
+    };
+    (rest_segments(plan, false), opts)
+}
+
 const CHUNK: usize = 1 << 20;
 /// Threshold of the motion check: window-mean rate more than this many
 /// noise σ (robust, from the MAD) and more than MOTION_FLOOR from the median.
@@ -388,99 +402,171 @@ pub fn collect<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
-    let whole = [Segment {
-        name: "log".to_string(),
-        start: f64::NEG_INFINITY,
-        end: f64::INFINITY,
-    }];
-    let mut segs: Vec<Segment> = segments.unwrap_or(&whole).to_vec();
-    segs.sort_by(|a, b| a.start.total_cmp(&b.start));
-    let mut data: Vec<SegmentData> = segs
-        .iter()
-        .map(|s| {
-            SegmentData::new(&Segment {
-                name: s.name.clone(),
-                start: s.start + opts.margin_s,
-                end: s.end - opts.margin_s,
-            })
-        })
-        .collect();
-    let mut tau0 = opts.nominal_dt;
-    let mut window_len = tau0.map(|dt| ((0.1 / dt).round() as usize).max(1));
-    let mut cur = 0usize;
-    let mut total = 0usize;
+    let mut c = Collector::new(source_name, segments, opts);
     for s in samples {
-        let s = s?;
-        // A quarter interval of slack, as the plan's own membership rule.
-        let slack = 0.25 * tau0.unwrap_or(s.dt);
-        while cur < data.len() && s.t > data[cur].end + slack {
-            cur += 1;
-        }
-        if cur == data.len() {
+        c.push(&s?);
+        if c.is_done() {
             break;
         }
-        let seg = &mut data[cur];
-        if s.t - s.dt < seg.start - slack {
-            continue;
+    }
+    c.finish()
+}
+
+/// The incremental form of [`collect`]: fed one sample at a time by
+/// whatever pass reads the log (a navigation observer, a simulation's
+/// sink), so that the noise analysis needs no pass of its own. The first
+/// problem found is kept and returned by [`Collector::finish`]; samples
+/// after it are ignored.
+#[derive(Debug)]
+pub struct Collector {
+    source_name: String,
+    segmented: bool,
+    segs: Vec<Segment>,
+    data: Vec<SegmentData>,
+    tau0: Option<f64>,
+    window_len: Option<usize>,
+    cur: usize,
+    total: usize,
+    error: Option<NoiseError>,
+}
+
+impl Collector {
+    /// All of the log as one static segment (`segments` = `None`) or the
+    /// given segments, trimmed by `opts.margin_s` at each end.
+    pub fn new(source_name: &str, segments: Option<&[Segment]>, opts: &NoiseOptions) -> Self {
+        let whole = [Segment {
+            name: "log".to_string(),
+            start: f64::NEG_INFINITY,
+            end: f64::INFINITY,
+        }];
+        let mut segs: Vec<Segment> = segments.unwrap_or(&whole).to_vec();
+        segs.sort_by(|a, b| a.start.total_cmp(&b.start));
+        let data = segs
+            .iter()
+            .map(|s| {
+                SegmentData::new(&Segment {
+                    name: s.name.clone(),
+                    start: s.start + opts.margin_s,
+                    end: s.end - opts.margin_s,
+                })
+            })
+            .collect();
+        Collector {
+            source_name: source_name.to_string(),
+            segmented: segments.is_some(),
+            segs,
+            data,
+            tau0: opts.nominal_dt,
+            window_len: opts
+                .nominal_dt
+                .map(|dt| ((0.1 / dt).round() as usize).max(1)),
+            cur: 0,
+            total: 0,
+            error: None,
         }
+    }
+
+    /// Whether no later sample can matter (past the last segment, or a
+    /// problem was found).
+    pub fn is_done(&self) -> bool {
+        self.error.is_some() || self.cur >= self.data.len()
+    }
+
+    /// Takes one sample (time-ordered; samples outside the segments are
+    /// skipped; a sample belongs to a segment when its interval lies inside).
+    pub fn push(&mut self, s: &ImuSample) {
+        if self.error.is_none() {
+            if let Err(e) = self.push_checked(s) {
+                self.error = Some(e);
+            }
+        }
+    }
+
+    fn push_checked(&mut self, s: &ImuSample) -> Result<(), NoiseError> {
+        // A quarter interval of slack, as the plan's own membership rule.
+        let slack = 0.25 * self.tau0.unwrap_or(s.dt);
+        while self.cur < self.data.len() && s.t > self.data[self.cur].end + slack {
+            self.cur += 1;
+        }
+        if self.cur == self.data.len() {
+            return Ok(());
+        }
+        let seg = &mut self.data[self.cur];
+        if s.t - s.dt < seg.start - slack {
+            return Ok(());
+        }
+        let non_uniform =
+            |seg: &SegmentData, interval_s: f64, expected_s: f64| NoiseError::NonUniform {
+                source_name: self.source_name.clone(),
+                segment: seg.name.clone(),
+                t: s.t,
+                interval_s,
+                expected_s,
+            };
         if let Some(last) = seg.last_t {
             let interval = s.t - last;
-            let dt0 = match tau0 {
+            let dt0 = match self.tau0 {
                 Some(v) => v,
                 None => {
-                    tau0 = Some(interval);
-                    window_len = Some(((0.1 / interval).round() as usize).max(1));
+                    self.tau0 = Some(interval);
+                    self.window_len = Some(((0.1 / interval).round() as usize).max(1));
                     interval
                 }
             };
             if interval.is_nan() || interval <= 0.0 || (interval - dt0).abs() > 0.01 * dt0 {
-                return Err(NoiseError::NonUniform {
-                    source_name: source_name.to_string(),
-                    segment: seg.name.clone(),
-                    t: s.t,
-                    interval_s: interval,
-                    expected_s: dt0,
-                });
+                return Err(non_uniform(seg, interval, dt0));
             }
         }
-        if let Some(dt0) = tau0 {
+        if let Some(dt0) = self.tau0 {
             if (s.dt - dt0).abs() > 0.01 * dt0 {
-                return Err(NoiseError::NonUniform {
-                    source_name: source_name.to_string(),
-                    segment: seg.name.clone(),
-                    t: s.t,
-                    interval_s: s.dt,
-                    expected_s: dt0,
-                });
+                return Err(non_uniform(seg, s.dt, dt0));
             }
         }
-        seg.push(&s, window_len.unwrap_or(40));
-        total += 1;
+        seg.push(s, self.window_len.unwrap_or(40));
+        self.total += 1;
+        Ok(())
     }
-    data.retain(|d| d.n > 0);
-    if data.is_empty() {
-        return Err(NoiseError::NoSegmentData {
-            source_name: source_name.to_string(),
-            segments: segs
-                .iter()
-                .map(|s| format!("{} [{}, {}] s", s.name, s.start, s.end))
-                .collect::<Vec<_>>()
-                .join(", "),
-        });
+
+    /// The increments read, checked for motion and units; or the first
+    /// problem found.
+    pub fn finish(self) -> Result<Collected, NoiseError> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        let Collector {
+            source_name,
+            segmented,
+            segs,
+            mut data,
+            tau0,
+            total,
+            ..
+        } = self;
+        data.retain(|d| d.n > 0);
+        if data.is_empty() {
+            return Err(NoiseError::NoSegmentData {
+                source_name,
+                segments: segs
+                    .iter()
+                    .map(|s| format!("{} [{}, {}] s", s.name, s.start, s.end))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        let tau0 = tau0.unwrap_or(data[0].dt_sum / data[0].n as f64);
+        let mut warnings = Vec::new();
+        for d in &data {
+            check_segment(d, &source_name, &mut warnings)?;
+        }
+        Ok(Collected {
+            source_name,
+            segmented,
+            data,
+            tau0,
+            total,
+            warnings,
+        })
     }
-    let tau0 = tau0.unwrap_or(data[0].dt_sum / data[0].n as f64);
-    let mut warnings = Vec::new();
-    for d in &data {
-        check_segment(d, source_name, &mut warnings)?;
-    }
-    Ok(Collected {
-        source_name: source_name.to_string(),
-        segmented: segments.is_some(),
-        data,
-        tau0,
-        total,
-        warnings,
-    })
 }
 
 impl Collected {
@@ -657,6 +743,51 @@ pub fn sensor_result(
         out.edf_term.push(term);
     }
     out
+}
+
+/// The rule for the Allan section of a calibration report: the rests are
+/// "long enough" when at least [`REPORT_MIN_TAUS`] octave-spaced cluster
+/// times have a pooled white-noise EDF (SP 1065 Table 5, white FM, pooled
+/// over the segments by Satterthwaite's rule) of at least
+/// [`REPORT_MIN_EDF`], and the longest of them is at least
+/// [`REPORT_MIN_TAU_S`]. EDF 30 puts the 95 % interval of σ(τ) within
+/// −20 % … +34 % of the estimate, so ARW/VRW is known to about ±10 %
+/// (the fit pools several τ); τ ≥ 1 s is where ARW/VRW is customarily read
+/// and where a bias instability can begin to show. At 400 Hz this needs
+/// about 26 s of rest in total, in segments of at least 5 s.
+pub const REPORT_MIN_TAUS: usize = 8;
+/// See [`REPORT_MIN_TAUS`].
+pub const REPORT_MIN_EDF: f64 = 30.0;
+/// See [`REPORT_MIN_TAUS`].
+pub const REPORT_MIN_TAU_S: f64 = 1.0;
+
+/// How much of an analysis passes the report rule ([`REPORT_MIN_TAUS`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Adequacy {
+    /// Octave cluster times with a pooled white-noise EDF ≥ [`REPORT_MIN_EDF`].
+    pub usable_taus: usize,
+    /// The longest of them (s); 0 when none.
+    pub longest_usable_tau_s: f64,
+    pub enough: bool,
+}
+
+/// Applies the report rule to the segments of an analysis.
+pub fn adequacy(report: &NoiseReport) -> Adequacy {
+    let runs: Vec<usize> = report.segments.iter().map(|s| s.samples + 1).collect();
+    let longest = runs.iter().copied().max().unwrap_or(0);
+    let mut usable = 0;
+    let mut tau_max = 0.0f64;
+    for m in allan::octave_factors(longest, 1, NoiseOptions::default().min_clusters) {
+        if allan::pooled_edf(&runs, m, Term::White.alpha()) >= REPORT_MIN_EDF {
+            usable += 1;
+            tau_max = tau_max.max(m as f64 * report.tau0);
+        }
+    }
+    Adequacy {
+        usable_taus: usable,
+        longest_usable_tau_s: tau_max,
+        enough: usable >= REPORT_MIN_TAUS && tau_max >= REPORT_MIN_TAU_S,
+    }
 }
 
 /// The white-noise coefficient of one sensor from the alignments, against

@@ -55,6 +55,59 @@ fn html_plot_section(out: &mut String, plots: &[Plot], section: Section, class: 
     out.push_str("</div>\n");
 }
 
+/// The Allan section: lead, the rule, per sensor group a plot and a table.
+fn html_allan(o: &mut String, plots: &[Plot], a: &super::AllanSection) {
+    use super::allan::{cells, group_title, headers, lead, rule_text, GROUPS};
+    let h = escape_html;
+    o.push_str("<h2 id=\"allan\">Allan deviation of the rests</h2>\n");
+    let _ = writeln!(o, "<p class=\"lead\">{}</p>", h(&lead(a)));
+    let _ = writeln!(o, "<p class=\"lead\">{}</p>", h(&rule_text()));
+    let super::AllanOutcome::Shown { report, .. } = &a.outcome else {
+        return;
+    };
+    html_plot_section(o, plots, Section::Allan, "plots");
+    for kind in GROUPS {
+        let title = group_title(kind);
+        let _ = writeln!(
+            o,
+            "<table id=\"table-allan-{}\"><thead><tr>",
+            if kind == crate::noise::SensorKind::Gyro {
+                "gyro"
+            } else {
+                "accel"
+            }
+        );
+        for hd in headers(kind) {
+            let _ = write!(o, "<th>{}</th>", h(&hd));
+        }
+        let _ = writeln!(o, "</tr></thead><tbody>");
+        let _ = writeln!(
+            o,
+            "<tr class=\"group\"><td colspan=\"{}\">{}</td></tr>",
+            headers(kind).len(),
+            h(title)
+        );
+        for s in report.sensors.iter().filter(|s| s.kind == kind) {
+            let (c, outside) = cells(a, s);
+            o.push_str("<tr>");
+            for (i, v) in c.iter().enumerate() {
+                let class = match i {
+                    0 => "name",
+                    3 if outside => "warn",
+                    3 => "",
+                    _ => "num",
+                };
+                let _ = write!(o, "<td class=\"{class}\">{}</td>", h(v));
+            }
+            o.push_str("</tr>\n");
+        }
+        o.push_str("</tbody></table>\n");
+    }
+    for w in &report.warnings {
+        let _ = writeln!(o, "<p class=\"lead\">warning: {}</p>", h(w));
+    }
+}
+
 /// The report as one self-contained HTML page (inline CSS and SVG, no
 /// scripts, no external references).
 pub fn render_html(data: &ReportData) -> String {
@@ -220,6 +273,10 @@ pub fn render_html(data: &ReportData) -> String {
             o.push_str("</tr>\n");
         }
         o.push_str("</tbody></table></details>\n");
+    }
+
+    if let Some(a) = &data.allan {
+        html_allan(&mut o, &plots, a);
     }
 
     o.push_str("<h2 id=\"notes\">Notes</h2>\n");

@@ -132,6 +132,42 @@ pub fn render_markdown(data: &ReportData, svg_dir_rel: &str) -> (String, Vec<(St
         }
     }
 
+    if let Some(a) = &data.allan {
+        use super::allan::{cells, group_title, headers, lead, rule_text, GROUPS};
+        let _ = writeln!(
+            o,
+            "\n## Allan deviation of the rests\n\n{}\n\n{}\n",
+            m(&lead(a)),
+            m(&rule_text())
+        );
+        if let super::AllanOutcome::Shown { report, .. } = &a.outcome {
+            for p in plots.iter().filter(|p| p.section == Section::Allan) {
+                let file = format!("{}.svg", p.id);
+                let _ = writeln!(o, "![{}]({})\n", m(&p.caption), link(&file));
+                let mut svg = String::with_capacity(p.svg.len() + 40);
+                svg.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+                svg.push_str(&p.svg);
+                files.push((file, svg));
+            }
+            for kind in GROUPS {
+                let _ = writeln!(o, "**{}**\n", m(group_title(kind)));
+                let hd = headers(kind);
+                let refs: Vec<&str> = hd.iter().map(String::as_str).collect();
+                md_header(&mut o, &refs, 1);
+                for s in report.sensors.iter().filter(|s| s.kind == kind) {
+                    let (c, _) = cells(a, s);
+                    let mut c: Vec<String> = c.iter().map(|v| m(v)).collect();
+                    c[0] = format!("`{}`", s.name);
+                    md_row(&mut o, &c);
+                }
+                o.push('\n');
+            }
+            for w in &report.warnings {
+                let _ = writeln!(o, "- warning: {}", m(w));
+            }
+        }
+    }
+
     o.push_str("\n## Notes\n\n");
     if data.notes.is_empty() {
         o.push_str("None.\n");

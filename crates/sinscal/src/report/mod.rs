@@ -12,7 +12,9 @@
 //! σ convergence over the calibration (one panel per parameter group,
 //! σ/prior on a log axis), the velocity residuals of each operation (small
 //! multiples), the achievable accuracy against the navigation time τ (when
-//! a sweep is given), and notes.
+//! a sweep is given), the Allan deviation of the log's rests with the
+//! fitted noise terms against the prior (when a log was analysed; see
+//! [`allan`]), and notes.
 //!
 //! The HTML needs nothing outside itself: inline CSS, the plots as inline
 //! `<svg>`, no scripts. Every plot sits in a `<figure class="plot"
@@ -29,12 +31,14 @@ use std::path::{Path, PathBuf};
 use crate::io::write_atomic;
 use crate::units::Dimension;
 
+pub mod allan;
 pub mod compare;
 mod html;
 mod markdown;
 mod plots;
 pub mod tables;
 
+pub use self::allan::{AllanOutcome, AllanSection};
 pub use self::html::render_html;
 pub use self::markdown::render_markdown;
 pub use self::tables::{escape_html, escape_markdown};
@@ -87,6 +91,8 @@ pub struct ReportData {
     /// Weakest directions: (σ/prior, description), weakest first.
     pub weakest: Vec<(f64, String)>,
     pub accuracy: Option<AccuracySweep>,
+    /// The Allan section (from the log's rests), when a log was analysed.
+    pub allan: Option<AllanSection>,
     pub notes: Vec<String>,
 }
 

@@ -22,6 +22,7 @@ pub(super) enum Section {
     Sigma,
     Residual,
     Accuracy,
+    Allan,
 }
 
 /// Line colours (colour-blind-friendly Tableau order).
@@ -52,6 +53,8 @@ pub(super) enum SeriesStyle {
     Dashed,
     /// A thin line with a triangle at each point.
     Triangles,
+    /// Vertical bars between consecutive pairs of points (intervals).
+    Bars,
 }
 
 impl Series {
@@ -297,7 +300,28 @@ where
                 })
                 .collect();
             let stroke = color.mix(0.85).stroke_width(spec.line_px);
+            let valid = |(x, y): (f64, f64)| {
+                x.is_finite()
+                    && y.is_finite()
+                    && (!spec.x_log || x > 0.0)
+                    && (!spec.y_log || y > 0.0)
+            };
             match s.style {
+                SeriesStyle::Bars => {
+                    chart
+                        .draw_series(
+                            s.points
+                                .chunks_exact(2)
+                                .filter(|p| valid(p[0]) && valid(p[1]))
+                                .map(|p| {
+                                    PathElement::new(
+                                        vec![p[0], p[1]],
+                                        color.mix(0.45).stroke_width(3),
+                                    )
+                                }),
+                        )
+                        .map_err(|x| e(&x))?;
+                }
                 SeriesStyle::Line => {
                     chart
                         .draw_series(LineSeries::new(pts, stroke))
@@ -542,6 +566,9 @@ pub(super) fn all_plots(data: &ReportData) -> Vec<Plot> {
     plots.extend(residual_plots(data));
     if let Some(a) = &data.accuracy {
         plots.extend(accuracy_plots(a));
+    }
+    if let Some(a) = &data.allan {
+        plots.extend(super::allan::allan_plots(a));
     }
     plots
 }
