@@ -38,6 +38,12 @@ pub struct NoiseArgs {
     /// first time difference.
     #[arg(long)]
     pub sample_rate_hz: Option<f64>,
+    /// The bench's base-vibration velocity σ (m/s), as the plan's [bench]
+    /// vibration_sigma_m_s (the default with --plan): its share of the
+    /// accelerometers' white phase noise is kept out of noise-unit.toml's
+    /// accel_quantization.
+    #[arg(long)]
+    pub vibration_sigma_m_s: Option<f64>,
 }
 
 pub fn run(args: NoiseArgs) -> Result<()> {
@@ -47,11 +53,19 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         ..NoiseOptions::default()
     };
     let source = args.imu.display().to_string();
+    let mut vibration = args.vibration_sigma_m_s;
+    if let Some(v) = vibration {
+        anyhow::ensure!(
+            v.is_finite() && v >= 0.0,
+            "--vibration-sigma-m-s {v}: expected a velocity σ ≥ 0 in m/s"
+        );
+    }
     let segments = match &args.plan {
         Some(p) => {
             let plan = crate::timed_for_log(Plan::from_path(p)?, &args.imu)?;
             let (segs, o) = noise::plan_rests(&plan, opts.per_octave);
             opts = o;
+            vibration = vibration.or(Some(plan.vibration_sigma));
             Some(segs)
         }
         None => None,
@@ -64,7 +78,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     }
     let doc = report_json(&report, &source);
     if let Some(out) = &args.out {
-        write_outputs(&report, &doc, &source, out)?;
+        write_outputs(&report, &doc, &source, out, vibration)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -121,7 +135,13 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
     })
 }
 
-fn write_outputs(r: &NoiseReport, doc: &Value, source: &str, out: &Path) -> Result<()> {
+fn write_outputs(
+    r: &NoiseReport,
+    doc: &Value,
+    source: &str,
+    out: &Path,
+    vibration_sigma_m_s: Option<f64>,
+) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create folder", out.display()))?;
     let write = |name: &str, bytes: &[u8]| -> Result<()> {
@@ -131,7 +151,7 @@ fn write_outputs(r: &NoiseReport, doc: &Value, source: &str, out: &Path) -> Resu
     write("noise.json", serde_json::to_string_pretty(doc)?.as_bytes())?;
     write(
         "noise-unit.toml",
-        noise::unit_fragment(r, source).as_bytes(),
+        noise::unit_fragment(r, source, vibration_sigma_m_s).as_bytes(),
     )?;
     for kind in [SensorKind::Gyro, SensorKind::Accel] {
         let svg = plot_group(r, kind)?;

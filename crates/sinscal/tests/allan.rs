@@ -452,3 +452,91 @@ fn plan_rests_and_static_log_agree_on_white_noise() {
         );
     }
 }
+
+// ------------------------------ bench vibration against quantization
+
+/// A 1200-s static log on a vibrating bench (σ_v = 1e-4 m/s, the default
+/// bench, white velocity at 10 Hz knots, horizontal) of a unit with
+/// accelerometer quantization Q = 3e-5 m/s. On the horizontal x and y
+/// accelerometers the fitted white phase noise holds both: Q² + (2/3)σ_v²
+/// (√ = 8.7e-5 m/s), far outside Q's interval; with the bench's σ_v removed
+/// ([`quantization_without_vibration`]) Q comes back within 3σ on every
+/// axis (99.7 % each), and the vertical z sees no vibration at all. The
+/// unit fragment written with σ_v holds that Q, not the vibration.
+#[test]
+fn bench_vibration_is_kept_out_of_the_accelerometer_quantization() {
+    use sinscal::noise::{horizontal_fraction, quantization_without_vibration, unit_fragment};
+    use sinscal::{imu::UnitSpec, plan::Plan, sim};
+    let q_true = 3e-5;
+    let sigma_v = 1e-4;
+    let plan = Plan::from_toml_str(STATIC, "test").unwrap();
+    assert_eq!(plan.vibration_sigma, sigma_v);
+    let mut unit = UnitSpec::preset("nav").unwrap();
+    unit.noise_terms.accel_quantization = q_true;
+    let truth = sim::draw_truth(&plan, &unit, 31);
+    let opts = NoiseOptions {
+        nominal_dt: Some(DT),
+        ..NoiseOptions::default()
+    };
+    let report = sim::with_stream(&plan, &unit, &truth, 31, |it| {
+        analyse(it, "sim", None, &opts).unwrap()
+    });
+    for axis in 0..3 {
+        let h = horizontal_fraction(&report, axis);
+        let want_h = if axis == 2 { 0.0 } else { 1.0 };
+        assert!((h - want_h).abs() < 1e-6, "axis {axis}: h {h}");
+        let raw = report.sensors[3 + axis]
+            .fit
+            .as_ref()
+            .unwrap()
+            .get(Term::Quantization);
+        let q = quantization_without_vibration(&report, 3 + axis, sigma_v).unwrap();
+        // The vertical axis has no vibration to dither its quantizer: on a
+        // near-constant increment (g·dt) the rounding error is not quite
+        // white, and its Allan variance departs from 3Q²/τ² by a few per
+        // cent (seen: +2.3 % in Q), hence 5 % of slack there.
+        let slack = if axis == 2 { 0.05 * q_true } else { 0.0 };
+        assert!(
+            (q.value - q_true).abs() <= 3.0 * q.sigma + slack,
+            "accel axis {axis}: Q {} ± {} (raw {} ± {}), truth {q_true}",
+            q.value,
+            q.sigma,
+            raw.value,
+            raw.sigma
+        );
+        if axis < 2 {
+            assert!(
+                raw.value - q_true > 10.0 * raw.sigma,
+                "axis {axis}: raw {} ± {}",
+                raw.value,
+                raw.sigma
+            );
+            // In Q²: the fitted range starts at τ = 0.16 s = 1.6 knot
+            // intervals, where the vibration's exact Allan variance is
+            // 0.979 of 2σ_v²/τ² (1.000 from 2 intervals on, by summing the
+            // knot weights over the sample phases), hence 3 % of slack.
+            let f = report.sensors[3 + axis].fit.as_ref().unwrap();
+            let i = Term::Quantization.index();
+            let vib = 2.0 / 3.0 * sigma_v * sigma_v;
+            let expected = q_true * q_true + vib;
+            assert!(
+                (f.c[i] - expected).abs() <= 3.0 * f.c_sigma[i] + 0.03 * vib,
+                "axis {axis}: raw Q² {} ± {}, expected {expected}",
+                f.c[i],
+                f.c_sigma[i]
+            );
+        }
+    }
+    let text = unit_fragment(&report, "sim", Some(sigma_v));
+    let frag = UnitSpec::from_toml_str(&text, "fragment.toml").unwrap();
+    let q = frag.noise_terms.accel_quantization;
+    let worst = (3..6)
+        .filter_map(|k| quantization_without_vibration(&report, k, sigma_v))
+        .map(|c| c.sigma)
+        .fold(0.0, f64::max);
+    assert!(
+        (q - q_true).abs() <= 3.0 * worst,
+        "fragment Q {q}, truth {q_true}"
+    );
+    assert!(text.contains("vibration_sigma_m_s"), "{text}");
+}

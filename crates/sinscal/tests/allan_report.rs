@@ -21,6 +21,7 @@ fn report_of(segment_samples: &[usize]) -> NoiseReport {
                 start: 0.0,
                 end: n as f64 * DT,
                 samples: n,
+                up_body: [0.0, 0.0, 1.0],
             })
             .collect(),
         sensors: vec![],

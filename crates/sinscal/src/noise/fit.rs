@@ -118,6 +118,22 @@ pub struct Coefficient {
     pub fitted: bool,
 }
 
+impl Coefficient {
+    /// From c = value² and its standard deviation σ_c: the 95 % interval
+    /// of c, ĉ ± 2σ_c cut at 0, mapped through the square root (ĉ < 0, as
+    /// after subtracting a known part, gives value 0).
+    pub fn from_square(c: f64, sigma_c: f64, fitted: bool) -> Coefficient {
+        let lo = (c - 2.0 * sigma_c).max(0.0).sqrt();
+        let hi = (c + 2.0 * sigma_c).max(0.0).sqrt();
+        let value = c.max(0.0).sqrt();
+        Coefficient {
+            value,
+            sigma: 0.5 * (value - lo).max(hi - value),
+            fitted,
+        }
+    }
+}
+
 /// The fit of one sensor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NoiseFit {
@@ -125,6 +141,8 @@ pub struct NoiseFit {
     pub terms: [Coefficient; 5],
     /// Fitted c = (Q², N², B², K², R²) (0 for terms left out).
     pub c: [f64; 5],
+    /// Standard deviation of each c (for a term left out: with it added).
+    pub c_sigma: [f64; 5],
     /// GLS χ² of the final fit and its degrees of freedom.
     pub chi2: f64,
     pub dof: usize,
@@ -464,22 +482,16 @@ fn fit_from(
         sigma: 0.0,
         fitted: false,
     }; 5];
+    let mut c_sigma = [0.0; 5];
     for t in Term::ALL {
         let i = t.index();
-        let sc = cov_full[i].max(0.0).sqrt();
-        let ci = c[i];
-        let lo = (ci - 2.0 * sc).max(0.0).sqrt();
-        let hi = (ci + 2.0 * sc).sqrt();
-        let value = ci.sqrt();
-        terms[i] = Coefficient {
-            value,
-            sigma: 0.5 * (value - lo).max(hi - value),
-            fitted: subset & (1 << i) != 0,
-        };
+        c_sigma[i] = cov_full[i].max(0.0).sqrt();
+        terms[i] = Coefficient::from_square(c[i], c_sigma[i], subset & (1 << i) != 0);
     }
     Some(NoiseFit {
         terms,
         c,
+        c_sigma,
         chi2,
         dof: s.len().saturating_sub(subset.count_ones() as usize),
         tau_min: tau[0],
