@@ -540,3 +540,91 @@ fn bench_vibration_is_kept_out_of_the_accelerometer_quantization() {
     );
     assert!(text.contains("vibration_sigma_m_s"), "{text}");
 }
+
+// --------------------------------------------- more bad input
+
+/// Angle increments in degrees instead of rad: the Earth rate at rest
+/// becomes 57 × too large, which is a warning (a gyro may sit on a slowly
+/// turning table), not an error.
+#[test]
+fn gyro_increments_in_degrees_are_warned_about() {
+    let s: Vec<_> = static_samples(5000, DT, 9.81)
+        .into_iter()
+        .map(|r| {
+            r.map(|mut x| {
+                x.dtheta *= 180.0 / std::f64::consts::PI;
+                x
+            })
+        })
+        .collect();
+    let r = analyse(s, "deg.csv", None, &NoiseOptions::default()).unwrap();
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    assert!(
+        r.warnings[0].contains("deg.csv") && r.warnings[0].contains("in rad"),
+        "{}",
+        r.warnings[0]
+    );
+}
+
+/// Jitter: one time stamp 2 % late (no sample lost) breaks the uniform
+/// time base the overlapping estimator assumes.
+#[test]
+fn time_stamp_jitter_is_an_error() {
+    let mut s = static_samples(5000, DT, 9.81);
+    if let Ok(x) = &mut s[3000] {
+        x.t += 0.02 * DT;
+    }
+    let e = analyse(s, "jitter.csv", None, &NoiseOptions::default()).unwrap_err();
+    match &e {
+        NoiseError::NonUniform {
+            interval_s,
+            expected_s,
+            ..
+        } => {
+            assert!((interval_s - 1.02 * DT).abs() < 1e-12, "{e}");
+            assert!((expected_s - DT).abs() < 1e-15, "{e}");
+        }
+        other => panic!("{other}"),
+    }
+}
+
+/// Rests that are all shorter than a few cluster times: the error names
+/// the longest segment; segments that miss the log: a clear error too.
+#[test]
+fn short_or_missing_segments_are_errors_naming_them() {
+    let segs = [
+        Segment {
+            name: "rest A".into(),
+            start: 0.0,
+            end: 0.2,
+        },
+        Segment {
+            name: "rest B".into(),
+            start: 1.0,
+            end: 1.25,
+        },
+    ];
+    let e = analyse(
+        static_samples(5000, DT, 9.81),
+        "short-rests.csv",
+        Some(&segs),
+        &NoiseOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, NoiseError::TooShort { .. }), "{e}");
+    assert!(e.to_string().contains("rest B"), "{e}");
+    let late = [Segment {
+        name: "rest C".into(),
+        start: 100.0,
+        end: 200.0,
+    }];
+    let e = analyse(
+        static_samples(5000, DT, 9.81),
+        "late.csv",
+        Some(&late),
+        &NoiseOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, NoiseError::NoSegmentData { .. }), "{e}");
+    assert!(e.to_string().contains("rest C"), "{e}");
+}
