@@ -76,7 +76,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    let doc = report_json(&report, &source);
+    let doc = report_json(&report, &source, vibration);
     if let Some(out) = &args.out {
         write_outputs(&report, &doc, &source, out, vibration)?;
     }
@@ -95,11 +95,12 @@ pub fn run(args: NoiseArgs) -> Result<()> {
 }
 
 /// The JSON document (SI): the shape plus the run's context.
-pub fn report_json(r: &NoiseReport, source: &str) -> Value {
+pub fn report_json(r: &NoiseReport, source: &str, vibration_sigma_m_s: Option<f64>) -> Value {
     let sensors: Vec<Value> = r
         .sensors
         .iter()
-        .map(|s| {
+        .enumerate()
+        .map(|(k, s)| {
             let mut fit = serde_json::Map::new();
             for t in Term::ALL {
                 let c = s.fit.as_ref().map(|f| f.get(t));
@@ -112,7 +113,7 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
                     }),
                 );
             }
-            json!({
+            let mut doc = json!({
                 "name": s.name,
                 "unit": s.kind.rate_unit(),
                 "tau": s.tau,
@@ -120,7 +121,20 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
                 "adev_lo": s.adev_lo,
                 "adev_hi": s.adev_hi,
                 "fit": fit,
-            })
+            });
+            // The accelerometer's own quantization, the bench's vibration
+            // removed (what noise-unit.toml writes).
+            if let Some(c) =
+                vibration_sigma_m_s.and_then(|sv| noise::quantization_without_vibration(r, k, sv))
+            {
+                doc["sensor_quantization"] = json!({
+                    "value": c.value,
+                    "sigma": c.sigma,
+                    "unit": s.kind.term_unit(Term::Quantization),
+                    "horizontal_share": noise::horizontal_fraction(r, k - 3),
+                });
+            }
+            doc
         })
         .collect();
     json!({
@@ -130,6 +144,7 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
         "samples": r.samples,
         "segments": r.segments.iter().map(|s| json!({"name": s.name, "start_s": s.start, "end_s": s.end, "samples": s.samples})).collect::<Vec<_>>(),
         "warnings": r.warnings,
+        "vibration_sigma_m_s": vibration_sigma_m_s,
         "log": source,
         "tool": format!("sinscal {}", env!("CARGO_PKG_VERSION")),
     })

@@ -170,6 +170,38 @@ fn static_log_json_shape_fragment_and_plots() {
     let fragment = out_dir.join("noise-unit.toml");
     let text = std::fs::read_to_string(&fragment).unwrap();
     assert!(text.contains("[noise]") && text.contains("arw =") && text.contains("vrw ="));
+    // Without the bench's vibration the white phase noise of the horizontal
+    // accelerometers (the bench's σ_v = 1e-4 m/s: √(2/3)·σ_v = 8.2e-5 m/s)
+    // stays in accel_quantization, and the fragment says it may be the
+    // bench's. With the plan (its bench σ_v) it is removed: the nav unit
+    // has no quantization, so what is left is below 3e-5 m/s (a spurious
+    // 95 % detection of nothing is about √(2σ_c) ≈ 1.6e-5).
+    let q = |t: &str| {
+        sinscal::imu::UnitSpec::from_toml_str(t, "f")
+            .unwrap()
+            .noise_terms
+            .accel_quantization
+    };
+    assert!(q(&text) > 7e-5, "{text}");
+    assert!(text.contains("not separable"), "{text}");
+    let with_plan = dir.path().join("noise-plan");
+    let out = sinscal(&[
+        "noise",
+        "--imu",
+        imu.to_str().unwrap(),
+        "--plan",
+        run.join("plan.toml").to_str().unwrap(),
+        "--json",
+        "--out",
+        with_plan.to_str().unwrap(),
+    ]);
+    ok(&out);
+    let doc2: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc2["vibration_sigma_m_s"], 1e-4);
+    assert!(doc2["sensors"][3]["sensor_quantization"]["value"].is_number());
+    let text2 = std::fs::read_to_string(with_plan.join("noise-unit.toml")).unwrap();
+    assert!(q(&text2) < 3e-5, "{text2}");
+    assert!(text2.contains("vibration_sigma_m_s"), "{text2}");
     let short = dir.path().join("short");
     std::fs::create_dir_all(&short).unwrap();
     let run2 = simulate(&short, SHORT_PLAN, fragment.to_str().unwrap(), "6");
