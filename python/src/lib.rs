@@ -962,7 +962,7 @@ fn noise(
             })).collect::<Vec<_>>(),
             "sensors": sensors,
             "warnings": report.warnings,
-            "unit_fragment": nz::unit_fragment(&report, &name),
+            "unit_fragment": nz::unit_fragment(&report, &name, plan.as_ref().map(|p| p.vibration_sigma)),
         });
         Ok(serde_json::to_string(&doc)?)
     })
