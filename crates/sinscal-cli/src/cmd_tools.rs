@@ -67,7 +67,7 @@ pub struct ConvertArgs {
 /// in °/h but labelled rad/s is 200 000 σ, a scale factor of −1 is 10 000 σ.
 fn check_plausible(path: &Path, p: &ParamVector, priors: &[Option<f64>]) -> Result<()> {
     let wide = UnitSpec::preset("mems").expect("built-in preset");
-    let bad: Vec<String> = Param::ALL
+    let bad: Vec<String> = Param::EXTENDED
         .iter()
         .filter_map(|q| {
             let i = q.index();
@@ -142,11 +142,12 @@ fn transcode(
 }
 
 /// `sinscal apply`: the log an error-free unit would have written, by
-/// inverting the error model (size effect included) with the estimates.
+/// inverting the error model (size effect and every extended term the file
+/// carries included) with the estimates.
 pub fn run_apply(args: ApplyArgs) -> Result<()> {
     let file = CalibrationFile::read(&args.calibration)?;
     let p = file.estimates();
-    let mut priors = vec![None; Param::ALL.len()];
+    let mut priors = vec![None; Param::EXTENDED.len()];
     for e in &file.parameters {
         if let Some(q) = Param::from_name(&e.name) {
             priors[q.index()] = e.prior_sigma.filter(|s| *s > 0.0);

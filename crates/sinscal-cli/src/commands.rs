@@ -12,7 +12,7 @@ use sinscal::analysis::{analyze_sweep, Analysis};
 use sinscal::calibration::file::{CalibrationFile, InnovationEntry};
 use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions, WeakDirection};
 use sinscal::earth::WGS84_OMEGA;
-use sinscal::imu::{AlignmentMode, Param, UnitSpec, N_PARAMS};
+use sinscal::imu::{AlignmentMode, Param, UnitSpec};
 use sinscal::plan::Plan;
 use sinscal::report::tables::{analysis_table, estimate_table, original_table};
 
@@ -131,7 +131,9 @@ pub fn calibrate(
             inn.per_operation.len()
         );
     }
-    warn_unobserved(&result.prior_sigma, |i| result.posterior.sigma(i));
+    warn_unobserved(result.layout.n_params(), &result.prior_sigma, |i| {
+        result.posterior.sigma(i)
+    });
     println!(
         "iterations: {}; calibration -> {}",
         result.iterations,
@@ -141,14 +143,10 @@ pub fn calibrate(
 }
 
 /// Warns about poorly observed parameters (δg, a nuisance, is left out).
-fn warn_unobserved(prior: &[f64], post: impl Fn(usize) -> f64) {
-    for (i, &p) in prior.iter().enumerate().take(N_PARAMS) {
+fn warn_unobserved(n_params: usize, prior: &[f64], post: impl Fn(usize) -> f64) {
+    for (i, &p) in prior.iter().enumerate().take(n_params) {
         if post(i) > 0.9 * p {
-            let name = if i < N_PARAMS {
-                Param::ALL[i].name()
-            } else {
-                "dg"
-            };
+            let name = Param::EXTENDED[i].name();
             eprintln!("warning: {name} is not observable in this plan (posterior σ = {:.0}% of the prior)", 100.0 * post(i) / p);
         }
     }
@@ -179,6 +177,7 @@ pub fn analyze(
     for a in &runs {
         print!("{}", analysis_table(a));
         warn_unobserved(
+            unit.terms.n_params(),
             &a.rows.iter().map(|r| r.prior_sigma).collect::<Vec<_>>(),
             |i| a.rows[i].posterior_sigma,
         );

@@ -19,7 +19,7 @@ fn filters(c: &mut Criterion) {
     let unit = UnitSpec::preset("nav").unwrap();
     let truth = sim::draw_truth(&plan, &unit, 1);
     let opts = CalibrationOptions::for_unit(&unit);
-    let mut model = StoredModel::default();
+    let mut model: StoredModel = StoredModel::default();
     sim::with_stream(&plan, &unit, &truth, 1, |s| {
         build_model(&plan, &unit, &opts, s, &mut model, None)
     })

@@ -24,13 +24,15 @@ use crate::calibration::{
     build_model, filter_setup, model_noise, weakest_directions, CalibrationError,
     CalibrationOptions, WeakDirection,
 };
-use crate::errmodel::{Interval, ModelBuilder, ModelError, ModelSink, OperationStart, NX};
+use crate::errmodel::{
+    Interval, ModelBuilder, ModelError, ModelSink, OperationStart, NC, NC_31, NC_46, NX,
+};
 use crate::filter::kalman::{check_pd, reduced_gravity, reduced_step, seed_reduced, symmetrize};
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{
     FilterError, FilterSetup, Posterior, ScaledInterval, StoredModel, TelescopicFilter,
 };
-use crate::imu::{ParamVector, UnitSpec};
+use crate::imu::{ParamVector, TermSet, UnitSpec};
 use crate::nav::{run_plan, Alignment, NavObserver, NavOptions, NavRecord, StepView};
 use crate::plan::Plan;
 use crate::sim;
@@ -91,7 +93,7 @@ fn output_count(nav_total_s: f64, sample_dt: f64, out_dt: f64) -> usize {
 pub struct NominalModel {
     plan: Plan,
     setup: FilterSetup,
-    model: StoredModel,
+    model: AnyModel,
     /// Per operation: outputs of the short run, and its post-turn time.
     short_outputs: Vec<usize>,
 }
@@ -123,6 +125,65 @@ impl<O: NavObserver> NavObserver for AlignmentTime<'_, O> {
     }
 }
 
+/// The stored nominal model at the size of the unit's term set.
+#[derive(Debug, Clone)]
+enum AnyModel {
+    Base(StoredModel<NC>),
+    Toolbox31(StoredModel<NC_31>),
+    Full46(StoredModel<NC_46>),
+}
+
+impl AnyModel {
+    fn replay(&self, r: &mut Riccati) -> Result<(), FilterError> {
+        match self {
+            AnyModel::Base(m) => m.replay(r),
+            AnyModel::Toolbox31(m) => m.replay(r),
+            AnyModel::Full46(m) => m.replay(r),
+        }
+    }
+    fn outputs(&self) -> Vec<usize> {
+        match self {
+            AnyModel::Base(m) => m.intervals.iter().map(Vec::len).collect(),
+            AnyModel::Toolbox31(m) => m.intervals.iter().map(Vec::len).collect(),
+            AnyModel::Full46(m) => m.intervals.iter().map(Vec::len).collect(),
+        }
+    }
+}
+
+/// The short nominal run's model with C constants.
+fn short_model<const C: usize>(
+    short: &Plan,
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+) -> Result<StoredModel<C>, CalibrationError> {
+    let mut nominal = UnitSpec::preset("ideal").expect("built-in preset");
+    nominal.truth = Some(ParamVector::zeros());
+    let truth = sim::draw_truth(short, &nominal, 0);
+    let mut model = StoredModel::<C>::default();
+    {
+        let mut builder = ModelBuilder::<_, C>::new(
+            short,
+            opts.alignment,
+            model_noise(plan, unit),
+            &mut model,
+        );
+        let mut observer = AlignmentTime {
+            inner: &mut builder,
+            align_s: plan.operations.iter().map(|o| o.align_s).collect(),
+        };
+        let nav = NavOptions {
+            mode: opts.alignment,
+            check_units: true,
+        };
+        sim::with_stream(short, &nominal, &truth, 0, |samples| {
+            run_plan(short, samples, nav, &mut observer)
+        })
+        .map_err(|e: ModelError<FilterError>| CalibrationError::from(e))?;
+    }
+    Ok(model)
+}
+
 fn plan_error(e: crate::plan::PlanError) -> CalibrationError {
     CalibrationError::BadPlan(e.to_string())
 }
@@ -143,27 +204,12 @@ impl NominalModel {
         }
         file.bench.gap_s = 0.0;
         let short = sim::timed_plan(&Plan::from_file(file, &plan.name).map_err(plan_error)?);
-        let mut nominal = UnitSpec::preset("ideal").expect("built-in preset");
-        nominal.truth = Some(ParamVector::zeros());
-        let truth = sim::draw_truth(&short, &nominal, 0);
-        let mut model = StoredModel::default();
-        {
-            let mut builder =
-                ModelBuilder::new(&short, opts.alignment, model_noise(plan, unit), &mut model);
-            let mut observer = AlignmentTime {
-                inner: &mut builder,
-                align_s: plan.operations.iter().map(|o| o.align_s).collect(),
-            };
-            let nav = NavOptions {
-                mode: opts.alignment,
-                check_units: true,
-            };
-            sim::with_stream(&short, &nominal, &truth, 0, |samples| {
-                run_plan(&short, samples, nav, &mut observer)
-            })
-            .map_err(|e: ModelError<FilterError>| CalibrationError::from(e))?;
-        }
-        let short_outputs = model.intervals.iter().map(Vec::len).collect();
+        let model = match unit.terms {
+            TermSet::Base => AnyModel::Base(short_model(&short, plan, unit, opts)?),
+            TermSet::Toolbox31 => AnyModel::Toolbox31(short_model(&short, plan, unit, opts)?),
+            TermSet::Full46 => AnyModel::Full46(short_model(&short, plan, unit, opts)?),
+        };
+        let short_outputs = model.outputs();
         Ok(NominalModel {
             plan: plan.clone(),
             setup: filter_setup(plan, unit, opts.gravity_measurement),
@@ -238,9 +284,9 @@ impl Riccati {
     }
 }
 
-impl ModelSink for Riccati {
+impl<const C: usize> ModelSink<C> for Riccati {
     type Error = FilterError;
-    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), FilterError> {
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), FilterError> {
         let s = self.setup.scale_start(start);
         seed_reduced(&mut self.p, &mut self.x, &s);
         if self.setup.layout.gravity {
@@ -249,7 +295,7 @@ impl ModelSink for Riccati {
         self.last = None;
         Ok(())
     }
-    fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+    fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
         let m = self.setup.scale_interval(m);
         reduced_step(&mut self.p, &mut self.x, &m, op)?;
         self.last = Some(m);
@@ -428,11 +474,29 @@ pub fn analyze_step_by_step(
     nominal.truth = Some(ParamVector::zeros());
     let truth = sim::draw_truth(&timed, &nominal, 0);
     let setup = filter_setup(&timed, unit, opts.gravity_measurement);
-    let mut filter = StructuredFilter::new(setup.clone());
-    sim::with_stream(&timed, &nominal, &truth, 0, |samples| {
-        build_model(&timed, unit, opts, samples, &mut filter, None)
+    let posterior = match unit.terms {
+        TermSet::Base => step_by_step::<NC>(&timed, unit, opts, &nominal, &truth, &setup)?,
+        TermSet::Toolbox31 => {
+            step_by_step::<NC_31>(&timed, unit, opts, &nominal, &truth, &setup)?
+        }
+        TermSet::Full46 => step_by_step::<NC_46>(&timed, unit, opts, &nominal, &truth, &setup)?,
+    };
+    Ok(report(&setup, tau_s, posterior))
+}
+
+fn step_by_step<const C: usize>(
+    timed: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    nominal: &UnitSpec,
+    truth: &sim::Truth,
+    setup: &FilterSetup,
+) -> Result<Posterior, CalibrationError> {
+    let mut filter = StructuredFilter::<C>::new(setup.clone());
+    sim::with_stream(timed, nominal, truth, 0, |samples| {
+        build_model::<C, _, _>(timed, unit, opts, samples, &mut filter, None)
     })?;
-    Ok(report(&setup, tau_s, filter.posterior()))
+    Ok(filter.posterior())
 }
 
 #[cfg(test)]

@@ -50,7 +50,7 @@ use crate::nav::skew;
 
 use crate::calibration::{check_prior, model_noise, CalibrationError, CalibrationOptions};
 use crate::earth::{Site, WGS84_OMEGA};
-use crate::errmodel::{operation_start, sensitivities, ModelNoise, TURN_MARGIN_S};
+use crate::errmodel::{operation_start, sensitivities, ModelNoise, NC, TURN_MARGIN_S};
 use crate::imu::{AlignmentMode, Param, ParamVector, RateProducts, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
@@ -91,6 +91,21 @@ pub enum BaselineError {
     NoAlignment { op: usize },
     #[error("the slope equations do not determine the chosen parameters ({params}): least squares is singular")]
     Singular { params: String },
+    #[error("unit '{unit}' has {n} parameters: the original algorithm is the article's 27-parameter method and refuses extended terms (use the telescopic filter, or a unit without them)")]
+    ExtendedTerms { unit: String, n: usize },
+}
+
+/// The original algorithm works on the 27 only: a unit with extended terms
+/// is refused (not silently reduced), since its slopes would carry terms
+/// the short-time formulas do not model.
+pub fn check_base_terms(unit: &UnitSpec) -> Result<(), BaselineError> {
+    if unit.terms != crate::imu::TermSet::Base {
+        return Err(BaselineError::ExtendedTerms {
+            unit: unit.name.clone(),
+            n: unit.terms.n_params(),
+        });
+    }
+    Ok(())
 }
 
 /// Running least-squares fit of v = a + b·u (u = time since the end of the
@@ -288,7 +303,8 @@ impl SlopeObserver {
         let f_b = c.transpose() * Vector3::new(0.0, 0.0, g);
         let w_b = c.transpose() * self.site.earth_rate_enu();
         let quad = RateProducts::constant(&w_b, 1.0);
-        let (jf, jw) = sensitivities(&c, &f_b, &w_b, &quad, &Vector3::zeros(), 1.0);
+        let zero = Vector3::zeros();
+        let (jf, jw) = sensitivities::<NC>(&c, &f_b, &w_b, &zero, &quad, &zero, 1.0);
         let mut regressor = SMatrix::<f64, SLOPES_PER_OPERATION, N_PARAMS>::zeros();
         for j in 0..N_PARAMS {
             regressor[(0, j)] = -g * cur.phi[(1, j)] + jf[(0, j)];
@@ -329,7 +345,7 @@ impl NavObserver for SlopeObserver {
 
     fn on_alignment(&mut self, op: usize, alignment: &Alignment) -> Result<(), NavError> {
         self.close();
-        let start = operation_start(&self.site, self.g, self.mode, alignment, &self.noise);
+        let start = operation_start::<NC>(&self.site, self.g, self.mode, alignment, &self.noise);
         let mut phi = SMatrix::<f64, 3, N_PARAMS>::zeros();
         for i in 0..3 {
             for j in 0..N_PARAMS {
@@ -380,10 +396,11 @@ impl NavObserver for SlopeObserver {
         };
         let c_mid = step.attitude_before * (Matrix3::identity() + skew(&(0.5 * dtheta)));
         let zero = Vector3::zeros();
-        let (_, jw) = sensitivities(
+        let (_, jw) = sensitivities::<NC>(
             &c_mid,
             &zero,
             &dtheta,
+            &zero,
             &RateProducts::default(),
             &zero,
             s.dt,
@@ -840,6 +857,7 @@ pub fn calibrate_original<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
+    check_base_terms(unit)?;
     check_prior(unit)?;
     let mut observer = SlopeObserver::whole(plan, unit, opts.alignment);
     run_plan(

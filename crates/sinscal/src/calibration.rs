@@ -1,6 +1,7 @@
 //! The calibration pipeline: IMU log → alignment and navigation per
-//! operation → error model → telescopic filter → estimate of the 27
-//! parameters, optionally iterated (compensate the log with the estimate and
+//! operation → error model → telescopic filter → estimate of the unit's
+//! parameters (27, 31 or 46: [`crate::imu::TermSet`]; each set runs a
+//! filter compiled for its size), optionally iterated (compensate the log with the estimate and
 //! recalibrate) for units whose errors are too large for one linearization.
 
 pub mod detailed;
@@ -8,10 +9,10 @@ pub mod file;
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink};
+use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink, NC, NC_31, NC_46};
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, TelescopicFilter};
-use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
+use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, NavError, NavOptions};
 use crate::plan::Plan;
@@ -104,8 +105,10 @@ pub struct CalibrationResult {
 }
 
 impl CalibrationResult {
+    /// The parameter estimates; entries of terms the layout lacks are zero.
     pub fn estimate(&self) -> ParamVector {
-        ParamVector::from_fn(|i, _| self.posterior.estimate[i])
+        let n = self.layout.n_params();
+        ParamVector::from_fn(|i, _| if i < n { self.posterior.estimate[i] } else { 0.0 })
     }
     pub fn sigma(&self, p: Param) -> f64 {
         self.posterior.sigma(p.index())
@@ -125,9 +128,10 @@ pub fn model_noise(plan: &Plan, unit: &UnitSpec) -> ModelNoise {
 
 /// Filter setup: layout, scaling and zero prior mean.
 pub fn filter_setup(plan: &Plan, unit: &UnitSpec, gravity: bool) -> FilterSetup {
-    let layout = Layout::new(plan.operations.len(), gravity);
-    let scaling = Scaling::new(
+    let layout = Layout::with_terms(plan.operations.len(), gravity, unit.terms);
+    let scaling = Scaling::with_terms(
         &unit.prior_sigma,
+        unit.terms,
         plan.gravity_sigma,
         plan.gravity,
         plan.site.lat_rad,
@@ -138,7 +142,7 @@ pub fn filter_setup(plan: &Plan, unit: &UnitSpec, gravity: bool) -> FilterSetup 
 
 /// Checks every prior σ is positive and finite.
 pub fn check_prior(unit: &UnitSpec) -> Result<(), CalibrationError> {
-    for p in Param::ALL {
+    for &p in unit.terms.params() {
         let v = unit.prior_sigma[p.index()];
         if !(v.is_finite() && v > 0.0) {
             return Err(CalibrationError::BadPrior {
@@ -152,19 +156,21 @@ pub fn check_prior(unit: &UnitSpec) -> Result<(), CalibrationError> {
 
 /// Runs navigation and the error model over `samples` into any sink.
 /// `about`: constants to linearize about (None: the computed attitude).
-pub fn build_model<I, S>(
+/// C is the number of constants of the unit's term set (parameters + 1).
+pub fn build_model<const C: usize, I, S>(
     plan: &Plan,
     unit: &UnitSpec,
     opts: &CalibrationOptions,
     samples: I,
     sink: &mut S,
-    about: Option<crate::errmodel::VecC>,
+    about: Option<crate::errmodel::VecC<C>>,
 ) -> Result<(), CalibrationError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
-    S: ModelSink<Error = FilterError>,
+    S: ModelSink<C, Error = FilterError>,
 {
-    let mut builder = ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), sink);
+    let mut builder =
+        ModelBuilder::<S, C>::new(plan, opts.alignment, model_noise(plan, unit), sink);
     if let Some(c) = about {
         builder = builder.linearize_about(c);
     }
@@ -248,8 +254,25 @@ where
     if let Some(m) = prior_mean {
         setup.prior_mean = m;
     }
-    let mut filter = StructuredFilter::new(setup);
-    build_model(plan, unit, opts, samples, &mut filter, None)?;
+    match unit.terms {
+        TermSet::Base => once::<NC, I>(plan, unit, opts, samples, setup),
+        TermSet::Toolbox31 => once::<NC_31, I>(plan, unit, opts, samples, setup),
+        TermSet::Full46 => once::<NC_46, I>(plan, unit, opts, samples, setup),
+    }
+}
+
+fn once<const C: usize, I>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    setup: FilterSetup,
+) -> Result<(Posterior, InnovationStats), CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+{
+    let mut filter = StructuredFilter::<C>::new(setup);
+    build_model::<C, I, _>(plan, unit, opts, samples, &mut filter, None)?;
     Ok((filter.posterior(), filter.innovation_stats()))
 }
 
@@ -267,6 +290,7 @@ where
     check_prior(unit)?;
     let setup = filter_setup(plan, unit, opts.gravity_measurement);
     let nc = setup.layout.n_const();
+    let np = setup.layout.n_params();
     let mut total = ParamVector::zeros();
     let mut posterior = None;
     let mut innovations = InnovationStats::default();
@@ -274,7 +298,7 @@ where
     for it in 0..opts.max_iterations.max(1) {
         iterations = it + 1;
         let mut mean = DVector::zeros(nc);
-        for i in 0..N_PARAMS {
+        for i in 0..np {
             mean[i] = -total[i];
         }
         let samples = source().map_err(NavError::from)?;
@@ -288,12 +312,12 @@ where
         };
         innovations = stats;
         let mut change: f64 = 0.0;
-        for i in 0..N_PARAMS {
+        for i in 0..np {
             change = change.max(post.estimate[i].abs() / post.sigma(i).max(f64::MIN_POSITIVE));
             total[i] += post.estimate[i];
         }
         let mut p = post;
-        for i in 0..N_PARAMS {
+        for i in 0..np {
             p.estimate[i] = total[i];
         }
         posterior = Some(p);

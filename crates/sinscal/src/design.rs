@@ -83,6 +83,8 @@ pub enum DesignError {
     UnknownGroup { name: String },
     #[error("unknown objective '{name}': expected worst, d-optimal or weighted")]
     UnknownObjective { name: String },
+    #[error("unit '{unit}' has {n} parameters: plan design scores the 27-parameter model only")]
+    ExtendedTerms { unit: String, n: usize },
     #[error("analysis: {0}")]
     Analysis(#[from] CalibrationError),
     #[error("building a plan: {0}")]
@@ -725,6 +727,12 @@ impl Candidates {
         calibration: &CalibrationOptions,
         progress: &(dyn Fn(Stage, usize, usize) + Sync),
     ) -> Result<Candidates, DesignError> {
+        if unit.terms != crate::imu::TermSet::Base {
+            return Err(DesignError::ExtendedTerms {
+                unit: unit.name.clone(),
+                n: unit.terms.n_params(),
+            });
+        }
         let mut geometries = Vec::new();
         for m in 0..bench.mountings.len() {
             for axis in &bench.turn_axes {

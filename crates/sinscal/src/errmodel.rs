@@ -3,8 +3,11 @@
 //! code runs on simulated and on real logs.
 //!
 //! State x ∈ R⁷ = [δx_E, δx_N, δV_E, δV_N, φ_E, φ_N, φ_U] with C̃ = (I − [φ×])C.
-//! Constants c ∈ R²⁸ = (p, δg): the 27 instrument parameters and the error
-//! of the site gravity value (it only enters the gravity measurement).
+//! Constants c ∈ R^C = (p, δg): the instrument parameters of the unit's
+//! [`crate::imu::TermSet`] (27, 31 or 46) and, last, the error of the site
+//! gravity value (it only enters the gravity measurement). C is a const
+//! generic (default [`NC`] = 28) so that each supported set gets static
+//! matrices: the 27-parameter path is compiled exactly as before.
 //!
 //! ```text
 //! ẋ = A x + B(t) p + noise,   B: δV̇_h += (C·Δf_b)_h,  φ̇ += −C·Δω_b
@@ -24,7 +27,7 @@ use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 use crate::nav::skew;
 
 use crate::earth::{Site, WGS84_OMEGA};
-use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts, N_PARAMS};
+use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts, N_MAX, N_PARAMS};
 use crate::nav::{Alignment, NavError, NavObserver, NavRecord, StepView};
 use crate::plan::Plan;
 use crate::telescope::Layout;
@@ -37,6 +40,10 @@ pub const NX: usize = 7;
 /// Number of constants (27 parameters + δg; where δg sits is
 /// [`crate::telescope::Layout::DG`]).
 pub const NC: usize = N_PARAMS + 1;
+/// Number of constants of the 31-parameter model (+ δg).
+pub const NC_31: usize = 31 + 1;
+/// Number of constants of the 46-parameter model (+ δg).
+pub const NC_46: usize = N_MAX + 1;
 
 /// The navigation-error states of one block, in block order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,9 +95,9 @@ pub const PHI_N: usize = NavState::PhiN.index();
 pub const PHI_U: usize = NavState::PhiU.index();
 
 pub type Mat7 = SMatrix<f64, NX, NX>;
-pub type Mat7C = SMatrix<f64, NX, NC>;
-pub type RowC = SMatrix<f64, 1, NC>;
-pub type VecC = SVector<f64, NC>;
+pub type Mat7C<const C: usize = NC> = SMatrix<f64, NX, C>;
+pub type RowC<const C: usize = NC> = SMatrix<f64, 1, C>;
+pub type VecC<const C: usize = NC> = SVector<f64, C>;
 pub type Vec7 = SVector<f64, NX>;
 
 /// Names of the block components, in order.
@@ -160,18 +167,28 @@ pub fn expm(a: &Mat7, t: f64) -> Mat7 {
 
 /// Sensitivity of the nav-frame specific-force error (rows E, N, U) and of
 /// the nav-frame rate error to the constants, for body quantities integrated
-/// over an interval: `dv` = ∫f̃, `dtheta` = ∫ω̃, `quad` = ∫ω_iω_j, `d_rate` =
-/// ∫ω̇, `dt` = duration, `c` = C_b^n. Returns (∂∫Δf^n/∂c, ∂∫Δω^n/∂c).
-pub fn sensitivities(
+/// over an interval: `dv` = ∫f̃, `dtheta` = ∫ω̃, `dtheta_nav` = ∫ω_nb (the
+/// rotation relative to the navigation frame, for the time offset),
+/// `quad` = ∫ω_iω_j, `d_rate` = ∫ω̇, `dt` = duration, `c` = C_b^n. Returns
+/// (∂∫Δf^n/∂c, ∂∫Δω^n/∂c) over the C − 1 parameters (δg, the last
+/// column, is zero here).
+///
+/// Extended terms (when C − 1 > 27), with f and ω taken constant over the
+/// interval: k2_i → f_i²·dt, as_i → |f_i|·dt, asg_i → |ω_i|·dt, G_ij →
+/// f_j·dt in gyro i, and τ → ω_nb × f·dt: the accelerometer lags by τ, so
+/// it reads f(t − τ) ≈ f − τḟ, and on a fixed base ḟ^b = −ω_nb × f^b.
+#[allow(clippy::too_many_arguments)]
+pub fn sensitivities<const C: usize>(
     c: &Matrix3<f64>,
     dv: &Vector3<f64>,
     dtheta: &Vector3<f64>,
+    dtheta_nav: &Vector3<f64>,
     quad: &RateProducts,
     d_rate: &Vector3<f64>,
     dt: f64,
-) -> (SMatrix<f64, 3, NC>, SMatrix<f64, 3, NC>) {
-    let mut jf = SMatrix::<f64, 3, NC>::zeros();
-    let mut jw = SMatrix::<f64, 3, NC>::zeros();
+) -> (SMatrix<f64, 3, C>, SMatrix<f64, 3, C>) {
+    let mut jf = SMatrix::<f64, 3, C>::zeros();
+    let mut jw = SMatrix::<f64, 3, C>::zeros();
     let col = |j: usize| c.column(j).into_owned();
     for j in 0..3 {
         jf.set_column(Param::BAx.index() + j, &(col(j) * dt));
@@ -196,16 +213,34 @@ pub fn sensitivities(
     ] {
         jw.set_column(p.index(), &(col(i) * dtheta[j]));
     }
+    let n = C - 1;
+    if n > Param::TauGa.index() {
+        for j in 0..3 {
+            jf.set_column(Param::K2x.index() + j, &(col(j) * (dv[j] * dv[j] / dt)));
+        }
+        jf.set_column(Param::TauGa.index(), &(c * dtheta_nav.cross(dv) / dt));
+    }
+    if n > Param::GsZz.index() {
+        for j in 0..3 {
+            jf.set_column(Param::AsX.index() + j, &(col(j) * dv[j].abs()));
+            jw.set_column(Param::AsgX.index() + j, &(col(j) * dtheta[j].abs()));
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                jw.set_column(Param::GsXx.index() + 3 * i + j, &(col(i) * dv[j]));
+            }
+        }
+    }
     (jf, jw)
 }
 
 /// Start of an operation: x_k(0) = L c + w, w ~ N(0, W); the gravity
 /// measurement of the alignment z_g = h_g·c + n_g.
 #[derive(Debug, Clone, PartialEq)]
-pub struct OperationStart {
-    pub link: Mat7C,
+pub struct OperationStart<const C: usize = NC> {
+    pub link: Mat7C<C>,
     pub noise: Mat7,
-    pub gravity_row: RowC,
+    pub gravity_row: RowC<C>,
     /// |f̄| − g_site (m/s²).
     pub gravity_z: f64,
     pub gravity_r: f64,
@@ -214,9 +249,9 @@ pub struct OperationStart {
 /// One output interval: x⁺ = Φx + Gc + w (w ~ N(0, Q)), then z = Hx + r
 /// with H picking δV_E, δV_N.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Interval {
+pub struct Interval<const C: usize = NC> {
     pub phi: Mat7,
-    pub g: Mat7C,
+    pub g: Mat7C<C>,
     pub q: Mat7,
     pub z: Vector2<f64>,
     pub r: Matrix2<f64>,
@@ -225,10 +260,11 @@ pub struct Interval {
 }
 
 /// Consumer of the model as it is built (the filters).
-pub trait ModelSink {
+pub trait ModelSink<const C: usize = NC> {
     type Error;
-    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), Self::Error>;
-    fn interval(&mut self, op: usize, interval: &Interval) -> Result<(), Self::Error>;
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>)
+        -> Result<(), Self::Error>;
+    fn interval(&mut self, op: usize, interval: &Interval<C>) -> Result<(), Self::Error>;
     fn end_operation(&mut self, _op: usize) -> Result<(), Self::Error> {
         Ok(())
     }
@@ -237,20 +273,22 @@ pub trait ModelSink {
 /// The alignment links of docs/model.md §3, to first order:
 /// φ_E = −Δf_N/g, φ_N = Δf_E/g, φ_U = tanL·Δf_E/g − Δω_E/(Ω cosL)
 /// (self-alignment) or independent bench-heading noise.
-pub fn operation_start(
+pub fn operation_start<const C: usize>(
     site: &Site,
     g: f64,
     mode: AlignmentMode,
     alignment: &Alignment,
     noise: &ModelNoise,
-) -> OperationStart {
+) -> OperationStart<C> {
     let c = alignment.attitude;
     let w = alignment.w_mean;
     let quad = RateProducts::constant(&w, 1.0);
-    let (jf, jw) = sensitivities(&c, &alignment.f_mean, &w, &quad, &Vector3::zeros(), 1.0);
+    // At rest the unit does not turn relative to the navigation frame.
+    let zero = Vector3::zeros();
+    let (jf, jw) = sensitivities::<C>(&c, &alignment.f_mean, &w, &zero, &quad, &zero, 1.0);
     let tan_l = site.lat_rad.tan();
     let wc = WGS84_OMEGA * site.lat_rad.cos();
-    let mut link = Mat7C::zeros();
+    let mut link = Mat7C::<C>::zeros();
     let (fe, fn_, fu) = (jf.row(0), jf.row(1), jf.row(2));
     link.set_row(PHI_E, &(-fn_ / g));
     link.set_row(PHI_N, &(fe / g));
@@ -276,7 +314,7 @@ pub fn operation_start(
         }
     }
     let mut gravity_row = fu.into_owned();
-    gravity_row[Layout::DG] = 1.0;
+    gravity_row[Layout::dg_column(C)] = 1.0;
     OperationStart {
         link,
         noise: wn,
@@ -298,7 +336,7 @@ pub enum ModelError<E: std::error::Error + 'static> {
 
 /// Builds the model while the navigator runs (a [`NavObserver`]) and hands
 /// it to a [`ModelSink`] operation by operation.
-pub struct ModelBuilder<'a, S: ModelSink> {
+pub struct ModelBuilder<'a, S: ModelSink<C>, const C: usize = NC> {
     pub sink: &'a mut S,
     site: Site,
     g: f64,
@@ -308,12 +346,12 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     noise: ModelNoise,
     q_c: Mat7,
     // Moments Σ u^j ΔB_i over the current interval (rows δV_E..φ_U).
-    s: [Mat7C; 3],
+    s: [Mat7C<C>; 3],
     t_start: f64,
     prev_rate: Option<Vector3<f64>>,
     cache: Option<(f64, Mat7, Mat7)>,
     /// Constants to linearize about (see [`ModelBuilder::linearize_about`]).
-    about: Option<VecC>,
+    about: Option<VecC<C>>,
     /// Rotation applied to the computed attitude before evaluating B.
     correction: Matrix3<f64>,
     /// Per operation, the navigation-time window that contains the turn.
@@ -326,7 +364,7 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     was_resting: bool,
 }
 
-impl<'a, S: ModelSink> ModelBuilder<'a, S> {
+impl<'a, S: ModelSink<C>, const C: usize> ModelBuilder<'a, S, C> {
     pub fn new(plan: &Plan, mode: AlignmentMode, noise: ModelNoise, sink: &'a mut S) -> Self {
         let a = system_matrix(&plan.site, plan.gravity);
         let mut q_c = Mat7::zeros();
@@ -344,7 +382,7 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
             mode,
             noise,
             q_c,
-            s: [Mat7C::zeros(); 3],
+            s: [Mat7C::<C>::zeros(); 3],
             t_start: 0.0,
             prev_rate: None,
             cache: None,
@@ -375,7 +413,7 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
     /// φ̇ = −C̃δω + ½φ×(C̃δω) + … (Bortz) make the midpoint the right place;
     /// with C̃ alone, a 1° heading error from a 10σ gyro bias doubles the
     /// second-order drift of operations whose first-order signal is zero.
-    pub fn linearize_about(mut self, c: VecC) -> Self {
+    pub fn linearize_about(mut self, c: VecC<C>) -> Self {
         self.about = Some(c);
         self
     }
@@ -411,7 +449,7 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
     }
 }
 
-impl<S: ModelSink> ModelBuilder<'_, S> {
+impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
     /// B integrated over one step from the gyro increments used (measured
     /// or nominal) and the computed attitude before the step.
     fn step_regressor(
@@ -419,7 +457,7 @@ impl<S: ModelSink> ModelBuilder<'_, S> {
         attitude_before: &Matrix3<f64>,
         dtheta: &Vector3<f64>,
         dt: f64,
-    ) -> Mat7C {
+    ) -> Mat7C<C> {
         let rate = dtheta / dt;
         let d_rate = rate - self.prev_rate.unwrap_or(rate);
         self.prev_rate = Some(rate);
@@ -437,8 +475,9 @@ impl<S: ModelSink> ModelBuilder<'_, S> {
         // measurement noise (errors in variables: it biased the mean scale
         // factor by 2σ in a Monte Carlo before this).
         let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * dt);
-        let (jf, jw) = sensitivities(&c_mid, &f_dt, dtheta, &quad, &d_rate, dt);
-        let mut db = Mat7C::zeros();
+        let dtheta_nav = dtheta - c_mid.transpose() * self.earth_rate * dt;
+        let (jf, jw) = sensitivities::<C>(&c_mid, &f_dt, dtheta, &dtheta_nav, &quad, &d_rate, dt);
+        let mut db = Mat7C::<C>::zeros();
         // Rows δV_E, δV_N take Δf_E, Δf_N; rows φ_E..φ_U take −Δω.
         db.fixed_rows_mut::<2>(DV_E)
             .copy_from(&jf.fixed_rows::<2>(0));
@@ -466,14 +505,15 @@ impl<S: ModelSink> ModelBuilder<'_, S> {
     }
 }
 
-impl<S: ModelSink> NavObserver for ModelBuilder<'_, S>
+impl<S: ModelSink<C>, const C: usize> NavObserver for ModelBuilder<'_, S, C>
 where
     S::Error: std::error::Error + 'static,
 {
     type Error = ModelError<S::Error>;
 
     fn on_alignment(&mut self, op: usize, alignment: &Alignment) -> Result<(), Self::Error> {
-        let mut start = operation_start(&self.site, self.g, self.mode, alignment, &self.noise);
+        let mut start =
+            operation_start::<C>(&self.site, self.g, self.mode, alignment, &self.noise);
         self.correction = Matrix3::identity();
         if let Some(c) = self.about {
             let phi0 = start.link * c;
@@ -481,9 +521,9 @@ where
             self.correction = Matrix3::identity() + skew(&half);
             let mut corrected = *alignment;
             corrected.attitude = self.correction * alignment.attitude;
-            start = operation_start(&self.site, self.g, self.mode, &corrected, &self.noise);
+            start = operation_start::<C>(&self.site, self.g, self.mode, &corrected, &self.noise);
         }
-        self.s = [Mat7C::zeros(); 3];
+        self.s = [Mat7C::<C>::zeros(); 3];
         self.t_start = 0.0;
         self.window = self
             .turn_windows
@@ -550,7 +590,7 @@ where
             r: Matrix2::identity() * (sig * sig),
             t_nav,
         };
-        self.s = [Mat7C::zeros(); 3];
+        self.s = [Mat7C::<C>::zeros(); 3];
         self.t_start = t_nav;
         self.sink
             .interval(r.op, &interval)

@@ -12,6 +12,12 @@
 //! Γ_a is strictly lower triangular (the body frame is defined by the
 //! accelerometer axes), Γ_g is full off-diagonal. Δf_size is the proof-mass
 //! offset ("size effect") term, e_i·(ω̇×ρ_i + ω×(ω×ρ_i)).
+//!
+//! Extended terms (docs/model.md §2b, optional per unit, chosen by a
+//! [`TermSet`]): accelerometer quadratic k2_i·f_i², scale asymmetry
+//! as_i·|f_i| and asg_i·|ω_i|, gyro g-sensitivity ω̃ += G f (3×3), and the
+//! accelerometer–gyro time offset τ: the accelerometer increment labelled t
+//! integrates f over (t − dt − τ, t − τ].
 
 pub mod unit_file;
 
@@ -19,11 +25,15 @@ use nalgebra::{Matrix3, SVector, Vector3};
 
 use crate::units::Dimension;
 
-/// Number of instrument parameters.
+/// Number of instrument parameters of the base model (the 27).
 pub const N_PARAMS: usize = 27;
+/// Number of parameters of the full extended model (all terms).
+pub const N_MAX: usize = 46;
 
-/// The 27 parameters as a fixed-size vector in SI, ordered as [`Param::ALL`].
-pub type ParamVector = SVector<f64, N_PARAMS>;
+/// Every parameter as a fixed-size vector in SI, ordered as
+/// [`Param::EXTENDED`]; the first 27 are the base model ([`Param::ALL`]),
+/// entries of terms a unit does not have are zero.
+pub type ParamVector = SVector<f64, N_MAX>;
 
 /// Parameter groups (one prior σ per group in a preset).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -35,9 +45,35 @@ pub enum Group {
     GyroBias,
     GyroScale,
     GyroMisalignment,
+    /// k2: f̃_i += k2_i f_i² (extended).
+    AccelQuadratic,
+    /// τ: the accelerometer lags the gyros by τ (extended).
+    TimeOffset,
+    /// as: f̃_i += as_i |f_i| (extended).
+    AccelAsymmetry,
+    /// asg: ω̃_i += asg_i |ω_i| (extended).
+    GyroAsymmetry,
+    /// G: ω̃ += G f (extended).
+    GyroGSensitivity,
 }
 
 impl Group {
+    /// Every group, base then extended, in parameter order.
+    pub const EXTENDED: [Group; 12] = [
+        Group::AccelBias,
+        Group::AccelScale,
+        Group::AccelMisalignment,
+        Group::ProofMassOffset,
+        Group::GyroBias,
+        Group::GyroScale,
+        Group::GyroMisalignment,
+        Group::AccelQuadratic,
+        Group::TimeOffset,
+        Group::AccelAsymmetry,
+        Group::GyroAsymmetry,
+        Group::GyroGSensitivity,
+    ];
+    /// The groups of the base model (the 27).
     pub const ALL: [Group; 7] = [
         Group::AccelBias,
         Group::AccelScale,
@@ -58,6 +94,11 @@ impl Group {
             Group::GyroBias => "b_g",
             Group::GyroScale => "s_g",
             Group::GyroMisalignment => "gamma_g",
+            Group::AccelQuadratic => "k2",
+            Group::TimeOffset => "tau_ga",
+            Group::AccelAsymmetry => "as",
+            Group::GyroAsymmetry => "asg",
+            Group::GyroGSensitivity => "gs",
         }
     }
 
@@ -70,6 +111,11 @@ impl Group {
             Group::GyroBias => "gyro biases",
             Group::GyroScale => "gyro scale factors",
             Group::GyroMisalignment => "gyro misalignments",
+            Group::AccelQuadratic => "accelerometer quadratic terms",
+            Group::TimeOffset => "accelerometer–gyro time offset",
+            Group::AccelAsymmetry => "accelerometer scale asymmetry",
+            Group::GyroAsymmetry => "gyro scale asymmetry",
+            Group::GyroGSensitivity => "gyro g-sensitivity",
         }
     }
 
@@ -80,18 +126,28 @@ impl Group {
             Group::AccelMisalignment | Group::GyroMisalignment => Dimension::Angle,
             Group::ProofMassOffset => Dimension::Length,
             Group::GyroBias => Dimension::AngularRate,
+            Group::AccelQuadratic => Dimension::InverseAcceleration,
+            Group::TimeOffset => Dimension::Time,
+            Group::AccelAsymmetry | Group::GyroAsymmetry => Dimension::Ratio,
+            Group::GyroGSensitivity => Dimension::RatePerAcceleration,
         }
+    }
+
+    /// Whether the group belongs to the extended model.
+    pub fn is_extended(self) -> bool {
+        !Group::ALL.contains(&self)
     }
 }
 
 macro_rules! params {
     ($($variant:ident = $name:literal, $group:ident;)*) => {
-        /// One of the 27 instrument parameters (docs/model.md §2 order).
+        /// One instrument parameter: the 27 of the base model
+        /// (docs/model.md §2 order), then the extended terms (§2b).
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum Param { $($variant),* }
         impl Param {
-            /// All parameters in state order.
-            pub const ALL: [Param; N_PARAMS] = [$(Param::$variant),*];
+            /// Every parameter, base then extended, in state order.
+            pub const EXTENDED: [Param; N_MAX] = [$(Param::$variant),*];
             /// ASCII name used in files (`b_ax`, `gamma_a_yx`, `rho_xy`, …).
             pub fn name(self) -> &'static str {
                 match self { $(Param::$variant => $name),* }
@@ -131,9 +187,100 @@ params! {
     GammaGYz = "gamma_g_yz", GyroMisalignment;
     GammaGZx = "gamma_g_zx", GyroMisalignment;
     GammaGZy = "gamma_g_zy", GyroMisalignment;
+    K2x = "k2_x", AccelQuadratic;
+    K2y = "k2_y", AccelQuadratic;
+    K2z = "k2_z", AccelQuadratic;
+    TauGa = "tau_ga", TimeOffset;
+    AsX = "as_x", AccelAsymmetry;
+    AsY = "as_y", AccelAsymmetry;
+    AsZ = "as_z", AccelAsymmetry;
+    AsgX = "asg_x", GyroAsymmetry;
+    AsgY = "asg_y", GyroAsymmetry;
+    AsgZ = "asg_z", GyroAsymmetry;
+    GsXx = "gs_xx", GyroGSensitivity;
+    GsXy = "gs_xy", GyroGSensitivity;
+    GsXz = "gs_xz", GyroGSensitivity;
+    GsYx = "gs_yx", GyroGSensitivity;
+    GsYy = "gs_yy", GyroGSensitivity;
+    GsYz = "gs_yz", GyroGSensitivity;
+    GsZx = "gs_zx", GyroGSensitivity;
+    GsZy = "gs_zy", GyroGSensitivity;
+    GsZz = "gs_zz", GyroGSensitivity;
+}
+
+/// Which terms a unit's model has. The sets nest (their parameters are
+/// prefixes of [`Param::EXTENDED`]), so a parameter's index is the same in
+/// every set and the filters' constants are the first n parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum TermSet {
+    /// The 27 of the base model.
+    #[default]
+    Base,
+    /// 27 + accelerometer quadratic (3) + time offset (1): the 31 of the
+    /// toolbox's turntable calibration.
+    Toolbox31,
+    /// Every term: 46.
+    Full46,
+}
+
+impl TermSet {
+    pub const ALL: [TermSet; 3] = [TermSet::Base, TermSet::Toolbox31, TermSet::Full46];
+
+    /// Number of parameters.
+    pub fn n_params(self) -> usize {
+        match self {
+            TermSet::Base => N_PARAMS,
+            TermSet::Toolbox31 => 31,
+            TermSet::Full46 => N_MAX,
+        }
+    }
+    /// The parameters, in state order.
+    pub fn params(self) -> &'static [Param] {
+        &Param::EXTENDED[..self.n_params()]
+    }
+    /// The extended groups the set adds to the base model.
+    pub fn extended_groups(self) -> &'static [Group] {
+        match self {
+            TermSet::Base => &[],
+            TermSet::Toolbox31 => &[Group::AccelQuadratic, Group::TimeOffset],
+            TermSet::Full46 => &Group::EXTENDED[7..],
+        }
+    }
+    pub fn contains(self, p: Param) -> bool {
+        p.index() < self.n_params()
+    }
+    pub fn has_group(self, g: Group) -> bool {
+        !g.is_extended() || self.extended_groups().contains(&g)
+    }
+    /// The set whose extended groups are exactly `groups` (any order).
+    pub fn from_groups(groups: &[Group]) -> Option<TermSet> {
+        TermSet::ALL.into_iter().find(|t| {
+            let e = t.extended_groups();
+            e.len() == groups.len() && groups.iter().all(|g| e.contains(g))
+        })
+    }
+    /// Suffix of the preset names (`nav-31`) and label in reports.
+    pub fn label(self) -> &'static str {
+        match self {
+            TermSet::Base => "27",
+            TermSet::Toolbox31 => "31",
+            TermSet::Full46 => "46",
+        }
+    }
 }
 
 impl Param {
+    /// The 27 parameters of the base model, in state order.
+    pub const ALL: [Param; N_PARAMS] = {
+        let mut a = [Param::BAx; N_PARAMS];
+        let mut i = 0;
+        while i < N_PARAMS {
+            a[i] = Param::EXTENDED[i];
+            i += 1;
+        }
+        a
+    };
+
     /// Position in [`ParamVector`].
     pub fn index(self) -> usize {
         self as usize
@@ -141,8 +288,9 @@ impl Param {
     pub fn unit(self) -> &'static str {
         self.group().dimension().si_unit()
     }
+    /// Any parameter (base or extended) by its file name.
     pub fn from_name(name: &str) -> Option<Param> {
-        Param::ALL.iter().copied().find(|p| p.name() == name)
+        Param::EXTENDED.iter().copied().find(|p| p.name() == name)
     }
 }
 
@@ -183,6 +331,9 @@ pub struct UnitSpec {
     pub noise_terms: NoiseTerms,
     /// Fixed true parameter values; drawn from the prior when absent.
     pub truth: Option<ParamVector>,
+    /// Which terms the model has (the 27 unless a preset or the unit file
+    /// selects more).
+    pub terms: TermSet,
 }
 
 /// Sensor noise beyond the white VRW/ARW, per sensor group, SI, the same on
@@ -241,7 +392,9 @@ impl NoiseTerms {
 }
 
 /// Names of the built-in presets.
-pub const PRESETS: [&str; 3] = ["nav", "mems", "ideal"];
+pub const PRESETS: [&str; 7] = [
+    "nav", "mems", "ideal", "nav-31", "nav-46", "mems-31", "mems-46",
+];
 
 const DEG_H: f64 = std::f64::consts::PI / 180.0 / 3600.0;
 const DEG_SQRT_H: f64 = std::f64::consts::PI / 180.0 / 60.0;
@@ -253,6 +406,36 @@ const PRESET_PRIORS: &[(&str, [f64; 7])] = &[
     ("nav", [1e-3, 1e-4, 1e-4, 1e-2, 0.02 * DEG_H, 1e-4, 1e-4]),
     ("mems", [2e-2, 3e-3, 3e-3, 1e-2, 10.0 * DEG_H, 3e-3, 3e-3]),
     ("ideal", [1e-3, 1e-4, 1e-4, 1e-2, 0.02 * DEG_H, 1e-4, 1e-4]),
+];
+
+const G0: f64 = 9.806_65;
+const PPM: f64 = 1e-6;
+/// µg/g² in s²/m.
+const UG_PER_G2: f64 = 1e-6 / G0;
+const DEG_H_PER_G: f64 = DEG_H / G0;
+
+/// Prior σ of the extended groups, SI, in [`Group::EXTENDED`] order after
+/// the base groups: k2, τ, as, asg, G. The reasons are in docs/model.md §2b.
+const PRESET_EXTENDED_PRIORS: &[(&str, [f64; 5])] = &[
+    // k2, tau_ga, as, asg, gs
+    (
+        "nav",
+        [10.0 * UG_PER_G2, 1e-3, 10.0 * PPM, 10.0 * PPM, 0.01 * DEG_H_PER_G],
+    ),
+    (
+        "mems",
+        [
+            100.0 * UG_PER_G2,
+            1e-3,
+            300.0 * PPM,
+            300.0 * PPM,
+            10.0 * DEG_H_PER_G,
+        ],
+    ),
+    (
+        "ideal",
+        [10.0 * UG_PER_G2, 1e-3, 10.0 * PPM, 10.0 * PPM, 0.01 * DEG_H_PER_G],
+    ),
 ];
 
 /// (preset, VRW m/s/√s, ARW rad/√s, alignment, noise)
@@ -274,22 +457,42 @@ const PRESET_NOISE: &[(&str, f64, f64, AlignmentMode, bool)] = &[
     ("ideal", 0.0, 0.0, AlignmentMode::SelfAlign, false),
 ];
 
-/// Prior σ vector from one σ per group.
+/// Prior σ vector from one σ per base group (the extended entries zero).
 pub fn sigma_from_groups(group_sigma: &[f64; 7]) -> ParamVector {
     ParamVector::from_fn(|i, _| {
-        let g = Param::ALL[i].group();
-        group_sigma[Group::ALL.iter().position(|x| *x == g).unwrap_or(0)]
+        let g = Param::EXTENDED[i].group();
+        Group::ALL
+            .iter()
+            .position(|x| *x == g)
+            .map_or(0.0, |k| group_sigma[k])
     })
 }
 
 impl UnitSpec {
-    /// A built-in preset by name (`nav`, `mems`, `ideal`).
+    /// A built-in preset by name (`nav`, `mems`, `ideal`, and `nav-31`,
+    /// `nav-46`, `mems-31`, `mems-46` with the extended terms). Every
+    /// preset carries the extended groups' prior σ, so a unit file may
+    /// select terms on any base; only the selected terms are used.
     pub fn preset(name: &str) -> Option<UnitSpec> {
-        let priors = PRESET_PRIORS.iter().find(|p| p.0 == name)?;
-        let noise = PRESET_NOISE.iter().find(|p| p.0 == name)?;
+        let (base, terms) = match name.rsplit_once('-') {
+            Some((b, "31")) if b != "ideal" => (b, TermSet::Toolbox31),
+            Some((b, "46")) if b != "ideal" => (b, TermSet::Full46),
+            _ => (name, TermSet::Base),
+        };
+        let priors = PRESET_PRIORS.iter().find(|p| p.0 == base)?;
+        let noise = PRESET_NOISE.iter().find(|p| p.0 == base)?;
+        let extended = PRESET_EXTENDED_PRIORS.iter().find(|p| p.0 == base)?;
+        let mut prior_sigma = sigma_from_groups(&priors.1);
+        for p in &Param::EXTENDED[N_PARAMS..] {
+            let k = Group::EXTENDED[7..]
+                .iter()
+                .position(|g| *g == p.group())
+                .unwrap_or(0);
+            prior_sigma[p.index()] = extended.1[k];
+        }
         Some(UnitSpec {
             name: name.to_string(),
-            prior_sigma: sigma_from_groups(&priors.1),
+            prior_sigma,
             vrw: noise.1,
             arw: noise.2,
             alignment: noise.3,
@@ -301,6 +504,7 @@ impl UnitSpec {
             } else {
                 None
             },
+            terms,
         })
     }
 }
@@ -367,6 +571,43 @@ impl InstrumentErrors {
             self.get(GammaGZy),
             self.get(SGz),
         )
+    }
+
+    fn vector(&self, first: Param) -> Vector3<f64> {
+        let i = first.index();
+        Vector3::new(self.p[i], self.p[i + 1], self.p[i + 2])
+    }
+
+    /// Accelerometer quadratic terms k2 (s²/m): f̃_i += k2_i f_i².
+    pub fn accel_quadratic(&self) -> Vector3<f64> {
+        self.vector(Param::K2x)
+    }
+
+    /// Accelerometer scale asymmetry: f̃_i += as_i |f_i|.
+    pub fn accel_asymmetry(&self) -> Vector3<f64> {
+        self.vector(Param::AsX)
+    }
+
+    /// Gyro scale asymmetry: ω̃_i += asg_i |ω_i|.
+    pub fn gyro_asymmetry(&self) -> Vector3<f64> {
+        self.vector(Param::AsgX)
+    }
+
+    /// Gyro g-sensitivity G (rad/s per m/s², row i = gyro i): ω̃ += G f.
+    pub fn gyro_g_sensitivity(&self) -> Matrix3<f64> {
+        let i = Param::GsXx.index();
+        Matrix3::from_row_slice(&self.p.as_slice()[i..i + 9])
+    }
+
+    /// Accelerometer–gyro time offset τ (s): the accelerometer increment
+    /// labelled t integrates f over (t − dt − τ, t − τ].
+    pub fn time_offset(&self) -> f64 {
+        self.get(Param::TauGa)
+    }
+
+    /// Whether any extended term is nonzero.
+    pub fn has_extended(&self) -> bool {
+        self.p.as_slice()[N_PARAMS..].iter().any(|v| *v != 0.0)
     }
 
     /// Proof-mass offsets ρ in docs/model.md order (xy, xz, yx, yz, zx, zy).
@@ -441,12 +682,12 @@ pub enum UnitFileError {
         field: String,
         message: String,
     },
-    #[error("unknown unit '{0}': not a file, and not a preset (presets: nav, mems, ideal)")]
+    #[error("unknown unit '{0}': not a file, and not a preset (presets: nav, mems, ideal, nav-31, nav-46, mems-31, mems-46)")]
     Unknown(String),
 }
 
 impl UnitSpec {
-    /// A preset name (`nav`, `mems`, `ideal`) or the path of a unit file.
+    /// A preset name (see [`PRESETS`]) or the path of a unit file.
     pub fn load(arg: &str) -> Result<UnitSpec, UnitFileError> {
         if let Some(p) = UnitSpec::preset(arg) {
             return Ok(p);
@@ -462,7 +703,9 @@ impl UnitSpec {
         UnitSpec::from_toml_str(&text, arg)
     }
 
-    /// Unit file: `preset` (base, default `nav`), `name`, `alignment`
+    /// Unit file: `preset` (base, default `nav`), `name`, `terms` (the
+    /// extended groups the model has: `[]`, `["k2", "tau_ga"]` or all of
+    /// `k2, tau_ga, as, asg, gs`), `alignment`
     /// (`self-align` | `bench-heading`), `bench_heading_sigma`, `noise`
     /// (bool), `[noise] vrw, arw` (and the [`NoiseTerms`] keys), `[prior]` by group key (`b_a`, …) or
     /// parameter name, `[truth]` by parameter name. Numbers are SI; strings
@@ -475,12 +718,21 @@ impl UnitSpec {
 /// Inverts the error model sample by sample: the increments an error-free
 /// unit would have output, given estimated errors (size effect included,
 /// with ∫ω̇ taken as the change of the mean rate between samples).
+///
+/// The extended terms are inverted by fixed-point iteration (each term is
+/// ≲ 1e-3 of the signal, so three passes reach rounding); the time offset
+/// by resampling: the accelerometer increment over (t − dt, t] is the one
+/// received plus τ/dt times its change from the previous sample (first
+/// order in τ; the previous sample is forgotten across a gap in the log).
 #[derive(Debug, Clone)]
 pub struct Compensator {
     errors: InstrumentErrors,
     inv_accel: Matrix3<f64>,
     inv_gyro: Matrix3<f64>,
     prev_rate: Option<Vector3<f64>>,
+    extended: bool,
+    /// Previous raw accelerometer increment and its time (time offset).
+    prev_dv: Option<(f64, Vector3<f64>)>,
 }
 
 /// A compensation that cannot be inverted: I + diag(s) + Γ of the
@@ -523,12 +775,17 @@ impl Compensator {
         Compensator {
             inv_accel: inv(errors.accel_matrix()),
             inv_gyro: inv(errors.gyro_matrix()),
+            extended: errors.has_extended(),
             errors,
             prev_rate: None,
+            prev_dv: None,
         }
     }
 
     pub fn apply(&mut self, s: &crate::io::ImuSample) -> crate::io::ImuSample {
+        if self.extended {
+            return self.apply_extended(s);
+        }
         let dtheta = self.inv_gyro * (s.dtheta - self.errors.gyro_bias() * s.dt);
         let rate = dtheta / s.dt;
         let d_rate = rate - self.prev_rate.unwrap_or(rate);
@@ -543,6 +800,56 @@ impl Compensator {
         crate::io::ImuSample {
             t: s.t,
             dt: s.dt,
+            dtheta,
+            dv,
+        }
+    }
+
+    /// [`Compensator::apply`] with the extended terms.
+    fn apply_extended(&mut self, s: &crate::io::ImuSample) -> crate::io::ImuSample {
+        let e = &self.errors;
+        let dt = s.dt;
+        // Undo the time offset on the raw accelerometer increment.
+        let tau = e.time_offset();
+        let raw_dv = match self.prev_dv {
+            Some((t, prev)) if (s.t - t - dt).abs() < 0.5 * dt => {
+                s.dv + (s.dv - prev) * (tau / dt)
+            }
+            _ => s.dv,
+        };
+        self.prev_dv = Some((s.t, s.dv));
+        let (k2, asa, asg, gs) = (
+            e.accel_quadratic(),
+            e.accel_asymmetry(),
+            e.gyro_asymmetry(),
+            e.gyro_g_sensitivity(),
+        );
+        let fixed_dv = raw_dv - e.accel_bias() * dt;
+        let fixed_dtheta = s.dtheta - e.gyro_bias() * dt;
+        let mut dv = self.inv_accel * fixed_dv;
+        let mut dtheta = self.inv_gyro * fixed_dtheta;
+        let prev_rate = self.prev_rate;
+        let mut rate = dtheta / dt;
+        for _ in 0..3 {
+            dtheta = self.inv_gyro
+                * (fixed_dtheta - asg.component_mul(&dtheta.abs()) - gs * dv);
+            rate = dtheta / dt;
+            let d_rate = rate - prev_rate.unwrap_or(rate);
+            let quad = RateProducts {
+                xy: dtheta.x * dtheta.y / dt,
+                xz: dtheta.x * dtheta.z / dt,
+                yz: dtheta.y * dtheta.z / dt,
+            };
+            dv = self.inv_accel
+                * (fixed_dv
+                    - e.size_effect(&quad, &d_rate)
+                    - k2.component_mul(&dv.component_mul(&dv)) / dt
+                    - asa.component_mul(&dv.abs()));
+        }
+        self.prev_rate = Some(rate);
+        crate::io::ImuSample {
+            t: s.t,
+            dt,
             dtheta,
             dv,
         }

@@ -8,6 +8,13 @@
 //! The ω̇ part of the size effect is integrated exactly as the difference of
 //! the rates at the interval ends.
 //!
+//! Extended terms (when the unit has them): the quadratic and asymmetry
+//! terms are integrated at the same quadrature nodes (∫k2·f², ∫as·|f|,
+//! ∫asg·|ω|), the g-sensitivity as G·∫f; the time offset τ by resampling:
+//! the accelerometer increment labelled t is integrated over
+//! (t − dt − τ, t − τ] of the motion (with its own cuts), while the gyro's
+//! stays on (t − dt, t].
+//!
 //! Sensor noise: white (VRW, ARW) on every increment, and, when the unit
 //! switches them on ([`crate::imu::NoiseTerms`]), the terms of [`AxisNoise`]:
 //! bias instability, bias random walk and quantization, from their own
@@ -20,7 +27,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::imu::{InstrumentErrors, ParamVector, RateProducts, UnitSpec, N_PARAMS};
+use crate::imu::{InstrumentErrors, ParamVector, RateProducts, UnitSpec};
 use crate::io::ImuSample;
 use crate::plan::Plan;
 
@@ -59,7 +66,9 @@ fn normal(r: &mut ChaCha8Rng) -> f64 {
 pub fn draw_truth(plan: &Plan, unit: &UnitSpec, seed: u64) -> Truth {
     let mut r = rng(seed, Stream::Truth);
     let mut params = ParamVector::zeros();
-    for i in 0..N_PARAMS {
+    // The extended parameters follow the 27 in the same stream, so the 27
+    // of a seed are the same whatever the unit's term set.
+    for i in 0..unit.terms.n_params() {
         params[i] = unit.prior_sigma[i] * normal(&mut r);
     }
     if let Some(fixed) = unit.truth {
@@ -125,6 +134,14 @@ pub fn simulate<E>(
     let ma = nalgebra::Matrix3::identity() + errors.accel_matrix();
     let mg = nalgebra::Matrix3::identity() + errors.gyro_matrix();
     let (ba, bg) = (errors.accel_bias(), errors.gyro_bias());
+    let extended = errors.has_extended();
+    let tau = errors.time_offset();
+    let (k2, asa, asg, gs) = (
+        errors.accel_quadratic(),
+        errors.accel_asymmetry(),
+        errors.gyro_asymmetry(),
+        errors.gyro_g_sensitivity(),
+    );
     let g_true = plan.gravity + truth.gravity_error;
     let w_ie = plan.site.earth_rate_enu();
     let mut r_sensor = rng(seed, Stream::Sensor);
@@ -197,8 +214,8 @@ pub fn simulate<E>(
         let breaks = motion.breakpoints();
         let (turn_lo, turn_hi) = (motion.turn_start, motion.turn_end());
         let mut w_prev = motion.kinematics(0.0).rate;
-        for i in 1..=n {
-            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
+        // ∫ω, ∫f, ∫ω_iω_j and (extended) ∫f², ∫|f|, ∫|ω| over (a, b].
+        let integrate = |a: f64, b: f64| -> Integrals {
             // Cut points inside (a, b).
             let mut cuts: [f64; 8] = [0.0; 8];
             let mut nc = 0;
@@ -221,6 +238,7 @@ pub fn simulate<E>(
             let mut int_w = Vector3::zeros();
             let mut int_f = Vector3::zeros();
             let mut quad = RateProducts::default();
+            let (mut f2, mut f_abs, mut w_abs) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
             for s in cuts[..nc].windows(2) {
                 let (lo, hi) = (s[0], s[1]);
                 let h = hi - lo;
@@ -236,6 +254,11 @@ pub fn simulate<E>(
                     quad.xy += kin.rate.x * kin.rate.y * weight;
                     quad.xz += kin.rate.x * kin.rate.z * weight;
                     quad.yz += kin.rate.y * kin.rate.z * weight;
+                    if extended {
+                        f2 += f.component_mul(&f) * weight;
+                        f_abs += f.abs() * weight;
+                        w_abs += kin.rate.abs() * weight;
+                    }
                 };
                 if moving {
                     for j in 0..4 {
@@ -246,13 +269,43 @@ pub fn simulate<E>(
                     add(0.5 * (lo + hi), h);
                 }
             }
+            Integrals {
+                int_w,
+                int_f,
+                quad,
+                f2,
+                f_abs,
+                w_abs,
+            }
+        };
+        for i in 1..=n {
+            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
+            let gi = integrate(a, b);
+            let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
             let w_end = motion.kinematics(b).rate;
             let d_rate = w_end - w_prev;
             w_prev = w_end;
             let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
             let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
             let mut dtheta = mg * int_w + bg * dt + noise_w;
-            let mut dv = ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v;
+            let mut dv = if !extended {
+                ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v
+            } else {
+                dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
+                let (ai, d_rate_a) = if tau == 0.0 {
+                    (gi, d_rate)
+                } else {
+                    let (a2, b2) = (a - tau, b - tau);
+                    let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
+                    (integrate(a2, b2), dr)
+                };
+                ma * ai.int_f
+                    + ba * dt
+                    + errors.size_effect(&ai.quad, &d_rate_a)
+                    + k2.component_mul(&ai.f2)
+                    + asa.component_mul(&ai.f_abs)
+                    + noise_v
+            };
             if let Some((gyro, accel)) = extra.as_mut() {
                 for j in 0..3 {
                     dtheta[j] = gyro[j].apply(dtheta[j], &mut r_extra);
@@ -272,6 +325,17 @@ pub fn simulate<E>(
         plan: timed,
         samples: total,
     })
+}
+
+/// Integrals of the true motion over one (possibly shifted) sample interval.
+#[derive(Clone, Copy)]
+struct Integrals {
+    int_w: Vector3<f64>,
+    int_f: Vector3<f64>,
+    quad: RateProducts,
+    f2: Vector3<f64>,
+    f_abs: Vector3<f64>,
+    w_abs: Vector3<f64>,
 }
 
 /// Correlation times (s) of the Gauss–Markov processes whose sum stands for

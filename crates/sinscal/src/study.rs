@@ -320,6 +320,8 @@ impl Study {
         if config.runs < 2 {
             return Err(StudyError::TooFewRuns(config.runs));
         }
+        // The comparison runs the original algorithm: 27 parameters only.
+        baseline::check_base_terms(&config.unit)?;
         check_prior(&config.unit)?;
         let windows = Windows::new(&config.plan, &config.taus)?;
         let longest = *windows.taus.last().expect("at least one τ (checked)");

@@ -2,8 +2,12 @@
 //! navigation-error block per operation, then the constants.
 //!
 //! ```text
-//! X = (x_1, …, x_K, p[, δg])      n = 7K + 27 (+1 with the gravity measurement)
+//! X = (x_1, …, x_K, p[, δg])      n = 7K + n_p (+1 with the gravity measurement)
 //! ```
+//!
+//! n_p is the number of instrument parameters of the unit's
+//! [`crate::imu::TermSet`] (27, 31 or 46), the first n_p of
+//! [`Param::EXTENDED`].
 //!
 //! On operation k only x_k moves; every other block is constant; p is
 //! constant. Because x_k is constant before its operation, x_k(T_0) =
@@ -16,9 +20,9 @@ use std::ops::Range;
 
 use crate::earth::WGS84_OMEGA;
 use crate::errmodel::{
-    Interval, Mat7, Mat7C, OperationStart, RowC, BLOCK_NAMES, BLOCK_UNITS, DV_E, DV_N, NC, NX,
+    Interval, Mat7, Mat7C, OperationStart, RowC, BLOCK_NAMES, BLOCK_UNITS, DV_E, DV_N, NX,
 };
-use crate::imu::{Param, ParamVector, N_PARAMS};
+use crate::imu::{Param, ParamVector, TermSet, N_PARAMS};
 
 /// Names and positions of the telescopic state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,26 +30,43 @@ pub struct Layout {
     pub operations: usize,
     /// δg (site-gravity error) is a state: the gravity measurement is on.
     pub gravity: bool,
+    /// Which instrument parameters are states.
+    pub terms: TermSet,
 }
 
 impl Layout {
-    /// Position of δg among the constants (after the 27 parameters); it is
+    /// Position of δg among the constants of the 27-parameter model; it is
     /// a state only when [`Layout::gravity`] is on.
     pub const DG: usize = N_PARAMS;
 
+    /// Column of δg in the model's constants when there are `c` of them
+    /// (always the last: after the parameters).
+    pub const fn dg_column(c: usize) -> usize {
+        c - 1
+    }
+
+    /// The 27-parameter layout.
     pub fn new(operations: usize, gravity: bool) -> Self {
+        Layout::with_terms(operations, gravity, TermSet::Base)
+    }
+    pub fn with_terms(operations: usize, gravity: bool, terms: TermSet) -> Self {
         Layout {
             operations,
             gravity,
+            terms,
         }
     }
-    /// Number of constants (27 or 28).
+    /// Number of instrument parameters (27, 31 or 46).
+    pub fn n_params(&self) -> usize {
+        self.terms.n_params()
+    }
+    /// Number of constants (the parameters, + δg with the gravity measurement).
     pub fn n_const(&self) -> usize {
-        if self.gravity {
-            NC
-        } else {
-            N_PARAMS
-        }
+        self.n_params() + usize::from(self.gravity)
+    }
+    /// Position of δg among the constants (after the parameters).
+    pub fn dg_const(&self) -> usize {
+        self.n_params()
     }
     /// Total state dimension.
     pub fn n(&self) -> usize {
@@ -62,15 +83,15 @@ impl Layout {
     }
     /// State index of δg, when it is a state.
     pub fn dg(&self) -> Option<usize> {
-        self.gravity.then(|| NX * self.operations + Self::DG)
+        self.gravity.then(|| NX * self.operations + self.dg_const())
     }
     /// `x3.dV_E`, `b_ax`, `dg`.
     pub fn name(&self, i: usize) -> String {
         let c0 = NX * self.operations;
         if i < c0 {
             format!("x{}.{}", i / NX + 1, BLOCK_NAMES[i % NX])
-        } else if i - c0 < N_PARAMS {
-            Param::ALL[i - c0].name().to_string()
+        } else if i - c0 < self.n_params() {
+            Param::EXTENDED[i - c0].name().to_string()
         } else {
             "dg".to_string()
         }
@@ -79,8 +100,8 @@ impl Layout {
         let c0 = NX * self.operations;
         if i < c0 {
             BLOCK_UNITS[i % NX]
-        } else if i - c0 < N_PARAMS {
-            Param::ALL[i - c0].unit()
+        } else if i - c0 < self.n_params() {
+            Param::EXTENDED[i - c0].unit()
         } else {
             "m/s^2"
         }
@@ -90,8 +111,9 @@ impl Layout {
 /// Prior of the constants and the scales of everything (SI).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scaling {
-    /// Prior σ of the 28 constants (δg last).
-    pub const_sigma: [f64; NC],
+    /// Prior σ of the constants: the parameters, then δg (always present
+    /// here, whether or not it is a state).
+    pub const_sigma: Vec<f64>,
     /// Scale of each block component.
     pub block_scale: [f64; NX],
 }
@@ -106,11 +128,29 @@ impl Scaling {
         lat_rad: f64,
         bench_sigma: f64,
     ) -> Self {
-        let mut const_sigma = [0.0; NC];
-        for i in 0..N_PARAMS {
-            const_sigma[i] = prior_sigma[i];
-        }
-        const_sigma[Layout::DG] = gravity_sigma;
+        Scaling::with_terms(
+            prior_sigma,
+            TermSet::Base,
+            gravity_sigma,
+            g,
+            lat_rad,
+            bench_sigma,
+        )
+    }
+
+    /// [`Scaling::new`] for the parameters of `terms`.
+    pub fn with_terms(
+        prior_sigma: &ParamVector,
+        terms: TermSet,
+        gravity_sigma: f64,
+        g: f64,
+        lat_rad: f64,
+        bench_sigma: f64,
+    ) -> Self {
+        let n = terms.n_params();
+        let mut const_sigma = vec![0.0; n + 1];
+        const_sigma[..n].copy_from_slice(&prior_sigma.as_slice()[..n]);
+        const_sigma[n] = gravity_sigma;
         let tilt = (prior_sigma[Param::BAx.index()] / g).max(1e-6);
         let heading = (prior_sigma[Param::BGx.index()] / (WGS84_OMEGA * lat_rad.cos()))
             .max(bench_sigma)
@@ -126,12 +166,13 @@ impl Scaling {
     /// An operation start in scaled coordinates X̃ = D⁻¹X: L̃ = D_x⁻¹ L D_c,
     /// W̃ = D_x⁻¹ W D_x⁻¹, h̃_g = h_g D_c (all 28 constants; without the
     /// gravity measurement the δg column is zero and stays inert).
-    pub fn scale_start(&self, s: &OperationStart) -> OperationStart {
-        let (dx, dc) = (&self.block_scale, &self.const_sigma);
+    /// C must be the number of parameters + 1.
+    pub fn scale_start<const C: usize>(&self, s: &OperationStart<C>) -> OperationStart<C> {
+        let (dx, dc) = (&self.block_scale, &self.const_sigma[..C]);
         OperationStart {
-            link: Mat7C::from_fn(|i, j| s.link[(i, j)] * dc[j] / dx[i]),
+            link: Mat7C::<C>::from_fn(|i, j| s.link[(i, j)] * dc[j] / dx[i]),
             noise: Mat7::from_fn(|i, j| s.noise[(i, j)] / (dx[i] * dx[j])),
-            gravity_row: RowC::from_fn(|_, j| s.gravity_row[j] * dc[j]),
+            gravity_row: RowC::<C>::from_fn(|_, j| s.gravity_row[j] * dc[j]),
             gravity_z: s.gravity_z,
             gravity_r: s.gravity_r,
         }
@@ -140,11 +181,11 @@ impl Scaling {
     /// An output interval in scaled coordinates: Φ̃ = D_x⁻¹ΦD_x,
     /// G̃ = D_x⁻¹GD_c, Q̃ = D_x⁻¹QD_x⁻¹; z and R stay in m/s (the scale of the
     /// velocity states goes into H, [`Scaling::velocity_h`]).
-    pub fn scale_interval(&self, m: &Interval) -> Interval {
-        let (dx, dc) = (&self.block_scale, &self.const_sigma);
+    pub fn scale_interval<const C: usize>(&self, m: &Interval<C>) -> Interval<C> {
+        let (dx, dc) = (&self.block_scale, &self.const_sigma[..C]);
         Interval {
             phi: Mat7::from_fn(|i, j| m.phi[(i, j)] * dx[j] / dx[i]),
-            g: Mat7C::from_fn(|i, j| m.g[(i, j)] * dc[j] / dx[i]),
+            g: Mat7C::<C>::from_fn(|i, j| m.g[(i, j)] * dc[j] / dx[i]),
             q: Mat7::from_fn(|i, j| m.q[(i, j)] / (dx[i] * dx[j])),
             z: m.z,
             r: m.r,

@@ -30,6 +30,12 @@ pub enum Dimension {
     RateRandomWalk,
     /// m/s²/√s (accelerometer bias random walk)
     AccelRandomWalk,
+    /// s²/m (accelerometer quadratic term k2: f̃ += k2·f²)
+    InverseAcceleration,
+    /// rad/s per m/s² (gyro g-sensitivity)
+    RatePerAcceleration,
+    /// s (time offset)
+    Time,
 }
 
 impl Dimension {
@@ -46,6 +52,9 @@ impl Dimension {
             Dimension::AngleRandomWalk => "rad/sqrt(s)",
             Dimension::RateRandomWalk => "rad/s/sqrt(s)",
             Dimension::AccelRandomWalk => "m/s^2/sqrt(s)",
+            Dimension::InverseAcceleration => "s^2/m",
+            Dimension::RatePerAcceleration => "rad/s/(m/s^2)",
+            Dimension::Time => "s",
         }
     }
 
@@ -63,6 +72,9 @@ impl Dimension {
             Dimension::AngleRandomWalk => "deg/sqrt(h)",
             Dimension::RateRandomWalk => "deg/h/sqrt(h)",
             Dimension::AccelRandomWalk => "ug/sqrt(h)",
+            Dimension::InverseAcceleration => "ug/g^2",
+            Dimension::RatePerAcceleration => "deg/h/g",
+            Dimension::Time => "ms",
         };
         let factor = UNITS.iter().find(|u| u.0 == name).map_or(1.0, |u| u.2);
         (name, factor)
@@ -82,6 +94,9 @@ impl fmt::Display for Dimension {
             Dimension::AngleRandomWalk => "angle random walk",
             Dimension::RateRandomWalk => "rate random walk",
             Dimension::AccelRandomWalk => "acceleration random walk",
+            Dimension::InverseAcceleration => "inverse acceleration",
+            Dimension::RatePerAcceleration => "angular rate per acceleration",
+            Dimension::Time => "time",
         };
         f.write_str(s)
     }
@@ -131,6 +146,17 @@ const UNITS: &[(&str, Dimension, f64)] = &[
     ),
     ("m/s^2/sqrt(s)", Dimension::AccelRandomWalk, 1.0),
     ("ug/sqrt(h)", Dimension::AccelRandomWalk, 1e-6 * G0 / 60.0),
+    ("s^2/m", Dimension::InverseAcceleration, 1.0),
+    // µg per g²: k2·f² in µg when f is in g, i.e. 1e-6·g0/g0² s²/m.
+    ("ug/g^2", Dimension::InverseAcceleration, 1e-6 / G0),
+    ("µg/g^2", Dimension::InverseAcceleration, 1e-6 / G0),
+    ("rad/s/(m/s^2)", Dimension::RatePerAcceleration, 1.0),
+    ("deg/h/g", Dimension::RatePerAcceleration, DEG / 3600.0 / G0),
+    ("deg/s/g", Dimension::RatePerAcceleration, DEG / G0),
+    ("s", Dimension::Time, 1.0),
+    ("ms", Dimension::Time, 1e-3),
+    ("us", Dimension::Time, 1e-6),
+    ("µs", Dimension::Time, 1e-6),
 ];
 
 /// Why a quantity string was rejected.

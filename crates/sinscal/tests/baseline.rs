@@ -61,7 +61,7 @@ fn short_time_model_reproduces_the_slopes_of_the_nonlinear_chain() {
         let ops = slopes(&plan, truth, false);
         let (mut num, mut den) = (0.0f64, 0.0f64);
         for op in &ops {
-            let predicted = op.regressor * truth;
+            let predicted = op.regressor * truth.fixed_rows::<27>(0);
             for h in 0..2 {
                 let fitted = op.fits[0][h].slope().unwrap();
                 num += (fitted - predicted[h]).powi(2);

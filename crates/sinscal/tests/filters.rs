@@ -46,7 +46,7 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
     })
     .unwrap();
     let opts = CalibrationOptions::for_unit(&unit);
-    let mut model = StoredModel::default();
+    let mut model: StoredModel = StoredModel::default();
     build_model(
         &run.plan,
         &unit,

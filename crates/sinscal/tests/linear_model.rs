@@ -36,7 +36,7 @@ fn mismatch(plan: &Plan, p: ParamVector) -> (f64, usize) {
     .unwrap();
     let nominal = UnitSpec::preset("nav").unwrap();
     let opts = CalibrationOptions::for_unit(&nominal);
-    let mut model = StoredModel::default();
+    let mut model: StoredModel = StoredModel::default();
     let c = VecC::from_fn(|i, _| if i < 27 { p[i] } else { 0.0 });
     build_model(
         &run.plan,

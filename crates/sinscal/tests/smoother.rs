@@ -24,7 +24,7 @@ fn smoothed_attitude_history_matches_the_truth() {
     })
     .unwrap();
     let opts = CalibrationOptions::for_unit(&unit);
-    let mut model = StoredModel::default();
+    let mut model: StoredModel = StoredModel::default();
     build_model(
         &plan,
         &unit,

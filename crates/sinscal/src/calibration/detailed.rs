@@ -2,11 +2,11 @@
 //! over a stored model, the fixed-interval smoother for each operation's
 //! velocity residuals, and the σ of every parameter along the way.
 
-use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::errmodel::{Interval, ModelSink, OperationStart, NC, NC_31, NC_46};
 use crate::filter::smoother::smooth;
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, StoredModel, TelescopicFilter};
-use crate::imu::{UnitSpec, N_PARAMS};
+use crate::imu::{TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
 use crate::plan::Plan;
 
@@ -20,7 +20,8 @@ use super::{
 pub struct SigmaHistory {
     /// Time since calibration start (s).
     pub t: Vec<f64>,
-    /// Per parameter index 0..27 (as [`Param::ALL`]), same length as `t`.
+    /// Per parameter index (as [`crate::imu::Param::EXTENDED`], the unit's
+    /// parameters), same length as `t`.
     pub sigma: Vec<Vec<f64>>,
 }
 
@@ -44,15 +45,15 @@ pub struct OperationResidual {
 #[derive(Debug, Clone)]
 pub struct DetailedCalibration {
     pub result: CalibrationResult,
-    /// σ of the 27 parameters after every `history_stride`-th interval.
+    /// σ of the parameters after every `history_stride`-th interval.
     pub sigma_history: SigmaHistory,
     /// Measured velocity and smoothed residual of each operation.
     pub residuals: Vec<OperationResidual>,
 }
 
-/// Records σ of the 27 parameters after every `stride`-th interval.
-struct SigmaRecorder {
-    filter: StructuredFilter,
+/// Records σ of the parameters after every `stride`-th interval.
+struct SigmaRecorder<const C: usize> {
+    filter: StructuredFilter<C>,
     stride: usize,
     count: usize,
     offsets: Vec<f64>,
@@ -60,20 +61,20 @@ struct SigmaRecorder {
     history: SigmaHistory,
 }
 
-impl ModelSink for SigmaRecorder {
+impl<const C: usize> ModelSink<C> for SigmaRecorder<C> {
     type Error = FilterError;
-    fn begin_operation(&mut self, op: usize, s: &OperationStart) -> Result<(), FilterError> {
+    fn begin_operation(&mut self, op: usize, s: &OperationStart<C>) -> Result<(), FilterError> {
         self.op = op;
         self.filter.begin_operation(op, s)
     }
-    fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+    fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
         self.filter.interval(op, m)?;
         self.count += 1;
         if self.count % self.stride == 0 {
             let post = self.filter.posterior();
             self.history.t.push(self.offsets[self.op] + m.t_nav);
-            for i in 0..N_PARAMS {
-                self.history.sigma[i].push(post.sigma(i));
+            for (i, s) in self.history.sigma.iter_mut().enumerate() {
+                s.push(post.sigma(i));
             }
         }
         Ok(())
@@ -98,15 +99,32 @@ pub fn calibrate_detailed<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
+    match unit.terms {
+        TermSet::Base => detailed::<NC, I>(plan, unit, opts, samples, history_stride),
+        TermSet::Toolbox31 => detailed::<NC_31, I>(plan, unit, opts, samples, history_stride),
+        TermSet::Full46 => detailed::<NC_46, I>(plan, unit, opts, samples, history_stride),
+    }
+}
+
+fn detailed<const C: usize, I>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    history_stride: usize,
+) -> Result<DetailedCalibration, CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+{
     check_prior(unit)?;
-    let mut model = StoredModel::default();
+    let mut model = StoredModel::<C>::default();
     build_model(plan, unit, opts, samples, &mut model, None)?;
     let setup = filter_setup(plan, unit, opts.gravity_measurement);
     let (filter, histories) = smooth(&setup, &model)?;
     let posterior = filter.posterior();
     let start = plan.operations.first().map_or(0.0, |o| o.start);
     let mut recorder = SigmaRecorder {
-        filter: StructuredFilter::new(setup.clone()),
+        filter: StructuredFilter::<C>::new(setup.clone()),
         stride: history_stride.max(1),
         count: 0,
         offsets: plan
@@ -117,7 +135,7 @@ where
         op: 0,
         history: SigmaHistory {
             t: Vec::new(),
-            sigma: vec![Vec::new(); N_PARAMS],
+            sigma: vec![Vec::new(); unit.terms.n_params()],
         },
     };
     model.replay(&mut recorder)?;

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{CalibrationOptions, CalibrationResult, WeakDirection};
 use crate::baseline::OriginalResult;
-use crate::imu::{AlignmentMode, Param, ParamVector, UnitSpec, N_PARAMS};
+use crate::imu::{AlignmentMode, Param, ParamVector, TermSet, UnitSpec, N_MAX, N_PARAMS};
 use crate::plan::Plan;
 
 /// The `schema` field of every calibration file.
@@ -370,7 +370,9 @@ fn prior_entry(unit: &UnitSpec) -> PriorEntry {
         name: unit.name.clone(),
         vrw_m_s_sqrt_s: unit.vrw,
         arw_rad_sqrt_s: unit.arw,
-        sigma: Param::ALL
+        sigma: unit
+            .terms
+            .params()
             .iter()
             .map(|p| PriorSigma {
                 name: p.name().into(),
@@ -415,7 +417,11 @@ impl CalibrationFile {
         r: &CalibrationResult,
         log: &str,
     ) -> Self {
-        let parameters = Param::ALL
+        let np = r.layout.n_params();
+        let parameters = r
+            .layout
+            .terms
+            .params()
             .iter()
             .map(|p| {
                 let i = p.index();
@@ -432,15 +438,15 @@ impl CalibrationFile {
         let corr = r.posterior.correlation();
         let mut f = CalibrationFile::new(Algorithm::Telescopic, parameters, plan, log);
         f.correlation = Some(
-            (0..N_PARAMS)
-                .map(|i| (0..N_PARAMS).map(|j| corr[(i, j)]).collect())
+            (0..np)
+                .map(|i| (0..np).map(|j| corr[(i, j)]).collect())
                 .collect(),
         );
         f.site_gravity_error = r.layout.gravity.then(|| GravityEstimate {
             unit: "m/s^2".into(),
-            estimate: r.posterior.estimate[N_PARAMS],
-            sigma: r.posterior.sigma(N_PARAMS),
-            prior_sigma: r.prior_sigma[N_PARAMS],
+            estimate: r.posterior.estimate[np],
+            sigma: r.posterior.sigma(np),
+            prior_sigma: r.prior_sigma[np],
         });
         f.weakest = Some(weak_entries(&r.weakest));
         f.iterations = Some(r.iterations);
@@ -558,14 +564,14 @@ impl CalibrationFile {
                 ),
             ));
         }
-        let mut seen: [Option<usize>; N_PARAMS] = [None; N_PARAMS];
+        let mut seen: [Option<usize>; N_MAX] = [None; N_MAX];
         for (i, e) in self.parameters.iter().enumerate() {
             let at = |f: &str| format!("parameters[{i}].{f}");
             let p = Param::from_name(&e.name).ok_or_else(|| {
                 (
                     at("name"),
                     format!(
-                        "unknown parameter \"{}\" (expected b_ax … gamma_g_zy, as in docs/formats.md)",
+                        "unknown parameter \"{}\" (expected b_ax … gamma_g_zy, or an extended term k2_x … gs_zz, as in docs/formats.md)",
                         e.name
                     ),
                 )
@@ -608,24 +614,54 @@ impl CalibrationFile {
                 }
             }
         }
-        let missing: Vec<&str> = Param::ALL
+        // The term set is the smallest one holding every named parameter;
+        // all of its parameters must be there.
+        let present = seen.iter().rposition(Option::is_some).map_or(0, |i| i + 1);
+        let terms = TermSet::ALL
+            .into_iter()
+            .find(|t| t.n_params() >= present)
+            .unwrap_or(TermSet::Full46);
+        let missing: Vec<&str> = terms
+            .params()
             .iter()
             .filter(|p| seen[p.index()].is_none())
             .map(|p| p.name())
             .collect();
         if !missing.is_empty() {
+            let what = if terms == TermSet::Base {
+                format!("all {N_PARAMS} parameters")
+            } else {
+                format!(
+                    "all {} parameters of the {}-parameter model, since extended terms are present",
+                    terms.n_params(),
+                    terms.label()
+                )
+            };
             return Err((
                 "parameters".into(),
-                format!(
-                    "missing {}: expected all {N_PARAMS} parameters",
-                    missing.join(", ")
-                ),
+                format!("missing {}: expected {what}", missing.join(", ")),
             ));
         }
         Ok(())
     }
 
-    /// The 27 estimates (SI), in [`Param::ALL`] order.
+    /// The term set of the file's parameters (27, 31 or 46).
+    pub fn terms(&self) -> TermSet {
+        let present = self
+            .parameters
+            .iter()
+            .filter_map(|e| Param::from_name(&e.name))
+            .map(|p| p.index() + 1)
+            .max()
+            .unwrap_or(0);
+        TermSet::ALL
+            .into_iter()
+            .find(|t| t.n_params() >= present)
+            .unwrap_or(TermSet::Full46)
+    }
+
+    /// Every estimate (SI), in [`Param::EXTENDED`] order; terms the file
+    /// does not have are zero.
     pub fn estimates(&self) -> ParamVector {
         let mut p = ParamVector::zeros();
         for e in &self.parameters {

@@ -17,7 +17,7 @@ pub struct DenseFilter {
 
 impl DenseFilter {
     /// P0 = [L P_c Lᵀ + W, L P_c; P_c Lᵀ, P_c] from all operation starts.
-    pub fn new(setup: FilterSetup, starts: &[OperationStart]) -> Self {
+    pub fn new<const C: usize>(setup: FilterSetup, starts: &[OperationStart<C>]) -> Self {
         let layout = setup.layout;
         let (n, nc, c0) = (layout.n(), layout.n_const(), layout.constants().start);
         // T = [L; I] maps c to (x_1..x_K, c); P0 = T P_c Tᵀ + blockdiag(W).
@@ -63,10 +63,10 @@ impl DenseFilter {
     }
 }
 
-impl ModelSink for DenseFilter {
+impl<const C: usize> ModelSink<C> for DenseFilter {
     type Error = FilterError;
 
-    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), FilterError> {
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), FilterError> {
         if op != self.started {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
@@ -87,7 +87,7 @@ impl ModelSink for DenseFilter {
         Ok(())
     }
 
-    fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+    fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
         let m = self.setup.scale_interval(m);
         let layout = self.setup.layout;
         let n = layout.n();

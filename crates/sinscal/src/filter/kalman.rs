@@ -240,8 +240,8 @@ pub fn reduced_step(
 /// depend on x_k only through c, so the posterior of x_k after any later
 /// data is M ĉ + m with covariance M P_cc Mᵀ + P (and Cov(x_k, c) = M P_cc).
 #[derive(Debug, Clone, PartialEq)]
-pub struct BlockGivenConstants {
-    pub m_c: Mat7C,
+pub struct BlockGivenConstants<const C: usize = NC> {
+    pub m_c: Mat7C<C>,
     pub m_z: Vec7,
     pub p: Mat7,
 }
@@ -249,15 +249,15 @@ pub struct BlockGivenConstants {
 /// A measurement of the constants alone, e = A c + n, n ~ N(0, S) independent
 /// of c and of every other such measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Whitened<const D: usize> {
-    pub a: SMatrix<f64, D, NC>,
+pub struct Whitened<const D: usize, const C: usize = NC> {
+    pub a: SMatrix<f64, D, C>,
     pub e: SVector<f64, D>,
     pub s: SMatrix<f64, D, D>,
 }
 
-impl BlockGivenConstants {
+impl<const C: usize> BlockGivenConstants<C> {
     /// At the operation start (scaled): M = L, m = 0, P = W.
-    pub fn seed(start: &OperationStart) -> Self {
+    pub fn seed(start: &OperationStart<C>) -> Self {
         BlockGivenConstants {
             m_c: start.link,
             m_z: Vec7::zeros(),
@@ -266,7 +266,7 @@ impl BlockGivenConstants {
     }
 
     /// x_k ← Φx_k + Gc + w: M ← ΦM + G, m ← Φm, P ← ΦPΦᵀ + Q (scaled).
-    pub fn predict(&mut self, m: &Interval) {
+    pub fn predict(&mut self, m: &Interval<C>) {
         self.m_c = m.phi * self.m_c + m.g;
         self.m_z = m.phi * self.m_z;
         self.p = m.phi * self.p * m.phi.transpose() + m.q;
@@ -278,12 +278,12 @@ impl BlockGivenConstants {
     /// P ← Joseph form.
     pub fn velocity(
         &mut self,
-        m: &Interval,
+        m: &Interval<C>,
         h: [f64; 2],
         op: usize,
-    ) -> Result<Whitened<2>, FilterError> {
+    ) -> Result<Whitened<2, C>, FilterError> {
         let rows = [DV_E, DV_N];
-        let a = SMatrix::<f64, 2, NC>::from_fn(|r, j| h[r] * self.m_c[(rows[r], j)]);
+        let a = SMatrix::<f64, 2, C>::from_fn(|r, j| h[r] * self.m_c[(rows[r], j)]);
         let e = Vector2::new(
             m.z[0] - h[0] * self.m_z[DV_E],
             m.z[1] - h[1] * self.m_z[DV_N],
@@ -309,7 +309,7 @@ impl BlockGivenConstants {
     }
 
     /// Estimate and covariance of x_k given the constants' (ĉ, P_cc).
-    pub fn expand(&self, c: &VecC, p_cc: &SMatrix<f64, NC, NC>) -> (Vec7, Mat7) {
+    pub fn expand(&self, c: &VecC<C>, p_cc: &SMatrix<f64, C, C>) -> (Vec7, Mat7) {
         let x = self.m_c * c + self.m_z;
         let p = self.m_c * p_cc * self.m_c.transpose() + self.p;
         (x, 0.5 * (p + p.transpose()))
@@ -330,14 +330,14 @@ pub struct Innovation<const D: usize> {
 /// The constants c (scaled, all 28; δg inert without the gravity
 /// measurement) with their covariance, updated by whitened measurements.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ConstantsFilter {
-    pub c: VecC,
-    pub p: SMatrix<f64, NC, NC>,
+pub struct ConstantsFilter<const C: usize = NC> {
+    pub c: VecC<C>,
+    pub p: SMatrix<f64, C, C>,
 }
 
-impl ConstantsFilter {
+impl<const C: usize> ConstantsFilter<C> {
     /// Prior: mean `c` (scaled), covariance I.
-    pub fn new(c: VecC) -> Self {
+    pub fn new(c: VecC<C>) -> Self {
         ConstantsFilter {
             c,
             p: SMatrix::identity(),
@@ -349,7 +349,7 @@ impl ConstantsFilter {
     /// P ← P − KUᵀ − UKᵀ + K S_ρ Kᵀ with U = P Aᵀ (valid for any gain).
     pub fn update<const D: usize>(
         &mut self,
-        w: &Whitened<D>,
+        w: &Whitened<D, C>,
         op: usize,
     ) -> Result<Innovation<D>, FilterError> {
         let u = self.p * w.a.transpose();

@@ -30,7 +30,7 @@ pub use innovation::{ChiSquareTest, ConsistencyTest, InnovationStats, OperationN
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::errmodel::{Interval, ModelSink, OperationStart, DV_E, DV_N, NX};
+use crate::errmodel::{Interval, ModelSink, OperationStart, DV_E, DV_N, NC, NX};
 use crate::telescope::{Layout, Scaling};
 
 /// Numerical failure of a filter.
@@ -123,7 +123,7 @@ pub struct ScaledInterval {
 
 impl FilterSetup {
     /// [`Scaling::scale_start`] as dynamic matrices over the n_c constants.
-    pub fn scale_start(&self, s: &OperationStart) -> ScaledStart {
+    pub fn scale_start<const C: usize>(&self, s: &OperationStart<C>) -> ScaledStart {
         let nc = self.layout.n_const();
         let s = self.scaling.scale_start(s);
         ScaledStart {
@@ -136,7 +136,7 @@ impl FilterSetup {
     }
 
     /// [`Scaling::scale_interval`] as dynamic matrices over the n_c constants.
-    pub fn scale_interval(&self, m: &Interval) -> ScaledInterval {
+    pub fn scale_interval<const C: usize>(&self, m: &Interval<C>) -> ScaledInterval {
         let nc = self.layout.n_const();
         let m = self.scaling.scale_interval(m);
         let hv = self.scaling.velocity_h();
@@ -156,15 +156,24 @@ impl FilterSetup {
 
 /// The whole model in memory (for the dense reference filter, the smoother
 /// and repeated analyses).
-#[derive(Debug, Clone, Default)]
-pub struct StoredModel {
-    pub starts: Vec<OperationStart>,
-    pub intervals: Vec<Vec<Interval>>,
+#[derive(Debug, Clone)]
+pub struct StoredModel<const C: usize = NC> {
+    pub starts: Vec<OperationStart<C>>,
+    pub intervals: Vec<Vec<Interval<C>>>,
 }
 
-impl ModelSink for StoredModel {
+impl<const C: usize> Default for StoredModel<C> {
+    fn default() -> Self {
+        StoredModel {
+            starts: Vec::new(),
+            intervals: Vec::new(),
+        }
+    }
+}
+
+impl<const C: usize> ModelSink<C> for StoredModel<C> {
     type Error = FilterError;
-    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), FilterError> {
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), FilterError> {
         if op != self.starts.len() {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
@@ -172,15 +181,15 @@ impl ModelSink for StoredModel {
         self.intervals.push(Vec::new());
         Ok(())
     }
-    fn interval(&mut self, op: usize, interval: &Interval) -> Result<(), FilterError> {
+    fn interval(&mut self, op: usize, interval: &Interval<C>) -> Result<(), FilterError> {
         self.intervals[op].push(interval.clone());
         Ok(())
     }
 }
 
-impl StoredModel {
+impl<const C: usize> StoredModel<C> {
     /// Replays the model into a sink.
-    pub fn replay<S: ModelSink>(&self, sink: &mut S) -> Result<(), S::Error> {
+    pub fn replay<S: ModelSink<C>>(&self, sink: &mut S) -> Result<(), S::Error> {
         for (k, (s, ints)) in self.starts.iter().zip(&self.intervals).enumerate() {
             sink.begin_operation(k, s)?;
             for i in ints {
@@ -193,6 +202,8 @@ impl StoredModel {
 }
 
 /// What every filter offers once the stream has ended.
-pub trait TelescopicFilter: ModelSink<Error = FilterError> {
+/// (Each filter is also a [`ModelSink`] for the sizes it supports: the
+/// structured one for its own C, the dynamic ones for every C.)
+pub trait TelescopicFilter {
     fn posterior(&self) -> Posterior;
 }

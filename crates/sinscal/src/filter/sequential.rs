@@ -40,10 +40,10 @@ impl SequentialFilter {
     }
 }
 
-impl ModelSink for SequentialFilter {
+impl<const C: usize> ModelSink<C> for SequentialFilter {
     type Error = FilterError;
 
-    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), FilterError> {
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), FilterError> {
         if op != self.started || op >= self.setup.layout.operations {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
@@ -56,7 +56,7 @@ impl ModelSink for SequentialFilter {
         Ok(())
     }
 
-    fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+    fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
         let m = self.setup.scale_interval(m);
         reduced_step(&mut self.p, &mut self.x, &m, op)?;
         Ok(())

@@ -30,15 +30,15 @@ pub struct BlockHistory {
 
 /// Smooths every operation of a stored model. Also returns the structured
 /// filter that produced the final estimate.
-pub fn smooth(
+pub fn smooth<const C: usize>(
     setup: &FilterSetup,
-    model: &StoredModel,
-) -> Result<(StructuredFilter, Vec<BlockHistory>), FilterError> {
+    model: &StoredModel<C>,
+) -> Result<(StructuredFilter<C>, Vec<BlockHistory>), FilterError> {
     let nc = setup.layout.n_const();
     let n = NX + nc;
     // Forward pass of the full filter, keeping the (x_k, c) state at each
     // operation start (after its gravity measurement).
-    let mut filter = StructuredFilter::new(setup.clone());
+    let mut filter = StructuredFilter::<C>::new(setup.clone());
     let mut starts = Vec::with_capacity(model.starts.len());
     for (k, (s, ints)) in model.starts.iter().zip(&model.intervals).enumerate() {
         filter.begin_operation(k, s)?;

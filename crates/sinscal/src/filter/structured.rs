@@ -21,18 +21,22 @@ use super::kalman::{BlockGivenConstants, ConstantsFilter, Whitened};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
 use crate::errmodel::{Interval, ModelSink, OperationStart, VecC, NC, NX};
 
-pub struct StructuredFilter {
+/// C is the number of constants (parameters + δg) of the unit's term set:
+/// [`crate::errmodel::NC`] (28), `NC_31` or `NC_46`; each is compiled with
+/// static matrices.
+pub struct StructuredFilter<const C: usize = NC> {
     pub setup: FilterSetup,
-    constants: ConstantsFilter,
+    constants: ConstantsFilter<C>,
     /// Every started block, the last one possibly still active.
-    blocks: Vec<BlockGivenConstants>,
+    blocks: Vec<BlockGivenConstants<C>>,
     active: Option<usize>,
     innovations: InnovationLog,
 }
 
-impl StructuredFilter {
+impl<const C: usize> StructuredFilter<C> {
     pub fn new(setup: FilterSetup) -> Self {
-        let mut c = VecC::zeros();
+        debug_assert_eq!(setup.layout.n_params() + 1, C);
+        let mut c = VecC::<C>::zeros();
         for (i, v) in setup.scaled_prior_mean().iter().enumerate() {
             c[i] = *v;
         }
@@ -57,7 +61,7 @@ impl StructuredFilter {
         let b = self.blocks.get(k)?;
         let nc = self.setup.layout.n_const();
         let (xb, pbb) = b.expand(&self.constants.c, &self.constants.p);
-        let pbc: SMatrix<f64, NX, NC> = b.m_c * self.constants.p;
+        let pbc: SMatrix<f64, NX, C> = b.m_c * self.constants.p;
         let n = NX + nc;
         let x = DVector::from_fn(n, |i, _| {
             if i < NX {
@@ -93,7 +97,7 @@ impl StructuredFilter {
         let (n, nc, c0) = (layout.n(), layout.n_const(), layout.constants().start);
         let pc = &self.constants.p;
         let mut p = DMatrix::zeros(n, n);
-        let cross: Vec<SMatrix<f64, NX, NC>> = self.blocks.iter().map(|b| b.m_c * pc).collect();
+        let cross: Vec<SMatrix<f64, NX, C>> = self.blocks.iter().map(|b| b.m_c * pc).collect();
         for (j, bj) in self.blocks.iter().enumerate() {
             for (k, bk) in self.blocks.iter().enumerate() {
                 let pjk = if j == k {
@@ -152,10 +156,10 @@ impl StructuredFilter {
     }
 }
 
-impl ModelSink for StructuredFilter {
+impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
     type Error = FilterError;
 
-    fn begin_operation(&mut self, op: usize, start: &OperationStart) -> Result<(), FilterError> {
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), FilterError> {
         if op != self.blocks.len() || op >= self.setup.layout.operations {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
@@ -163,7 +167,7 @@ impl ModelSink for StructuredFilter {
         self.blocks.push(BlockGivenConstants::seed(&s));
         self.active = Some(op);
         if self.setup.layout.gravity {
-            let w = Whitened::<1> {
+            let w = Whitened::<1, C> {
                 a: s.gravity_row,
                 e: SMatrix::from_element(s.gravity_z),
                 s: SMatrix::from_element(s.gravity_r),
@@ -174,7 +178,7 @@ impl ModelSink for StructuredFilter {
         Ok(())
     }
 
-    fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+    fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
         if self.active != Some(op) {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
@@ -209,7 +213,7 @@ impl ModelSink for StructuredFilter {
     }
 }
 
-impl TelescopicFilter for StructuredFilter {
+impl<const C: usize> TelescopicFilter for StructuredFilter<C> {
     fn posterior(&self) -> Posterior {
         let nc = self.setup.layout.n_const();
         let c = DVector::from_fn(nc, |i, _| self.constants.c[i]);

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use serde::de::{self, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 
-use super::{Group, Param, ParamVector, UnitFileError, UnitSpec};
+use super::{Group, Param, ParamVector, TermSet, UnitFileError, UnitSpec};
 use crate::units::{parse_quantity, Dimension};
 
 /// A quantity as written: a bare number (SI), a string with a unit, or
@@ -107,6 +107,9 @@ impl<'de> Deserialize<'de> for NoiseEntry {
 pub struct UnitFile {
     pub preset: Option<String>,
     pub name: Option<String>,
+    /// The extended groups the model has, by key (`k2`, `tau_ga`, `as`,
+    /// `asg`, `gs`); absent: the preset's.
+    pub terms: Option<Vec<String>>,
     /// `self-align` or `bench-heading`.
     pub alignment: Option<String>,
     pub bench_heading_sigma: Option<Quantity>,
@@ -190,9 +193,49 @@ impl UnitFile {
         let mut unit = UnitSpec::preset(base).ok_or_else(|| {
             ferr(
                 "preset",
-                format!("unknown preset '{base}', expected nav, mems or ideal"),
+                format!(
+                    "unknown preset '{base}', expected one of {}",
+                    super::PRESETS.join(", ")
+                ),
             )
         })?;
+        if let Some(keys) = &self.terms {
+            let mut groups = Vec::new();
+            for (i, k) in keys.iter().enumerate() {
+                let g = Group::EXTENDED[7..]
+                    .iter()
+                    .copied()
+                    .find(|g| g.key() == k)
+                    .ok_or_else(|| {
+                        ferr(
+                            &format!("terms[{i}]"),
+                            format!(
+                                "unknown term '{k}' (extended terms: k2, tau_ga, as, asg, gs)"
+                            ),
+                        )
+                    })?;
+                if !groups.contains(&g) {
+                    groups.push(g);
+                }
+            }
+            unit.terms = TermSet::from_groups(&groups).ok_or_else(|| {
+                ferr(
+                    "terms",
+                    "unsupported combination: the supported sets are [] (27 parameters), \
+                     [\"k2\", \"tau_ga\"] (31) and [\"k2\", \"tau_ga\", \"as\", \"asg\", \"gs\"] (46)"
+                        .into(),
+                )
+            })?;
+        }
+        let terms = unit.terms;
+        let not_selected = |field: &str, what: &str| {
+            ferr(
+                field,
+                format!(
+                    "'{what}' is an extended term this unit's model does not have (add its group to terms)"
+                ),
+            )
+        };
         unit.truth = None;
         unit.name = self.name.unwrap_or_else(|| path.to_string());
         if let Some(a) = &self.alignment {
@@ -256,17 +299,23 @@ impl UnitFile {
         for (k, q) in self.prior.iter().flatten() {
             let field = format!("prior.{k}");
             let (dim, params): (Dimension, Vec<Param>) = if let Some(g) =
-                Group::ALL.iter().find(|g| g.key() == k)
+                Group::EXTENDED.iter().find(|g| g.key() == k)
             {
+                if !terms.has_group(*g) {
+                    return Err(not_selected(&field, k));
+                }
                 (
                     g.dimension(),
-                    Param::ALL
+                    Param::EXTENDED
                         .iter()
                         .copied()
                         .filter(|p| p.group() == *g)
                         .collect(),
                 )
             } else if let Some(p) = Param::from_name(k) {
+                if !terms.contains(p) {
+                    return Err(not_selected(&field, k));
+                }
                 (p.group().dimension(), vec![p])
             } else {
                 return Err(ferr(
@@ -292,6 +341,9 @@ impl UnitFile {
                         "unknown parameter name (e.g. b_ax, s_gz, gamma_g_zy)".into(),
                     )
                 })?;
+                if !terms.contains(param) {
+                    return Err(not_selected(&field, k));
+                }
                 p[param.index()] = quantity(&field, q, param.group().dimension())?;
             }
             unit.truth = Some(p);

@@ -132,19 +132,33 @@ pub(super) const PARAM_HEADERS: [&str; 9] = [
 // Plain-text tables (what the command line prints)
 // ---------------------------------------------------------------------------
 
-/// Engineering unit and SI-per-unit factor of a constant by index (δg last).
+/// Engineering unit and SI-per-unit factor of a constant by index (δg last)
+/// of the 27-parameter model.
 pub fn constant_unit(i: usize) -> (&'static str, f64) {
-    if i < N_PARAMS {
-        Param::ALL[i].group().dimension().engineering_unit()
+    constant_unit_of(N_PARAMS, i)
+}
+
+/// [`constant_unit`] when the model has `n_params` parameters.
+pub fn constant_unit_of(n_params: usize, i: usize) -> (&'static str, f64) {
+    if i < n_params {
+        Param::EXTENDED[i].group().dimension().engineering_unit()
     } else {
         Dimension::Acceleration.engineering_unit()
     }
 }
 
+/// Engineering unit of a constant by name (δg, or anything else, as an
+/// acceleration).
+fn unit_by_name(name: &str) -> (&'static str, f64) {
+    Param::from_name(name).map_or(Dimension::Acceleration.engineering_unit(), |p| {
+        p.group().dimension().engineering_unit()
+    })
+}
+
 /// Name of a constant by index (δg last).
-fn constant_name(i: usize) -> &'static str {
-    if i < N_PARAMS {
-        Param::ALL[i].name()
+fn constant_name(n_params: usize, i: usize) -> &'static str {
+    if i < n_params {
+        Param::EXTENDED[i].name()
     } else {
         "dg"
     }
@@ -167,12 +181,13 @@ pub fn estimate_table(r: &CalibrationResult) -> String {
         "{:<12} {:>12} {:>14} {:>12} {:>12}",
         "parameter", "unit", "estimate", "sigma", "prior sigma"
     );
+    let np = r.layout.n_params();
     for i in 0..r.layout.n_const() {
-        let (u, f) = constant_unit(i);
+        let (u, f) = constant_unit_of(np, i);
         let _ = writeln!(
             o,
             "{:<12} {:>12} {:>14.4} {:>12.4} {:>12.4}",
-            constant_name(i),
+            constant_name(np, i),
             u,
             r.posterior.estimate[i] / f,
             r.posterior.sigma(i) / f,
@@ -221,8 +236,8 @@ pub fn analysis_table(a: &Analysis) -> String {
         "{:<12} {:>12} {:>12} {:>12} {:>9}",
         "parameter", "unit", "prior sigma", "post sigma", "ratio %"
     );
-    for (i, r) in a.rows.iter().enumerate() {
-        let (u, f) = constant_unit(i);
+    for r in &a.rows {
+        let (u, f) = unit_by_name(&r.name);
         let _ = writeln!(
             o,
             "{:<12} {:>12} {:>12.4} {:>12.4} {:>9.2}",

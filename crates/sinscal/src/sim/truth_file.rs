@@ -63,7 +63,9 @@ impl TruthFile {
             tool: crate::TOOL.into(),
             unit: unit.name.clone(),
             seed,
-            parameters: Param::ALL
+            parameters: unit
+                .terms
+                .params()
                 .iter()
                 .map(|p| TrueValue {
                     name: p.name().into(),
@@ -102,7 +104,7 @@ impl TruthFile {
                 f.schema, f.schema_version
             )));
         }
-        let mut seen = [false; crate::imu::N_PARAMS];
+        let mut seen = [false; crate::imu::N_MAX];
         for v in &f.parameters {
             let p = Param::from_name(&v.name)
                 .ok_or_else(|| invalid(format!("unknown parameter '{}'", v.name)))?;
@@ -115,13 +117,20 @@ impl TruthFile {
             }
             seen[p.index()] = true;
         }
-        if let Some(p) = Param::ALL.iter().find(|p| !seen[p.index()]) {
+        // Every parameter of the smallest term set holding those named.
+        let present = seen.iter().rposition(|s| *s).map_or(0, |i| i + 1);
+        let terms = crate::imu::TermSet::ALL
+            .into_iter()
+            .find(|t| t.n_params() >= present)
+            .unwrap_or(crate::imu::TermSet::Full46);
+        if let Some(p) = terms.params().iter().find(|p| !seen[p.index()]) {
             return Err(invalid(format!("parameter '{}' missing", p.name())));
         }
         Ok(f)
     }
 
-    /// The 27 true values (SI), in [`Param::ALL`] order.
+    /// The true values (SI), in [`Param::EXTENDED`] order (zero for terms
+    /// the unit does not have).
     pub fn params(&self) -> ParamVector {
         let mut p = ParamVector::zeros();
         for v in &self.parameters {
