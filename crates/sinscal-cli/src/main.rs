@@ -53,7 +53,8 @@ enum Command {
         /// Plan file (TOML); the built-in default plan when absent.
         #[arg(long)]
         plan: Option<PathBuf>,
-        /// Unit: a preset (nav, mems, ideal) or a unit file (TOML).
+        /// Unit: a preset (nav, mems, ideal; nav-31, nav-46, mems-31, mems-46
+        /// with the extended terms) or a unit file (TOML).
         #[arg(long, default_value = "nav")]
         unit: String,
         /// Seed of the random truth and noise (same seed, same log).
@@ -77,7 +78,8 @@ enum Command {
         /// IMU log (CSV or binary); `-` reads standard input.
         #[arg(long)]
         imu: PathBuf,
-        /// Prior: a preset (nav, mems) or a unit file with [prior] and [noise].
+        /// Prior: a preset (nav, mems; nav-31, nav-46, mems-31, mems-46 with
+        /// the extended terms) or a unit file with [prior] and [noise].
         #[arg(long, default_value = "nav")]
         prior: String,
         /// Output folder: calibration.json.
@@ -117,8 +119,9 @@ enum Command {
         /// Plan file (TOML); the built-in default plan when absent.
         #[arg(long)]
         plan: Option<PathBuf>,
-        /// Prior: a preset (nav, mems) or a unit file with [prior] and
-        /// [noise], as for calibrate (`--unit` is accepted too).
+        /// Prior: a preset (nav, mems; nav-31, nav-46, mems-31, mems-46 with
+        /// the extended terms) or a unit file with [prior] and [noise], as
+        /// for calibrate (`--unit` is accepted too).
         #[arg(long, alias = "unit", default_value = "nav")]
         prior: String,
         /// Post-turn navigation times to sweep (s), comma separated.

@@ -1,5 +1,7 @@
 //! Structured vs dense telescopic filter on the default plan (same stored
-//! model, one benchmark group), and `calibrate` end to end from a CSV log.
+//! model, one benchmark group), the structured filter with 27, 31 and 46
+//! parameters (its own model each, one group), and `calibrate` end to end
+//! from a CSV log.
 //!
 //! cargo bench --bench filters
 
@@ -51,6 +53,39 @@ fn filters(c: &mut Criterion) {
     g.finish();
 }
 
+/// The structured filter on the model of one term set.
+fn structured_with<const C: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    preset: &str,
+) {
+    let plan = sim::timed_plan(&Plan::default_plan());
+    let unit = UnitSpec::preset(preset).unwrap();
+    let truth = sim::draw_truth(&plan, &unit, 1);
+    let opts = CalibrationOptions::for_unit(&unit);
+    let mut model = StoredModel::<C>::default();
+    sim::with_stream(&plan, &unit, &truth, 1, |s| {
+        build_model::<C, _, _>(&plan, &unit, &opts, s, &mut model, None)
+    })
+    .unwrap();
+    let setup = filter_setup(&plan, &unit, true);
+    g.bench_function(format!("structured, {} parameters", C - 1), |b| {
+        b.iter(|| {
+            let mut f = StructuredFilter::<C>::new(setup.clone());
+            model.replay(&mut f).unwrap();
+            f.posterior()
+        })
+    });
+}
+
+fn term_sets(c: &mut Criterion) {
+    let mut g = c.benchmark_group("structured filter by term set, default plan");
+    g.sample_size(10);
+    structured_with::<{ sinscal::errmodel::NC }>(&mut g, "nav");
+    structured_with::<{ sinscal::errmodel::NC_31 }>(&mut g, "nav-31");
+    structured_with::<{ sinscal::errmodel::NC_46 }>(&mut g, "nav-46");
+    g.finish();
+}
+
 fn calibrate_from_csv(c: &mut Criterion) {
     let plan = sim::timed_plan(&Plan::default_plan());
     let unit = UnitSpec::preset("nav").unwrap();
@@ -74,5 +109,5 @@ fn calibrate_from_csv(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, filters, calibrate_from_csv);
+criterion_group!(benches, filters, term_sets, calibrate_from_csv);
 criterion_main!(benches);

@@ -210,7 +210,7 @@ pub fn render_html(data: &ReportData) -> String {
         }
         o.push_str("</tr></thead><tbody>\n");
         for (i, row) in a.ratio.iter().enumerate() {
-            let name = Param::ALL
+            let name = Param::EXTENDED
                 .get(i)
                 .map_or_else(|| format!("#{i}"), |p| p.name().to_string());
             let _ = write!(o, "<tr><td class=\"name\">{}</td>", h(&name));

@@ -385,10 +385,12 @@ pub(super) fn sigma_plots(data: &ReportData, h: &SigmaHistory) -> Vec<Plot> {
     let t_max = h.t.iter().copied().fold(0.0, f64::max);
     let (tu, ts) = time_unit(t_max);
     let t: Vec<f64> = h.t.iter().map(|t| t / ts).collect();
-    Group::ALL
+    // Extended groups only when the calibration has them.
+    Group::EXTENDED
         .iter()
+        .filter(|g| !g.is_extended() || Param::EXTENDED.iter().any(|p| p.group() == **g && p.index() < h.sigma.len()))
         .map(|&g| {
-            let series = Param::ALL
+            let series = Param::EXTENDED
                 .iter()
                 .filter(|p| p.group() == g && p.index() < h.sigma.len())
                 .map(|p| {
@@ -509,10 +511,11 @@ pub(super) fn scaled(v: &[f64], unit: f64) -> Vec<f64> {
 }
 
 pub(super) fn accuracy_plots(a: &AccuracySweep) -> Vec<Plot> {
-    Group::ALL
+    Group::EXTENDED
         .iter()
+        .filter(|g| !g.is_extended() || Param::EXTENDED.iter().any(|p| p.group() == **g && p.index() < a.ratio.len()))
         .map(|&g| {
-            let series = Param::ALL
+            let series = Param::EXTENDED
                 .iter()
                 .filter(|p| p.group() == g && p.index() < a.ratio.len())
                 .map(|p| Series::line(p.name(), decimate(&a.tau, &a.ratio[p.index()], MAX_POINTS)))

@@ -1,0 +1,490 @@
+//! The extended error model (docs/model.md §2b): accelerometer quadratic
+//! terms, scale asymmetry of both triads, gyro g-sensitivity and the
+//! accelerometer–gyro time offset, through simulator, error model, filter,
+//! analysis and compensation.
+//!
+//! - the linear model with each new term alone at 10σ matches the
+//!   nonlinear simulator + navigator within 3% (as tests/linear_model.rs
+//!   does for the 27);
+//! - noise-free logs with all 31 (46) parameters at ±1 prior σ: every
+//!   parameter recovered to 1e-3 of its prior σ, or named as not
+//!   determined by the plan (its analysis σ ratio), and the error of every
+//!   parameter equals the pull of the prior that the linear estimator must
+//!   show, −P P₀⁻¹ p, to 1e-3 σ;
+//! - Monte Carlo with noise (nav-31): normalized errors N(0, 1);
+//! - compensating a log with the true extended errors gives an error-free
+//!   unit's navigation;
+//! - the three filters agree for 32 and 47 constants;
+//! - unit files: unknown terms and terms a unit lacks are refused by
+//!   file and field.
+//!
+//! Long versions are `#[ignore]`d with their command.
+
+mod common;
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use sinscal::analysis::analyze;
+use sinscal::calibration::{build_model, calibrate_once, filter_setup, CalibrationOptions};
+use sinscal::errmodel::{Vec7, VecC, NC_31, NC_46};
+use sinscal::filter::dense::DenseFilter;
+use sinscal::filter::sequential::SequentialFilter;
+use sinscal::filter::structured::StructuredFilter;
+use sinscal::filter::{Posterior, StoredModel, TelescopicFilter};
+use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
+use sinscal::io::ImuSample;
+use sinscal::nav::{run_plan, NavOptions, RecordCollector};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+/// A short plan with the default plan's kinds of turns (vertical and
+/// horizontal axes, tilted start), for the quick checks.
+const SHORT_PLAN: &str = r#"
+name = "short-3"
+[bench]
+sample_rate_hz = 400.0
+output_rate_hz = 10.0
+gap_s = 10.0
+vibration_sigma_m_s = 1e-4
+[defaults]
+align_s = 60.0
+nav_s = 30.0
+rate_deg_s = 30.0
+accel_deg_s2 = 100.0
+[[operation]]
+orientation = "E=+x N=+y U=+z"
+turn = { axis = "U", angle_deg = 180.0 }
+[[operation]]
+orientation = "E=+x N=+y U=+z"
+tilt = "N-45"
+turn = { axis = "E", angle_deg = 90.0 }
+[[operation]]
+orientation = "E=+y N=+z U=+x"
+turn = { axis = "N", angle_deg = 135.0 }
+"#;
+
+fn short_plan() -> Plan {
+    Plan::from_toml_str(SHORT_PLAN, "short-3").unwrap()
+}
+
+fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Plan, sim::Truth, Vec<ImuSample>) {
+    let truth = sim::draw_truth(plan, unit, seed);
+    let mut samples = Vec::new();
+    let run = sim::simulate(plan, unit, &truth, seed, |s| {
+        samples.push(*s);
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    (run.plan, truth, samples)
+}
+
+// ---------------------------------------------------------------------
+// Linear model against the nonlinear chain.
+
+/// Worst relative mismatch over operations, max |V_lin − V_nav| / peak
+/// |V_nav| (as tests/linear_model.rs, with C constants).
+fn mismatch<const C: usize>(plan: &Plan, model_unit: &UnitSpec, p: ParamVector) -> (f64, usize) {
+    let unit = common::unit_with_errors(p);
+    let (timed, _, samples) = simulate(plan, &unit, 0);
+    let mut nav = RecordCollector::default();
+    run_plan(
+        &timed,
+        samples.iter().copied().map(Ok),
+        NavOptions::default(),
+        &mut nav,
+    )
+    .unwrap();
+    let opts = CalibrationOptions::for_unit(model_unit);
+    let mut model = StoredModel::<C>::default();
+    let c = VecC::<C>::from_fn(|i, _| if i < C - 1 { p[i] } else { 0.0 });
+    build_model::<C, _, _>(
+        &timed,
+        model_unit,
+        &opts,
+        samples.iter().copied().map(Ok),
+        &mut model,
+        Some(c),
+    )
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    let mut worst_op = 0;
+    for (k, (start, ints)) in model.starts.iter().zip(&model.intervals).enumerate() {
+        let mut x: Vec7 = start.link * c;
+        let recs: Vec<_> = nav
+            .records
+            .iter()
+            .filter(|r| r.op == k && r.t_nav > 0.0)
+            .collect();
+        assert_eq!(recs.len(), ints.len());
+        let peak = recs.iter().map(|r| r.v_e.hypot(r.v_n)).fold(0.0, f64::max);
+        let mut err: f64 = 0.0;
+        for (m, r) in ints.iter().zip(&recs) {
+            x = m.phi * x + m.g * c;
+            err = err.max((x[2] - r.v_e).hypot(x[3] - r.v_n));
+        }
+        // As in tests/linear_model.rs: 1e-5 m/s is the navigator's floor.
+        let rel = err / peak.max(1e-5);
+        if rel > worst {
+            worst = rel;
+            worst_op = k;
+        }
+    }
+    (worst, worst_op)
+}
+
+fn each_new_term_alone(plan: &Plan) {
+    let unit = UnitSpec::preset("nav-46").unwrap();
+    let mut failures = Vec::new();
+    for &param in &Param::EXTENDED[27..] {
+        let mut p = ParamVector::zeros();
+        p[param.index()] = 10.0 * unit.prior_sigma[param.index()];
+        let (w, k) = mismatch::<NC_46>(plan, &unit, p);
+        eprintln!("{:8} worst {:.4} (op {})", param.name(), w, k + 1);
+        if w > 0.03 {
+            failures.push((param.name(), w, k + 1));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+#[test]
+fn each_new_term_alone_at_ten_sigma_short_plan() {
+    each_new_term_alone(&short_plan());
+}
+
+/// cargo test --release -p sinscal --test extended -- --ignored linear
+#[test]
+#[ignore = "19 runs of the default plan (~2 min on 2 cores)"]
+fn each_new_term_alone_at_ten_sigma_default_plan_linear() {
+    each_new_term_alone(&Plan::default_plan());
+}
+
+// ---------------------------------------------------------------------
+// Noise-free recovery.
+
+/// Recovery of a unit preset's parameters set to alternating ±1 prior σ
+/// on a noise-free log of `plan`. Returns the undetermined parameters
+/// (name, analysis σ ratio). To check another plan, call it with
+/// `Plan::from_toml_str(&std::fs::read_to_string("plans/…")?, …)`.
+fn recovery(plan: &Plan, preset: &str) -> Vec<(String, f64)> {
+    let mut unit = UnitSpec::preset(preset).unwrap();
+    let n = unit.terms.n_params();
+    let truth_p = ParamVector::from_fn(|i, _| {
+        if i < n {
+            unit.prior_sigma[i] * if i % 2 == 0 { 1.0 } else { -1.0 }
+        } else {
+            0.0
+        }
+    });
+    unit.truth = Some(truth_p);
+    unit.noise = false;
+    let opts = CalibrationOptions::for_unit(&unit);
+    let timed = sim::timed_plan(plan);
+    let truth = sim::draw_truth(&timed, &unit, 0);
+    let post = sim::with_stream(&timed, &unit, &truth, 0, |s| {
+        calibrate_once(&timed, &unit, &opts, s, None)
+    })
+    .unwrap();
+    let analysis = analyze(plan, &unit, &opts, None).unwrap();
+    // Prior pull of a linear estimator on noise-free data: with nuisance
+    // states whose truth is zero, p̂ − p = −P_pp P₀⁻¹ p (normalized:
+    // ẽ = −P̃ p̃), with P from the analysis (no data): what the analysis
+    // says the plan leaves undetermined.
+    let sigma0 = DVector::from_fn(n, |i, _| unit.prior_sigma[i]);
+    let cov = &analysis.posterior.covariance;
+    let pn = DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (sigma0[i] * sigma0[j]));
+    let pt = DVector::from_fn(n, |i, _| truth_p[i] / sigma0[i]);
+    let pull = -(&pn * &pt);
+    let mut undetermined = Vec::new();
+    let mut failures = Vec::new();
+    for (i, p) in unit.terms.params().iter().enumerate() {
+        let err = (post.estimate[i] - truth_p[i]) / sigma0[i];
+        let ratio = analysis.rows[i].ratio();
+        // σ from the analysis (no data) and from the calibration agree.
+        let cal_ratio = post.sigma(i) / sigma0[i];
+        assert!(
+            (cal_ratio / ratio - 1.0).abs() < 0.05,
+            "{}: analysis σ ratio {ratio:.4e}, calibration {cal_ratio:.4e}",
+            p.name()
+        );
+        eprintln!(
+            "{:12} error/σ0 {:+.2e} prior pull {:+.2e} σ/σ0 {:.2e}",
+            p.name(),
+            err,
+            pull[i],
+            ratio
+        );
+        // The nonlinear chain is not exactly linear (tests/linear_model.rs:
+        // a few 1e-3 of the signal): allow 5% of the posterior σ on top.
+        if (err - pull[i]).abs() > 1e-3 + 0.05 * ratio {
+            failures.push(format!("{}: error {err:+.2e}, prior pull {:+.2e}", p.name(), pull[i]));
+        }
+        if err.abs() > 1e-3 {
+            // Not recovered to 1e-3 σ: the analysis must say the plan does
+            // not determine it to that level: σ/σ0 ≥ 0.02 (its own prior
+            // pull ~(σ/σ0)² ≥ 4e-4), or a prior pull above half of 1e-3
+            // (the other half is the chain's nonlinearity: measured
+            // ≤ 4e-4 σ on the default plan's determined parameters).
+            if ratio < 0.02 && pull[i].abs() <= 5e-4 {
+                failures.push(format!("{}: error {err:+.2e} not explained", p.name()));
+            }
+            undetermined.push((p.name().to_string(), ratio));
+        }
+    }
+    eprintln!("not determined by {} to 1e-3 σ: {undetermined:?}", plan.name);
+    for w in &analysis.weakest {
+        eprintln!("weakest: {}", w.describe());
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+    undetermined
+}
+
+/// A default-plan calibration and analysis: ~3 s.
+#[test]
+fn recovery_31_default_plan() {
+    recovery(&Plan::default_plan(), "nav-31");
+}
+
+#[test]
+fn recovery_46_default_plan() {
+    recovery(&Plan::default_plan(), "nav-46");
+}
+
+
+// ---------------------------------------------------------------------
+// Monte Carlo with noise, nav-31.
+
+/// Normalized errors of the 31 parameters of one noisy run.
+fn mc_run(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<f64> {
+    let timed = sim::timed_plan(plan);
+    let truth = sim::draw_truth(&timed, unit, seed);
+    let opts = CalibrationOptions::for_unit(unit);
+    let post = sim::with_stream(&timed, unit, &truth, seed, |s| {
+        calibrate_once(&timed, unit, &opts, s, None)
+    })
+    .unwrap();
+    (0..unit.terms.n_params())
+        .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
+        .collect()
+}
+
+fn monte_carlo(plan: &Plan, runs: u64) -> (Vec<f64>, Vec<f64>) {
+    let unit = UnitSpec::preset("nav-31").unwrap();
+    let z: Vec<Vec<f64>> = (0..runs)
+        .into_par_iter()
+        .map(|s| mc_run(plan, &unit, 5000 + s))
+        .collect();
+    let n = runs as f64;
+    let np = unit.terms.n_params();
+    let mean: Vec<f64> = (0..np).map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n).collect();
+    let std: Vec<f64> = (0..np)
+        .map(|i| (z.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+        .collect();
+    for (i, p) in unit.terms.params().iter().enumerate() {
+        eprintln!("{:12} mean {:+.3} std {:.3}", p.name(), mean[i], std[i]);
+    }
+    (mean, std)
+}
+
+/// CI version, 16 runs of the default plan (~40 s on 2 cores): the bounds
+/// are the 99.9% two-sided quantiles of the sample mean (σ = 1/√N) and of
+/// the sample std ((N−1)s² ~ χ²(N−1); χ²(15) 0.05% and 99.95%: 3.11 and
+/// 39.7, from the regularized incomplete gamma function), so 31 parameters
+/// pass together by chance with ≳ 94%.
+#[test]
+fn monte_carlo_nav_31_small() {
+    let runs = 16;
+    let (mean, std) = monte_carlo(&Plan::default_plan(), runs);
+    let n = runs as f64;
+    let (lo, hi) = ((3.11 / (n - 1.0)).sqrt(), (39.7 / (n - 1.0)).sqrt());
+    for i in 0..mean.len() {
+        let name = Param::EXTENDED[i].name();
+        assert!(mean[i].abs() < 3.29 / n.sqrt(), "{name}: mean {}", mean[i]);
+        assert!(std[i] > lo && std[i] < hi, "{name}: std {}", std[i]);
+    }
+}
+
+/// The issue's check: ≥ 100 runs, |mean| < 0.25, std in [0.8, 1.25].
+/// cargo test --release -p sinscal --test extended -- --ignored monte_carlo_nav_31_100
+#[test]
+#[ignore = "100 default-plan calibrations (~3 min on 2 cores)"]
+fn monte_carlo_nav_31_100_runs() {
+    let (mean, std) = monte_carlo(&Plan::default_plan(), 100);
+    for i in 0..mean.len() {
+        let name = Param::EXTENDED[i].name();
+        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
+        assert!(std[i] > 0.8 && std[i] < 1.25, "{name}: std {}", std[i]);
+    }
+}
+
+// ---------------------------------------------------------------------
+// Compensation round trip.
+
+/// Max horizontal velocity (m/s) and its difference from a reference run.
+fn velocities(plan: &Plan, samples: &[ImuSample]) -> Vec<(f64, f64)> {
+    common::navigate(plan, samples)
+        .records
+        .iter()
+        .map(|r| (r.v_e, r.v_n))
+        .collect()
+}
+
+#[test]
+fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
+    let plan = short_plan();
+    let nav46 = UnitSpec::preset("nav-46").unwrap();
+    // Every term at 3σ with alternating signs, the time offset at 3 ms.
+    let p = ParamVector::from_fn(|i, _| {
+        3.0 * nav46.prior_sigma[i] * if i % 3 == 0 { -1.0 } else { 1.0 }
+    });
+    let (timed, _, raw) = simulate(&plan, &common::unit_with_errors(p), 0);
+    let (_, _, ideal) = simulate(&plan, &common::unit_with_errors(ParamVector::zeros()), 0);
+    let mut comp = Compensator::new(InstrumentErrors::new(p));
+    let compensated: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
+    let floor = velocities(&timed, &ideal);
+    let diff = |v: &[(f64, f64)]| {
+        v.iter()
+            .zip(&floor)
+            .map(|(a, b)| (a.0 - b.0).hypot(a.1 - b.1))
+            .fold(0.0, f64::max)
+    };
+    let raw_err = diff(&velocities(&timed, &raw));
+    let comp_err = diff(&velocities(&timed, &compensated));
+    // Only the 27: what the extended terms alone leave uncompensated.
+    let mut base_only = p;
+    for i in 27..p.len() {
+        base_only[i] = 0.0;
+    }
+    let mut comp27 = Compensator::new(InstrumentErrors::new(base_only));
+    let partial: Vec<ImuSample> = raw.iter().map(|s| comp27.apply(s)).collect();
+    let partial_err = diff(&velocities(&timed, &partial));
+    eprintln!(
+        "max |ΔV| vs error-free unit: raw {raw_err:.3e}, 27 compensated {partial_err:.3e}, all compensated {comp_err:.3e} m/s"
+    );
+    let (_, _, raw27) = simulate(&plan, &common::unit_with_errors(base_only), 0);
+    let mut c27 = Compensator::new(InstrumentErrors::new(base_only));
+    let comp27: Vec<ImuSample> = raw27.iter().map(|s| c27.apply(s)).collect();
+    let base_err = diff(&velocities(&timed, &comp27));
+    eprintln!("the 27 alone: raw {:.3e}, compensated {base_err:.3e} m/s", diff(&velocities(&timed, &raw27)));
+    for g in &sinscal::imu::Group::EXTENDED[7..] {
+        let one = ParamVector::from_fn(|i, _| {
+            if Param::EXTENDED[i].group() == *g {
+                p[i]
+            } else {
+                0.0
+            }
+        });
+        let (_, _, raw) = simulate(&plan, &common::unit_with_errors(one), 0);
+        let mut comp = Compensator::new(InstrumentErrors::new(one));
+        let c: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
+        let (r, e) = (diff(&velocities(&timed, &raw)), diff(&velocities(&timed, &c)));
+        eprintln!("{:7} alone: raw {r:.3e}, compensated {e:.3e} m/s", g.key());
+        // Each term alone: < 1e-3 of its own trace (tests/apply.rs's bound
+        // for the 27); the time offset's first-order resampling leaves
+        // ~τ·dt/2·|ḟ| during turns (~5e-5 of its trace at 3 ms).
+        assert!(e < 1e-3 * r, "{}: {e:e} of {r:e} m/s", g.key());
+    }
+    // What compensating the 27 alone leaves (the size effect's ω̇ from
+    // rate differences between samples, ~1e-4 m/s for 3 cm offsets, as
+    // in crates/sinscal-cli/tests/apply.rs) is the floor; the extended
+    // terms must add less than 1e-6 m/s to it.
+    assert!(comp_err < base_err + 1e-6, "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}");
+    assert!(comp_err < 1e-3 * raw_err, "compensated: {comp_err:e} of {raw_err:e} m/s");
+    assert!(partial_err > 100.0 * comp_err, "the extended terms left a trace of {partial_err:e} m/s only");
+}
+
+// ---------------------------------------------------------------------
+// Filters agree with 32 and 47 constants.
+
+fn compare(a: &Posterior, b: &Posterior) -> (f64, f64) {
+    let n = a.estimate.len();
+    let mut de: f64 = 0.0;
+    let mut dp: f64 = 0.0;
+    for i in 0..n {
+        let s = a.sigma(i);
+        de = de.max((a.estimate[i] - b.estimate[i]).abs() / s);
+        for j in 0..n {
+            dp = dp.max((a.covariance[(i, j)] - b.covariance[(i, j)]).abs() / (s * a.sigma(j)));
+        }
+    }
+    (de, dp)
+}
+
+fn filters_agree<const C: usize>(preset: &str) {
+    let plan = short_plan();
+    let unit = UnitSpec::preset(preset).unwrap();
+    assert_eq!(unit.terms.n_params() + 1, C);
+    let (timed, _, samples) = simulate(&plan, &unit, 5);
+    let opts = CalibrationOptions::for_unit(&unit);
+    let mut model = StoredModel::<C>::default();
+    build_model::<C, _, _>(&timed, &unit, &opts, samples.into_iter().map(Ok), &mut model, None)
+        .unwrap();
+    let setup = filter_setup(&timed, &unit, true);
+    let mut structured = StructuredFilter::<C>::new(setup.clone());
+    model.replay(&mut structured).unwrap();
+    let mut sequential = SequentialFilter::new(setup.clone());
+    model.replay(&mut sequential).unwrap();
+    let mut dense = DenseFilter::new(setup, &model.starts);
+    model.replay(&mut dense).unwrap();
+    let (s, q, d) = (structured.posterior(), sequential.posterior(), dense.posterior());
+    assert_eq!(s.estimate.len(), C);
+    for (name, other) in [("sequential", &q), ("dense", &d)] {
+        let (de, dp) = compare(&s, other);
+        eprintln!("{preset}: structured vs {name}: estimate {de:.1e} σ, covariance {dp:.1e}");
+        // Same tolerance as tests/filters.rs: rounding of different orders.
+        assert!(de < 1e-9 && dp < 1e-9, "{name}: {de:e} {dp:e}");
+    }
+}
+
+#[test]
+fn the_three_filters_agree_with_31_and_46_parameters() {
+    filters_agree::<NC_31>("nav-31");
+    filters_agree::<NC_46>("nav-46");
+}
+
+// ---------------------------------------------------------------------
+// Unit files and presets.
+
+#[test]
+fn presets_and_unit_files_select_terms() {
+    for (name, n) in [("nav", 27), ("nav-31", 31), ("mems-46", 46), ("mems-31", 31)] {
+        assert_eq!(UnitSpec::preset(name).unwrap().terms.n_params(), n, "{name}");
+    }
+    let u = UnitSpec::from_toml_str(
+        "preset = \"mems\"\nterms = [\"tau_ga\", \"k2\"]\n[prior]\nk2 = \"50 ug/g^2\"\ntau_ga = \"2 ms\"\n",
+        "u.toml",
+    )
+    .unwrap();
+    assert_eq!(u.terms, TermSet::Toolbox31);
+    // 50 µg/g²: 50e-6·g0 per g0², in s²/m.
+    assert!((u.prior_sigma[Param::K2y.index()] - 50e-6 / 9.806_65).abs() < 1e-18);
+    assert!((u.prior_sigma[Param::TauGa.index()] - 2e-3).abs() < 1e-15);
+}
+
+#[test]
+fn unknown_or_unselected_terms_are_refused_by_file_and_field() {
+    let cases = [
+        ("terms = [\"k2\", \"k3\"]\n", "terms[1]", "k3"),
+        ("terms = [\"as\"]\n", "terms", "supported"),
+        ("[prior]\nk2 = 1e-6\n", "prior.k2", "terms"),
+        ("terms = [\"k2\", \"tau_ga\"]\n[truth]\ngs_xy = 1e-9\n", "truth.gs_xy", "terms"),
+    ];
+    for (text, field, word) in cases {
+        let e = UnitSpec::from_toml_str(text, "bad-unit.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("bad-unit.toml") && e.contains(field) && e.contains(word),
+            "{text:?}: {e}"
+        );
+    }
+}
+
+#[test]
+fn the_original_algorithm_refuses_extended_terms() {
+    let plan = short_plan();
+    let unit = UnitSpec::preset("nav-31").unwrap();
+    let opts = CalibrationOptions::for_unit(&unit);
+    let e = sinscal::baseline::calibrate_original(&plan, &unit, &opts, std::iter::empty())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("31") && e.contains("27"), "{e}");
+}
