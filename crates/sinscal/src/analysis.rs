@@ -162,12 +162,8 @@ fn short_model<const C: usize>(
     let truth = sim::draw_truth(short, &nominal, 0);
     let mut model = StoredModel::<C>::default();
     {
-        let mut builder = ModelBuilder::<_, C>::new(
-            short,
-            opts.alignment,
-            model_noise(plan, unit),
-            &mut model,
-        );
+        let mut builder =
+            ModelBuilder::<_, C>::new(short, opts.alignment, model_noise(plan, unit), &mut model);
         let mut observer = AlignmentTime {
             inner: &mut builder,
             align_s: plan.operations.iter().map(|o| o.align_s).collect(),
@@ -476,9 +472,7 @@ pub fn analyze_step_by_step(
     let setup = filter_setup(&timed, unit, opts.gravity_measurement);
     let posterior = match unit.terms {
         TermSet::Base => step_by_step::<NC>(&timed, unit, opts, &nominal, &truth, &setup)?,
-        TermSet::Toolbox31 => {
-            step_by_step::<NC_31>(&timed, unit, opts, &nominal, &truth, &setup)?
-        }
+        TermSet::Toolbox31 => step_by_step::<NC_31>(&timed, unit, opts, &nominal, &truth, &setup)?,
         TermSet::Full46 => step_by_step::<NC_46>(&timed, unit, opts, &nominal, &truth, &setup)?,
     };
     Ok(report(&setup, tau_s, posterior))

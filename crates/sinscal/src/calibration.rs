@@ -108,7 +108,13 @@ impl CalibrationResult {
     /// The parameter estimates; entries of terms the layout lacks are zero.
     pub fn estimate(&self) -> ParamVector {
         let n = self.layout.n_params();
-        ParamVector::from_fn(|i, _| if i < n { self.posterior.estimate[i] } else { 0.0 })
+        ParamVector::from_fn(|i, _| {
+            if i < n {
+                self.posterior.estimate[i]
+            } else {
+                0.0
+            }
+        })
     }
     pub fn sigma(&self, p: Param) -> f64 {
         self.posterior.sigma(p.index())

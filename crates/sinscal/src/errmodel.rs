@@ -262,8 +262,7 @@ pub struct Interval<const C: usize = NC> {
 /// Consumer of the model as it is built (the filters).
 pub trait ModelSink<const C: usize = NC> {
     type Error;
-    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>)
-        -> Result<(), Self::Error>;
+    fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), Self::Error>;
     fn interval(&mut self, op: usize, interval: &Interval<C>) -> Result<(), Self::Error>;
     fn end_operation(&mut self, _op: usize) -> Result<(), Self::Error> {
         Ok(())
@@ -512,8 +511,7 @@ where
     type Error = ModelError<S::Error>;
 
     fn on_alignment(&mut self, op: usize, alignment: &Alignment) -> Result<(), Self::Error> {
-        let mut start =
-            operation_start::<C>(&self.site, self.g, self.mode, alignment, &self.noise);
+        let mut start = operation_start::<C>(&self.site, self.g, self.mode, alignment, &self.noise);
         self.correction = Matrix3::identity();
         if let Some(c) = self.about {
             let phi0 = start.link * c;

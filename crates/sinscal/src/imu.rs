@@ -420,7 +420,13 @@ const PRESET_EXTENDED_PRIORS: &[(&str, [f64; 5])] = &[
     // k2, tau_ga, as, asg, gs
     (
         "nav",
-        [10.0 * UG_PER_G2, 1e-3, 10.0 * PPM, 10.0 * PPM, 0.01 * DEG_H_PER_G],
+        [
+            10.0 * UG_PER_G2,
+            1e-3,
+            10.0 * PPM,
+            10.0 * PPM,
+            0.01 * DEG_H_PER_G,
+        ],
     ),
     (
         "mems",
@@ -434,7 +440,13 @@ const PRESET_EXTENDED_PRIORS: &[(&str, [f64; 5])] = &[
     ),
     (
         "ideal",
-        [10.0 * UG_PER_G2, 1e-3, 10.0 * PPM, 10.0 * PPM, 0.01 * DEG_H_PER_G],
+        [
+            10.0 * UG_PER_G2,
+            1e-3,
+            10.0 * PPM,
+            10.0 * PPM,
+            0.01 * DEG_H_PER_G,
+        ],
     ),
 ];
 
@@ -812,9 +824,7 @@ impl Compensator {
         // Undo the time offset on the raw accelerometer increment.
         let tau = e.time_offset();
         let raw_dv = match self.prev_dv {
-            Some((t, prev)) if (s.t - t - dt).abs() < 0.5 * dt => {
-                s.dv + (s.dv - prev) * (tau / dt)
-            }
+            Some((t, prev)) if (s.t - t - dt).abs() < 0.5 * dt => s.dv + (s.dv - prev) * (tau / dt),
             _ => s.dv,
         };
         self.prev_dv = Some((s.t, s.dv));
@@ -831,8 +841,7 @@ impl Compensator {
         let prev_rate = self.prev_rate;
         let mut rate = dtheta / dt;
         for _ in 0..3 {
-            dtheta = self.inv_gyro
-                * (fixed_dtheta - asg.component_mul(&dtheta.abs()) - gs * dv);
+            dtheta = self.inv_gyro * (fixed_dtheta - asg.component_mul(&dtheta.abs()) - gs * dv);
             rate = dtheta / dt;
             let d_rate = rate - prev_rate.unwrap_or(rate);
             let quad = RateProducts {

@@ -238,7 +238,8 @@ pub fn simulate<E>(
             let mut int_w = Vector3::zeros();
             let mut int_f = Vector3::zeros();
             let mut quad = RateProducts::default();
-            let (mut f2, mut f_abs, mut w_abs) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+            let (mut f2, mut f_abs, mut w_abs) =
+                (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
             for s in cuts[..nc].windows(2) {
                 let (lo, hi) = (s[0], s[1]);
                 let h = hi - lo;

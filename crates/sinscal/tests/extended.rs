@@ -217,7 +217,11 @@ fn recovery(plan: &Plan, preset: &str) -> Vec<(String, f64)> {
         // The nonlinear chain is not exactly linear (tests/linear_model.rs:
         // a few 1e-3 of the signal): allow 5% of the posterior σ on top.
         if (err - pull[i]).abs() > 1e-3 + 0.05 * ratio {
-            failures.push(format!("{}: error {err:+.2e}, prior pull {:+.2e}", p.name(), pull[i]));
+            failures.push(format!(
+                "{}: error {err:+.2e}, prior pull {:+.2e}",
+                p.name(),
+                pull[i]
+            ));
         }
         if err.abs() > 1e-3 {
             // Not recovered to 1e-3 σ: the analysis must say the plan does
@@ -231,7 +235,10 @@ fn recovery(plan: &Plan, preset: &str) -> Vec<(String, f64)> {
             undetermined.push((p.name().to_string(), ratio));
         }
     }
-    eprintln!("not determined by {} to 1e-3 σ: {undetermined:?}", plan.name);
+    eprintln!(
+        "not determined by {} to 1e-3 σ: {undetermined:?}",
+        plan.name
+    );
     for w in &analysis.weakest {
         eprintln!("weakest: {}", w.describe());
     }
@@ -249,7 +256,6 @@ fn recovery_31_default_plan() {
 fn recovery_46_default_plan() {
     recovery(&Plan::default_plan(), "nav-46");
 }
-
 
 // ---------------------------------------------------------------------
 // Monte Carlo with noise, nav-31.
@@ -276,7 +282,9 @@ fn monte_carlo(plan: &Plan, runs: u64) -> (Vec<f64>, Vec<f64>) {
         .collect();
     let n = runs as f64;
     let np = unit.terms.n_params();
-    let mean: Vec<f64> = (0..np).map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n).collect();
+    let mean: Vec<f64> = (0..np)
+        .map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n)
+        .collect();
     let std: Vec<f64> = (0..np)
         .map(|i| (z.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
         .collect();
@@ -365,7 +373,10 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     let mut c27 = Compensator::new(InstrumentErrors::new(base_only));
     let comp27: Vec<ImuSample> = raw27.iter().map(|s| c27.apply(s)).collect();
     let base_err = diff(&velocities(&timed, &comp27));
-    eprintln!("the 27 alone: raw {:.3e}, compensated {base_err:.3e} m/s", diff(&velocities(&timed, &raw27)));
+    eprintln!(
+        "the 27 alone: raw {:.3e}, compensated {base_err:.3e} m/s",
+        diff(&velocities(&timed, &raw27))
+    );
     for g in &sinscal::imu::Group::EXTENDED[7..] {
         let one = ParamVector::from_fn(|i, _| {
             if Param::EXTENDED[i].group() == *g {
@@ -377,7 +388,10 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
         let (_, _, raw) = simulate(&plan, &common::unit_with_errors(one), 0);
         let mut comp = Compensator::new(InstrumentErrors::new(one));
         let c: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
-        let (r, e) = (diff(&velocities(&timed, &raw)), diff(&velocities(&timed, &c)));
+        let (r, e) = (
+            diff(&velocities(&timed, &raw)),
+            diff(&velocities(&timed, &c)),
+        );
         eprintln!("{:7} alone: raw {r:.3e}, compensated {e:.3e} m/s", g.key());
         // Each term alone: < 1e-3 of its own trace (tests/apply.rs's bound
         // for the 27); the time offset's first-order resampling leaves
@@ -388,9 +402,18 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     // rate differences between samples, ~1e-4 m/s for 3 cm offsets, as
     // in crates/sinscal-cli/tests/apply.rs) is the floor; the extended
     // terms must add less than 1e-6 m/s to it.
-    assert!(comp_err < base_err + 1e-6, "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}");
-    assert!(comp_err < 1e-3 * raw_err, "compensated: {comp_err:e} of {raw_err:e} m/s");
-    assert!(partial_err > 100.0 * comp_err, "the extended terms left a trace of {partial_err:e} m/s only");
+    assert!(
+        comp_err < base_err + 1e-6,
+        "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}"
+    );
+    assert!(
+        comp_err < 1e-3 * raw_err,
+        "compensated: {comp_err:e} of {raw_err:e} m/s"
+    );
+    assert!(
+        partial_err > 100.0 * comp_err,
+        "the extended terms left a trace of {partial_err:e} m/s only"
+    );
 }
 
 // ---------------------------------------------------------------------
@@ -417,8 +440,15 @@ fn filters_agree<const C: usize>(preset: &str) {
     let (timed, _, samples) = simulate(&plan, &unit, 5);
     let opts = CalibrationOptions::for_unit(&unit);
     let mut model = StoredModel::<C>::default();
-    build_model::<C, _, _>(&timed, &unit, &opts, samples.into_iter().map(Ok), &mut model, None)
-        .unwrap();
+    build_model::<C, _, _>(
+        &timed,
+        &unit,
+        &opts,
+        samples.into_iter().map(Ok),
+        &mut model,
+        None,
+    )
+    .unwrap();
     let setup = filter_setup(&timed, &unit, true);
     let mut structured = StructuredFilter::<C>::new(setup.clone());
     model.replay(&mut structured).unwrap();
@@ -426,7 +456,11 @@ fn filters_agree<const C: usize>(preset: &str) {
     model.replay(&mut sequential).unwrap();
     let mut dense = DenseFilter::new(setup, &model.starts);
     model.replay(&mut dense).unwrap();
-    let (s, q, d) = (structured.posterior(), sequential.posterior(), dense.posterior());
+    let (s, q, d) = (
+        structured.posterior(),
+        sequential.posterior(),
+        dense.posterior(),
+    );
     assert_eq!(s.estimate.len(), C);
     for (name, other) in [("sequential", &q), ("dense", &d)] {
         let (de, dp) = compare(&s, other);
@@ -447,8 +481,17 @@ fn the_three_filters_agree_with_31_and_46_parameters() {
 
 #[test]
 fn presets_and_unit_files_select_terms() {
-    for (name, n) in [("nav", 27), ("nav-31", 31), ("mems-46", 46), ("mems-31", 31)] {
-        assert_eq!(UnitSpec::preset(name).unwrap().terms.n_params(), n, "{name}");
+    for (name, n) in [
+        ("nav", 27),
+        ("nav-31", 31),
+        ("mems-46", 46),
+        ("mems-31", 31),
+    ] {
+        assert_eq!(
+            UnitSpec::preset(name).unwrap().terms.n_params(),
+            n,
+            "{name}"
+        );
     }
     let u = UnitSpec::from_toml_str(
         "preset = \"mems\"\nterms = [\"tau_ga\", \"k2\"]\n[prior]\nk2 = \"50 ug/g^2\"\ntau_ga = \"2 ms\"\n",
@@ -467,10 +510,16 @@ fn unknown_or_unselected_terms_are_refused_by_file_and_field() {
         ("terms = [\"k2\", \"k3\"]\n", "terms[1]", "k3"),
         ("terms = [\"as\"]\n", "terms", "supported"),
         ("[prior]\nk2 = 1e-6\n", "prior.k2", "terms"),
-        ("terms = [\"k2\", \"tau_ga\"]\n[truth]\ngs_xy = 1e-9\n", "truth.gs_xy", "terms"),
+        (
+            "terms = [\"k2\", \"tau_ga\"]\n[truth]\ngs_xy = 1e-9\n",
+            "truth.gs_xy",
+            "terms",
+        ),
     ];
     for (text, field, word) in cases {
-        let e = UnitSpec::from_toml_str(text, "bad-unit.toml").unwrap_err().to_string();
+        let e = UnitSpec::from_toml_str(text, "bad-unit.toml")
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("bad-unit.toml") && e.contains(field) && e.contains(word),
             "{text:?}: {e}"

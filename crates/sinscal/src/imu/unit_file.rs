@@ -209,9 +209,7 @@ impl UnitFile {
                     .ok_or_else(|| {
                         ferr(
                             &format!("terms[{i}]"),
-                            format!(
-                                "unknown term '{k}' (extended terms: k2, tau_ga, as, asg, gs)"
-                            ),
+                            format!("unknown term '{k}' (extended terms: k2, tau_ga, as, asg, gs)"),
                         )
                     })?;
                 if !groups.contains(&g) {

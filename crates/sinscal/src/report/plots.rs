@@ -388,7 +388,12 @@ pub(super) fn sigma_plots(data: &ReportData, h: &SigmaHistory) -> Vec<Plot> {
     // Extended groups only when the calibration has them.
     Group::EXTENDED
         .iter()
-        .filter(|g| !g.is_extended() || Param::EXTENDED.iter().any(|p| p.group() == **g && p.index() < h.sigma.len()))
+        .filter(|g| {
+            !g.is_extended()
+                || Param::EXTENDED
+                    .iter()
+                    .any(|p| p.group() == **g && p.index() < h.sigma.len())
+        })
         .map(|&g| {
             let series = Param::EXTENDED
                 .iter()
@@ -513,7 +518,12 @@ pub(super) fn scaled(v: &[f64], unit: f64) -> Vec<f64> {
 pub(super) fn accuracy_plots(a: &AccuracySweep) -> Vec<Plot> {
     Group::EXTENDED
         .iter()
-        .filter(|g| !g.is_extended() || Param::EXTENDED.iter().any(|p| p.group() == **g && p.index() < a.ratio.len()))
+        .filter(|g| {
+            !g.is_extended()
+                || Param::EXTENDED
+                    .iter()
+                    .any(|p| p.group() == **g && p.index() < a.ratio.len())
+        })
         .map(|&g| {
             let series = Param::EXTENDED
                 .iter()
