@@ -139,6 +139,8 @@ fn apply_compensates_every_term_of_a_46_parameter_file() {
         s(&run.join("imu.csv")),
         "--out",
         s(&out),
+        "--sample-rate-hz",
+        "100",
     ]));
     // Exactly what the library's compensator computes with the estimates
     // as read back from the JSON text.
@@ -148,7 +150,10 @@ fn apply_compensates_every_term_of_a_46_parameter_file() {
     let mut comp = Compensator::new(InstrumentErrors::new(read_back));
     let expected: Vec<ImuSample> = input.iter().map(|x| comp.apply(x)).collect();
     let got = read_all(&out);
-    assert_eq!(got, expected);
+    assert_eq!(got.len(), expected.len());
+    let differ = got.iter().zip(&expected).filter(|(a, b)| a != b).count();
+    // Exact: CSV cells are the shortest decimals that read back the same.
+    assert_eq!(differ, 0, "{differ} of {} samples differ", got.len());
     // And it is the error-free unit's log: at rest in the first alignment
     // the compensated Δv is gravity along the body z axis to the CSV's
     // rounding (17 significant digits), while the raw one carries the
