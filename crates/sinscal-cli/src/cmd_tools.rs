@@ -66,7 +66,8 @@ pub struct ConvertArgs {
 /// `prior_sigma`, else the widest preset's, `mems`): a gyro bias written
 /// in °/h but labelled rad/s is 200 000 σ, a scale factor of −1 is 10 000 σ.
 fn check_plausible(path: &Path, p: &ParamVector, priors: &[Option<f64>]) -> Result<()> {
-    let wide = UnitSpec::preset("mems").expect("built-in preset");
+    // With every extended term, so that none of them has a zero σ.
+    let wide = UnitSpec::preset("mems-46").expect("built-in preset");
     let bad: Vec<String> = Param::EXTENDED
         .iter()
         .filter_map(|q| {

@@ -234,7 +234,8 @@ fn calibrated_unit(seed: u64) -> (UnitSpec, ParamVector, ParamVector, nalgebra::
         calibrate_once(&timed, &unit, &opts, s, None)
     })
     .unwrap();
-    let estimate = ParamVector::from_fn(|i, _| post.estimate[i]);
+    // The 27 estimates (the extended entries stay zero).
+    let estimate = ParamVector::from_fn(|i, _| if i < 27 { post.estimate[i] } else { 0.0 });
     let b0 = Param::BGx.index();
     let p_bg = nalgebra::Matrix3::from_fn(|j, k| post.covariance[(b0 + j, b0 + k)]);
     (unit, truth.params, estimate, p_bg)
@@ -393,7 +394,13 @@ fn apply_writes_what_the_compensator_computes() {
     // `float_roundtrip` feature its float parsing may be 1 ulp off the
     // shortest decimal that was written.
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let read_back = ParamVector::from_fn(|i, _| doc["parameters"][i]["estimate"].as_f64().unwrap());
+    let read_back = ParamVector::from_fn(|i, _| {
+        if i < 27 {
+            doc["parameters"][i]["estimate"].as_f64().unwrap()
+        } else {
+            0.0
+        }
+    });
     assert!((0..27).all(|i| (read_back[i] - truth[i]).abs() <= 2.0 * f64::EPSILON * truth[i].abs()));
     let input = read_all(&dir.path().join("imu.csv"));
     let mut comp = Compensator::new(InstrumentErrors::new(read_back));

@@ -483,9 +483,8 @@ pub fn sigma_from_groups(group_sigma: &[f64; 7]) -> ParamVector {
 
 impl UnitSpec {
     /// A built-in preset by name (`nav`, `mems`, `ideal`, and `nav-31`,
-    /// `nav-46`, `mems-31`, `mems-46` with the extended terms). Every
-    /// preset carries the extended groups' prior σ, so a unit file may
-    /// select terms on any base; only the selected terms are used.
+    /// `nav-46`, `mems-31`, `mems-46` with the extended terms). The prior σ
+    /// of a term the set does not have is 0 (the parameter does not exist).
     pub fn preset(name: &str) -> Option<UnitSpec> {
         let (base, terms) = match name.rsplit_once('-') {
             Some((b, "31")) if b != "ideal" => (b, TermSet::Toolbox31),
@@ -494,18 +493,9 @@ impl UnitSpec {
         };
         let priors = PRESET_PRIORS.iter().find(|p| p.0 == base)?;
         let noise = PRESET_NOISE.iter().find(|p| p.0 == base)?;
-        let extended = PRESET_EXTENDED_PRIORS.iter().find(|p| p.0 == base)?;
-        let mut prior_sigma = sigma_from_groups(&priors.1);
-        for p in &Param::EXTENDED[N_PARAMS..] {
-            let k = Group::EXTENDED[7..]
-                .iter()
-                .position(|g| *g == p.group())
-                .unwrap_or(0);
-            prior_sigma[p.index()] = extended.1[k];
-        }
-        Some(UnitSpec {
+        let mut unit = UnitSpec {
             name: name.to_string(),
-            prior_sigma,
+            prior_sigma: sigma_from_groups(&priors.1),
             vrw: noise.1,
             arw: noise.2,
             alignment: noise.3,
@@ -517,8 +507,34 @@ impl UnitSpec {
             } else {
                 None
             },
-            terms,
-        })
+            terms: TermSet::Base,
+        };
+        unit.select_terms(terms);
+        Some(unit)
+    }
+
+    /// Gives the unit the term set `terms`: the prior σ of newly selected
+    /// extended groups from its base preset's table (`nav` for a unit not
+    /// named after a preset), 0 for the groups it no longer has.
+    pub fn select_terms(&mut self, terms: TermSet) {
+        let base = self.name.split('-').next().unwrap_or("nav");
+        let table = PRESET_EXTENDED_PRIORS
+            .iter()
+            .find(|p| p.0 == base)
+            .unwrap_or(&PRESET_EXTENDED_PRIORS[0]);
+        for p in &Param::EXTENDED[N_PARAMS..] {
+            let i = p.index();
+            if !terms.contains(*p) {
+                self.prior_sigma[i] = 0.0;
+            } else if !self.terms.contains(*p) {
+                let k = Group::EXTENDED[7..]
+                    .iter()
+                    .position(|g| *g == p.group())
+                    .unwrap_or(0);
+                self.prior_sigma[i] = table.1[k];
+            }
+        }
+        self.terms = terms;
     }
 }
 

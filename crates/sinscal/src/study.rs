@@ -415,12 +415,12 @@ impl Study {
             kf_error: r
                 .kf
                 .iter()
-                .map(|p| ParamVector::from_fn(|i, _| p.estimate[i] - t[i]))
+                .map(|p| ParamVector::from_fn(|i, _| if i < N_PARAMS { p.estimate[i] - t[i] } else { 0.0 }))
                 .collect(),
             kf_sigma: r
                 .kf
                 .iter()
-                .map(|p| ParamVector::from_fn(|i, _| p.sigma(i)))
+                .map(|p| ParamVector::from_fn(|i, _| if i < N_PARAMS { p.sigma(i) } else { 0.0 }))
                 .collect(),
             original_error: r.original.iter().map(|o| o.estimate - t).collect(),
         })

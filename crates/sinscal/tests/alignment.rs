@@ -289,6 +289,11 @@ fn draw(seed: u64, factor: f64) -> ParamVector {
     let sigma = UnitSpec::preset("nav").unwrap().prior_sigma;
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     ParamVector::from_fn(|i, _| {
+        // The 27 only (the extended terms follow and stay zero), drawn in
+        // the same order as before they existed.
+        if i >= 27 {
+            return 0.0;
+        }
         let z: f64 = StandardNormal.sample(&mut r);
         factor * sigma[i] * z
     })
@@ -301,7 +306,8 @@ fn all_parameters_together() {
     let mut worst_exact: f64 = 0.0;
     for seed in [1u64, 2, 3] {
         let truth = draw(seed, 3.0);
-        assert_eq!(truth.len(), N_PARAMS);
+        // The 27: the extended terms have no prior σ in the nav preset.
+        assert!(truth.iter().skip(N_PARAMS).all(|v| *v == 0.0));
         let cases = run(&plan, truth, AlignmentMode::SelfAlign);
         check(
             &format!("all 27, seed {seed}"),

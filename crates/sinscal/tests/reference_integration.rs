@@ -221,6 +221,11 @@ fn navigator_matches_rk4_reference_through_turns() {
     let sigma = UnitSpec::preset("nav").unwrap().prior_sigma;
     let mut r = ChaCha8Rng::seed_from_u64(2024);
     let p = ParamVector::from_fn(|i, _| {
+        // The 27 only (the extended terms follow and stay zero), drawn in
+        // the same order as before they existed.
+        if i >= 27 {
+            return 0.0;
+        }
         let z: f64 = StandardNormal.sample(&mut r);
         10.0 * sigma[i] * z
     });

@@ -209,7 +209,7 @@ impl UnitFile {
                     groups.push(g);
                 }
             }
-            unit.terms = TermSet::from_groups(&groups).ok_or_else(|| {
+            let terms = TermSet::from_groups(&groups).ok_or_else(|| {
                 ferr(
                     "terms",
                     "unsupported combination: the supported sets are [] (27 parameters), \
@@ -217,6 +217,7 @@ impl UnitFile {
                         .into(),
                 )
             })?;
+            unit.select_terms(terms);
         }
         let terms = unit.terms;
         let not_selected = |field: &str, what: &str| {
