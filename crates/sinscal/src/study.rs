@@ -415,7 +415,15 @@ impl Study {
             kf_error: r
                 .kf
                 .iter()
-                .map(|p| ParamVector::from_fn(|i, _| if i < N_PARAMS { p.estimate[i] - t[i] } else { 0.0 }))
+                .map(|p| {
+                    ParamVector::from_fn(|i, _| {
+                        if i < N_PARAMS {
+                            p.estimate[i] - t[i]
+                        } else {
+                            0.0
+                        }
+                    })
+                })
                 .collect(),
             kf_sigma: r
                 .kf

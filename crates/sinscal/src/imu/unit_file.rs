@@ -108,9 +108,6 @@ impl<'de> Deserialize<'de> for NoiseEntry {
 pub struct UnitFile {
     pub preset: Option<String>,
     pub name: Option<String>,
-    /// The extended groups the model has, by key (`k2`, `tau_ga`, `as`,
-    /// `asg`, `gs`); absent: the preset's.
-    pub terms: Option<Vec<String>>,
     /// `self-align` or `bench-heading`.
     pub alignment: Option<String>,
     pub bench_heading_sigma: Option<Quantity>,
@@ -120,6 +117,9 @@ pub struct UnitFile {
     pub prior: Option<BTreeMap<String, Quantity>>,
     /// Fixed true values by parameter name (simulation only).
     pub truth: Option<BTreeMap<String, Quantity>>,
+    /// The extended groups the model has, by key (`k2`, `tau_ga`, `as`,
+    /// `asg`, `gs`); absent: the preset's.
+    pub terms: Option<Vec<String>>,
 }
 
 /// serde's message in the file's terms: backticks dropped, the expected
@@ -187,8 +187,7 @@ impl UnitFile {
             ferr(
                 "preset",
                 format!(
-                    "unknown preset '{base}', expected one of {}",
-                    super::PRESETS.join(", ")
+                    "unknown preset '{base}', expected nav, mems or ideal (or, with the extended terms, nav-31, nav-46, mems-31, mems-46)"
                 ),
             )
         })?;
