@@ -320,6 +320,8 @@ impl Study {
         if config.runs < 2 {
             return Err(StudyError::TooFewRuns(config.runs));
         }
+        // The comparison runs the original algorithm: 27 parameters only.
+        baseline::check_base_terms(&config.unit)?;
         check_prior(&config.unit)?;
         let windows = Windows::new(&config.plan, &config.taus)?;
         let longest = *windows.taus.last().expect("at least one τ (checked)");
@@ -413,12 +415,20 @@ impl Study {
             kf_error: r
                 .kf
                 .iter()
-                .map(|p| ParamVector::from_fn(|i, _| p.estimate[i] - t[i]))
+                .map(|p| {
+                    ParamVector::from_fn(|i, _| {
+                        if i < N_PARAMS {
+                            p.estimate[i] - t[i]
+                        } else {
+                            0.0
+                        }
+                    })
+                })
                 .collect(),
             kf_sigma: r
                 .kf
                 .iter()
-                .map(|p| ParamVector::from_fn(|i, _| p.sigma(i)))
+                .map(|p| ParamVector::from_fn(|i, _| if i < N_PARAMS { p.sigma(i) } else { 0.0 }))
                 .collect(),
             original_error: r.original.iter().map(|o| o.estimate - t).collect(),
         })
