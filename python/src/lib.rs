@@ -746,7 +746,7 @@ fn analyze(
         for t in taus {
             let a = sinscal::analysis::analyze(&plan, &unit, &opts, t)?;
             runs.push(serde_json::json!({
-                "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s)),
+                "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
                 "parameters": a.rows.iter().map(|r| serde_json::json!({
                     "name": r.name, "unit": r.unit,
                     "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma,

@@ -104,27 +104,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             .map(|i| sweep.iter().map(|a| a.rows[i].ratio()).collect())
             .collect(),
     };
-    let plan_file = plan.to_file();
-    let plan_operations = plan_file
-        .operations
-        .iter()
-        .zip(&plan.operations)
-        .map(|(f, o)| {
-            format!(
-                "{}: orientation {}{}, turn {:+}° about {}, align {} s, nav {} s",
-                o.name,
-                f.orientation,
-                f.tilt
-                    .as_ref()
-                    .map(|t| format!(", tilt {t}"))
-                    .unwrap_or_default(),
-                f.turn.angle_deg,
-                f.turn.axis,
-                o.align_s,
-                o.nav_s
-            )
-        })
-        .collect();
+    let plan_operations = plan.describe_operations();
     let data = ReportData {
         title: "sinscal demo: calibration of a simulated navigation-grade SINS".into(),
         tool_version: format!("sinscal {}", env!("CARGO_PKG_VERSION")),

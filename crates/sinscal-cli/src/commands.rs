@@ -169,7 +169,7 @@ pub fn analyze(
     let runs: Vec<Analysis> = analyze_sweep(plan, unit, opts, &taus)?;
     if as_json {
         let doc = json!({"runs": runs.iter().map(|a| json!({
-            "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s)),
+            "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
             "parameters": a.rows.iter().map(|r| json!({"name": r.name, "unit": r.unit, "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma})).collect::<Vec<_>>(),
             "weakest": weak_json(&a.weakest),
         })).collect::<Vec<_>>()});

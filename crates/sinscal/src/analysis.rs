@@ -9,7 +9,13 @@
 //! (simulator, navigator, error model) only over a short version of each
 //! operation (1 s of alignment, which on error-free data gives the same
 //! averages as the full one; the turn; [`REST_SIMULATED_S`] of rest), and
-//! propagates the rest of the post-turn time in closed form: the N identical
+//! propagates the rest of the post-turn time in closed form. An operation
+//! of several steps has a rest after each turn: the rests before the last
+//! turn are simulated for [`MID_REST_SIMULATED_S`] (a whole number of output
+//! intervals shorter, so that the turns keep their place on the output
+//! grid), and the dropped intervals are put back in closed form
+//! [`REST_SIMULATED_S`] after the turn's end, where the intervals are pure
+//! rest, identical to the dropped ones. The N identical
 //! steps of the Kalman filter on (x_k, c) are one element of the associative
 //! filtering recursion (Särkkä & García-Fernández, "Temporal
 //! parallelization of Bayesian smoothers", IEEE TAC 2021, covariance part),
@@ -41,6 +47,10 @@ use crate::telescope::Layout;
 /// [`crate::errmodel::TURN_MARGIN_S`] (1 s) after the turn, so the last
 /// intervals of 2 s are pure rest.
 pub const REST_SIMULATED_S: f64 = 2.0;
+/// Least rest between two turns that the nominal run simulates (s): the
+/// error model's 1 s margins after the turn and before the next, and the
+/// pure-rest intervals between them from which the closed form repeats.
+pub const MID_REST_SIMULATED_S: f64 = 4.0;
 /// Alignment that the nominal run simulates (s); the model's alignment
 /// noise uses the plan's own alignment time.
 const ALIGN_SIMULATED_S: f64 = 1.0;
@@ -94,6 +104,19 @@ pub struct NominalModel {
     model: StoredModel,
     /// Per operation: outputs of the short run, and its post-turn time.
     short_outputs: Vec<usize>,
+    /// Per operation, the rests before the last turn put back in closed
+    /// form: (navigation time in the short run after which, intervals).
+    mid_rests: Vec<Vec<(f64, usize)>>,
+}
+
+/// Output intervals of a rest between turns that the short run leaves out
+/// (a whole number of output intervals; 0 when the rest is short).
+fn dropped_intervals(rest_s: f64, out_dt: f64) -> usize {
+    if rest_s > MID_REST_SIMULATED_S {
+        ((rest_s - MID_REST_SIMULATED_S) / out_dt + 1e-9).floor() as usize
+    } else {
+        0
+    }
 }
 
 /// Hands the navigation events to the model builder with each alignment's
@@ -136,10 +159,26 @@ impl NominalModel {
     ) -> Result<NominalModel, CalibrationError> {
         crate::calibration::check_prior(unit)?;
         let mut file = plan.to_file();
+        let out_dt = 1.0 / plan.output_rate_hz;
+        let mut mid_rests = Vec::with_capacity(plan.operations.len());
         for (o, op) in file.operations.iter_mut().zip(&plan.operations) {
             o.align_s = Some(ALIGN_SIMULATED_S.min(op.align_s));
-            o.nav_s = Some(REST_SIMULATED_S.min(op.nav_s));
             o.start_s = None;
+            let last = op.steps.len() - 1;
+            let mut t_nav = op.pre_s;
+            let mut mids = Vec::new();
+            for (j, st) in op.steps.iter().enumerate().take(last) {
+                let n = dropped_intervals(st.rest_s, out_dt);
+                let rest = st.rest_s - n as f64 * out_dt;
+                t_nav += st.profile.duration();
+                if n > 0 {
+                    o.set_rest(j, rest);
+                    mids.push((t_nav + REST_SIMULATED_S, n));
+                }
+                t_nav += rest;
+            }
+            o.set_nav_s(REST_SIMULATED_S.min(op.nav_s()));
+            mid_rests.push(mids);
         }
         file.bench.gap_s = 0.0;
         let short = sim::timed_plan(&Plan::from_file(file, &plan.name).map_err(plan_error)?);
@@ -169,6 +208,7 @@ impl NominalModel {
             setup: filter_setup(plan, unit, opts.gravity_measurement),
             model,
             short_outputs,
+            mid_rests,
         })
     }
 
@@ -189,13 +229,21 @@ impl NominalModel {
             .operations
             .iter()
             .zip(&self.short_outputs)
-            .map(|(op, &short)| {
-                let nav = tau_s.unwrap_or(op.nav_s);
-                let full = output_count(op.pre_s + op.profile.duration() + nav, dt, out_dt);
-                full.saturating_sub(short)
+            .zip(&self.mid_rests)
+            .map(|((op, &short), mids)| {
+                let nav = tau_s.unwrap_or(op.nav_s());
+                let last = op.steps.len() - 1;
+                let mut total = op.pre_s;
+                for st in &op.steps[..last] {
+                    total += st.profile.duration() + st.rest_s;
+                }
+                let full =
+                    output_count(total + op.steps[last].profile.duration() + nav, dt, out_dt);
+                let mid: usize = mids.iter().map(|m| m.1).sum();
+                full.saturating_sub(short + mid)
             })
             .collect();
-        let mut riccati = Riccati::new(self.setup.clone(), extend);
+        let mut riccati = Riccati::new(self.setup.clone(), extend, self.mid_rests.clone());
         self.model.replay(&mut riccati)?;
         Ok(riccati.posterior())
     }
@@ -213,10 +261,13 @@ struct Riccati {
     x: DVector<f64>,
     extend: Vec<usize>,
     last: Option<ScaledInterval>,
+    mid_rests: Vec<Vec<(f64, usize)>>,
+    /// Mid-operation rests of the current operation already put back.
+    mid_done: usize,
 }
 
 impl Riccati {
-    fn new(setup: FilterSetup, extend: Vec<usize>) -> Self {
+    fn new(setup: FilterSetup, extend: Vec<usize>, mid_rests: Vec<Vec<(f64, usize)>>) -> Self {
         let n = NX + setup.layout.n_const();
         let mut p = DMatrix::zeros(n, n);
         for i in NX..n {
@@ -228,6 +279,8 @@ impl Riccati {
             x: DVector::zeros(n),
             extend,
             last: None,
+            mid_rests,
+            mid_done: 0,
         }
     }
 
@@ -247,11 +300,27 @@ impl ModelSink for Riccati {
             reduced_gravity(&mut self.p, &mut self.x, &s, op)?;
         }
         self.last = None;
+        self.mid_done = 0;
         Ok(())
     }
     fn interval(&mut self, op: usize, m: &Interval) -> Result<(), FilterError> {
+        let t_nav = m.t_nav;
         let m = self.setup.scale_interval(m);
         reduced_step(&mut self.p, &mut self.x, &m, op)?;
+        let mid = self
+            .mid_rests
+            .get(op)
+            .and_then(|v| v.get(self.mid_done))
+            .copied();
+        if let Some((after, n)) = mid {
+            // Half an output interval: output times carry rounding.
+            if t_nav >= after - 1e-6 {
+                StepElement::new(&m, op)?
+                    .power(n, op)?
+                    .apply(&mut self.p, op)?;
+                self.mid_done += 1;
+            }
+        }
         self.last = Some(m);
         Ok(())
     }

@@ -464,17 +464,21 @@ impl Bench {
             f.operations.push(OperationFile {
                 name: None,
                 orientation: "E=+x N=+y U=+z".into(),
+                attitude: None,
                 tilt: None,
                 align_s: None,
                 pre_s: None,
-                turn: TurnFile {
+                turn: Some(TurnFile {
                     axis: "U".into(),
+                    frame: None,
                     angle_deg: 90.0,
+                    profile: None,
                     rate_deg_s: None,
                     accel_deg_s2: None,
                     duration_s: None,
-                },
+                }),
                 nav_s: None,
+                steps: None,
                 start_s: None,
             });
             Plan::from_file(f, source_name).map(|_| ())
@@ -486,6 +490,7 @@ impl Bench {
     fn plan_file(&self, operations: Vec<OperationFile>, name: &str) -> Option<PlanFile> {
         Some(PlanFile {
             name: Some(name.to_string()),
+            reference_on_axes: None,
             site: self.site.clone(),
             bench: PlanBenchFile {
                 sample_rate_hz: self.log.sample_rate_hz,
@@ -679,17 +684,21 @@ fn op_file(bench: &Bench, c: &Candidate, name: String) -> OperationFile {
     OperationFile {
         name: Some(name),
         orientation: m.orientation.clone(),
+        attitude: None,
         tilt: m.tilt.clone(),
         align_s: Some(c.align_s),
         pre_s: None,
-        turn: TurnFile {
-            axis: c.axis.clone(),
+        turn: Some(TurnFile {
+            axis: c.axis.clone().into(),
+            frame: None,
             angle_deg: round_deg(c.angle.to_degrees()),
+            profile: None,
             rate_deg_s: None,
             accel_deg_s2: None,
             duration_s: None,
-        },
+        }),
         nav_s: Some(c.rest_s),
+        steps: None,
         start_s: None,
     }
 }

@@ -224,6 +224,24 @@ pub struct Interval {
     pub t_nav: f64,
 }
 
+/// The navigation-time windows (from the navigation start) in which the
+/// error model uses measured rates: each turn widened by
+/// [`TURN_MARGIN_S`] on both sides.
+pub fn turn_windows(op: &crate::plan::Operation) -> Vec<(f64, f64)> {
+    let mut from = op.pre_s;
+    op.steps
+        .iter()
+        .map(|s| {
+            let w = (
+                from - TURN_MARGIN_S,
+                from + s.profile.duration() + TURN_MARGIN_S,
+            );
+            from += s.profile.duration() + s.rest_s;
+            w
+        })
+        .collect()
+}
+
 /// Consumer of the model as it is built (the filters).
 pub trait ModelSink {
     type Error;
@@ -316,9 +334,12 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     about: Option<VecC>,
     /// Rotation applied to the computed attitude before evaluating B.
     correction: Matrix3<f64>,
-    /// Per operation, the navigation-time window that contains the turn.
-    turn_windows: Vec<(f64, f64)>,
-    window: (f64, f64),
+    /// Per operation, the navigation-time windows that contain its turns.
+    turn_windows: Vec<Vec<(f64, f64)>>,
+    windows: Vec<(f64, f64)>,
+    /// Velocity is measured inside the turn windows too (the reference
+    /// point lies on every turn axis).
+    measure_in_turns: bool,
     earth_rate: Vector3<f64>,
     /// Rest steps not yet added: (Σdt, Σu·dt, Σu²·dt) and the attitude.
     rest: (f64, f64, f64),
@@ -350,17 +371,9 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
             cache: None,
             about: None,
             correction: Matrix3::identity(),
-            turn_windows: plan
-                .operations
-                .iter()
-                .map(|o| {
-                    (
-                        o.pre_s - TURN_MARGIN_S,
-                        o.pre_s + o.profile.duration() + TURN_MARGIN_S,
-                    )
-                })
-                .collect(),
-            window: (0.0, 0.0),
+            turn_windows: plan.operations.iter().map(turn_windows).collect(),
+            windows: Vec::new(),
+            measure_in_turns: plan.reference_on_axes,
             earth_rate: plan.site.earth_rate_enu(),
             rest: (0.0, 0.0, 0.0),
             rest_attitude: Matrix3::identity(),
@@ -485,11 +498,11 @@ where
         }
         self.s = [Mat7C::zeros(); 3];
         self.t_start = 0.0;
-        self.window = self
+        self.windows = self
             .turn_windows
             .get(op)
-            .copied()
-            .unwrap_or((0.0, f64::INFINITY));
+            .cloned()
+            .unwrap_or_else(|| vec![(0.0, f64::INFINITY)]);
         self.prev_rate = Some(alignment.attitude.transpose() * self.earth_rate);
         self.rest = (0.0, 0.0, 0.0);
         self.was_resting = false;
@@ -506,7 +519,10 @@ where
         // rest would put the angle random walk into the regressors of the
         // gyro scale factors and proof-mass offsets (errors in variables:
         // z-scores of 4–6 for a MEMS unit before this).
-        let moving = step.t_nav >= self.window.0 && step.t_nav - s.dt <= self.window.1;
+        let moving = self
+            .windows
+            .iter()
+            .any(|w| step.t_nav >= w.0 && step.t_nav - s.dt <= w.1);
         let u = step.t_nav - 0.5 * s.dt - self.t_start;
         if !moving && self.was_resting {
             // At rest the regressors depend on the (nearly constant) computed
@@ -536,6 +552,12 @@ where
         let t_nav = r.t_nav;
         if t_nav <= 0.0 {
             return Ok(()); // the navigation start itself: V = 0 by construction
+        }
+        if !self.measure_in_turns && self.windows.iter().any(|w| t_nav > w.0 && t_nav < w.1) {
+            // The reference point moves during the turn: no velocity
+            // measurement; the interval goes on to the next output (its
+            // moments keep their origin `t_start`).
+            return Ok(());
         }
         self.flush_rest();
         let t = t_nav - self.t_start;

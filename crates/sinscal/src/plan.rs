@@ -2,17 +2,20 @@
 //! read from TOML and validated at the boundary.
 //!
 //! Each operation is: alignment at rest (`align_s`), navigation at rest
-//! before the turn (`pre_s`, default 0), the turn, navigation at rest after
-//! it (`nav_s`, the τ of the article). Operations may carry absolute start
-//! times (`start_s`, the alignment start in the log's time base); otherwise
-//! they follow each other separated by `bench.gap_s`.
+//! before the first turn (`pre_s`, default 0), then a sequence of steps,
+//! each a turn followed by a rest of its own (`rest_s`). The one-turn form
+//! (`turn` and `nav_s`, the τ of the article) is the one-step case. A turn
+//! is about a bench axis fixed in ENU or about one of the unit's body axes.
+//! Operations may carry absolute start times (`start_s`, the alignment
+//! start in the log's time base); otherwise they follow each other
+//! separated by `bench.gap_s`.
 
 use std::path::Path;
 
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::bench::{BenchMotion, ProfileError, TurnProfile};
+use crate::bench::{BenchMotion, MotionStep, ProfileError, Shape, TurnAxis, TurnProfile};
 use crate::earth::Site;
 
 /// The default 14-operation plan, shipped as `plans/default.toml`.
@@ -46,6 +49,11 @@ pub enum PlanError {
 pub struct PlanFile {
     #[serde(default)]
     pub name: Option<String>,
+    /// The unit's reference point lies on every turn axis (the bench's
+    /// axes meet there): velocity is then measured during the turns too.
+    /// Default true (the assumption of every plan before this field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_on_axes: Option<bool>,
     #[serde(default)]
     pub site: SiteFile,
     #[serde(default)]
@@ -131,8 +139,14 @@ impl Default for DefaultsFile {
 pub struct OperationFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
-    /// Which body axis points East, North, Up, e.g. `"E=+x N=+y U=+z"`.
+    /// Which body axis points East, North, Up, e.g. `"E=+x N=+y U=+z"`
+    /// (empty when `attitude` gives the initial attitude instead).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub orientation: String,
+    /// Initial attitude as Euler angles (docs/formats.md), instead of
+    /// `orientation`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attitude: Option<AttitudeFile>,
     /// Tilts applied after the orientation, about nav axes: `"N-45"` or
     /// `"N-45 E+30"` (left to right).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -141,20 +155,97 @@ pub struct OperationFile {
     pub align_s: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pre_s: Option<f64>,
-    pub turn: TurnFile,
+    /// The one turn of the one-step form (with `nav_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<TurnFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nav_s: Option<f64>,
+    /// The steps of the general form: each a turn and the rest after it.
+    #[serde(default, rename = "step", skip_serializing_if = "Option::is_none")]
+    pub steps: Option<Vec<StepFile>>,
     /// Absolute alignment start in the log's time base (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start_s: Option<f64>,
 }
 
+/// Euler angles of the initial attitude (deg): yaw ψ about Up, then pitch θ
+/// about the turned x, then roll γ about the twice-turned y, i.e.
+/// C_b^n = R_U(ψ)·R_E(θ)·R_N(γ) (active right-handed rotations about the
+/// ENU axes; all zero: body x East, y North, z Up; ψ = 90° turns body y
+/// from North to West).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct AttitudeFile {
+    #[serde(default)]
+    pub pitch_deg: f64,
+    #[serde(default)]
+    pub roll_deg: f64,
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+impl AttitudeFile {
+    /// C_b^n of these angles.
+    pub fn rotation(&self) -> Rotation3<f64> {
+        Rotation3::from_axis_angle(&Vector3::z_axis(), self.yaw_deg.to_radians())
+            * Rotation3::from_axis_angle(&Vector3::x_axis(), self.pitch_deg.to_radians())
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), self.roll_deg.to_radians())
+    }
+}
+
+/// One step of an operation: a turn, then a rest.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StepFile {
+    pub turn: TurnFile,
+    /// Rest after the turn (s); `defaults.nav_s` when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rest_s: Option<f64>,
+}
+
+/// A turn axis: a name (`E`, `N`, `U` bench axes; `x`, `y`, `z` body axes;
+/// optionally signed) or a unit vector with its `frame`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum AxisFile {
+    Name(String),
+    Vector([f64; 3]),
+}
+
+impl From<&str> for AxisFile {
+    fn from(s: &str) -> Self {
+        AxisFile::Name(s.to_string())
+    }
+}
+
+impl From<String> for AxisFile {
+    fn from(s: String) -> Self {
+        AxisFile::Name(s)
+    }
+}
+
+impl std::fmt::Display for AxisFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AxisFile::Name(s) => f.write_str(s),
+            AxisFile::Vector(v) => write!(f, "[{}, {}, {}]", v[0], v[1], v[2]),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TurnFile {
-    /// `E`, `N`, `U`, optionally signed (`-N`).
-    pub axis: String,
+    /// `E`, `N`, `U` (bench axes fixed in ENU) or `x`, `y`, `z` (the unit's
+    /// body axes), optionally signed (`-N`, `+y`); or a unit vector.
+    pub axis: AxisFile,
+    /// `enu` or `body`: the frame of a vector axis (a named axis implies it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<String>,
     pub angle_deg: f64,
+    /// `trapezoid` (default) or `smooth` (raised-cosine acceleration).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate_deg_s: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -169,6 +260,9 @@ pub struct TurnFile {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
     pub name: String,
+    /// The unit's reference point lies on every turn axis: the velocity is
+    /// zero during turns as well, so it is measured there too.
+    pub reference_on_axes: bool,
     pub site: Site,
     /// Known site gravity (m/s²) and its σ.
     pub gravity: f64,
@@ -181,17 +275,28 @@ pub struct Plan {
     file: PlanFile,
 }
 
+/// One step of an operation: a turn, then a rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub axis: TurnAxis,
+    /// The turn axis in ENU on the nominal attitude (for a bench axis, the
+    /// axis itself).
+    pub enu_axis: Unit<Vector3<f64>>,
+    pub profile: TurnProfile,
+    /// Rest after the turn (s).
+    pub rest_s: f64,
+}
+
 /// One operation, with its absolute timeline.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Operation {
     pub name: String,
     /// Nominal attitude at the start, C_b^n.
     pub initial: Rotation3<f64>,
-    pub axis: Unit<Vector3<f64>>,
-    pub profile: TurnProfile,
+    /// At least one.
+    pub steps: Vec<Step>,
     pub align_s: f64,
     pub pre_s: f64,
-    pub nav_s: f64,
     /// Alignment start (absolute, s).
     pub start: f64,
 }
@@ -200,24 +305,52 @@ impl Operation {
     pub fn nav_start(&self) -> f64 {
         self.start + self.align_s
     }
+    /// Start of the first turn.
     pub fn turn_start(&self) -> f64 {
         self.nav_start() + self.pre_s
     }
+    /// End of the last turn.
     pub fn turn_end(&self) -> f64 {
-        self.turn_start() + self.profile.duration()
+        self.turns().last().map_or(self.turn_start(), |t| t.1)
     }
     pub fn end(&self) -> f64 {
-        self.turn_end() + self.nav_s
+        self.turn_end() + self.nav_s()
+    }
+    /// The rest after the last turn (the article's τ).
+    pub fn nav_s(&self) -> f64 {
+        self.steps.last().map_or(0.0, |s| s.rest_s)
+    }
+    /// Absolute (start, end) of every step's turn, in order.
+    pub fn turns(&self) -> Vec<(f64, f64)> {
+        let mut t = self.turn_start();
+        self.steps
+            .iter()
+            .map(|s| {
+                let span = (t, t + s.profile.duration());
+                t = span.1 + s.rest_s;
+                span
+            })
+            .collect()
     }
     /// Nominal bench motion, time measured from the operation start.
     pub fn motion(&self, site: &Site) -> BenchMotion {
-        BenchMotion {
-            initial: self.initial,
-            axis: self.axis,
-            profile: self.profile,
-            turn_start: self.align_s + self.pre_s,
-            earth_rate: site.earth_rate_enu(),
-        }
+        // Offsets summed from the operation start (not differences of
+        // absolute times, which would round).
+        let mut offset = self.align_s + self.pre_s;
+        let steps = self
+            .steps
+            .iter()
+            .map(|s| {
+                let step = MotionStep {
+                    axis: s.axis,
+                    profile: s.profile,
+                    turn_start: offset,
+                };
+                offset += s.profile.duration() + s.rest_s;
+                step
+            })
+            .collect();
+        BenchMotion::new(self.initial, steps, site.earth_rate_enu())
     }
 }
 
@@ -258,12 +391,12 @@ impl Plan {
         toml::to_string_pretty(&self.to_file()).unwrap_or_default()
     }
 
-    /// Same plan with every operation's post-turn navigation time set to τ
-    /// and the start times recomputed.
+    /// Same plan with every operation's navigation time after its last
+    /// turn set to τ and the start times recomputed.
     pub fn with_nav_time(&self, tau_s: f64) -> Result<Plan, PlanError> {
         let mut f = self.file.clone();
         for o in &mut f.operations {
-            o.nav_s = Some(tau_s);
+            o.set_nav_s(tau_s);
             o.start_s = None;
         }
         Plan::from_file(f, &self.name)
@@ -348,70 +481,117 @@ impl Plan {
         let mut next_start = 0.0;
         for (i, o) in file.operations.iter().enumerate() {
             let f = |name: &str| format!("operation[{}].{}", i + 1, name);
-            let orient = parse_orientation(&o.orientation).map_err(|m| err(f("orientation"), m))?;
+            let orient = match (o.orientation.is_empty(), &o.attitude) {
+                (false, None) => {
+                    parse_orientation(&o.orientation).map_err(|m| err(f("orientation"), m))?
+                }
+                (true, Some(a)) => {
+                    for (name, v) in [
+                        ("pitch_deg", a.pitch_deg),
+                        ("roll_deg", a.roll_deg),
+                        ("yaw_deg", a.yaw_deg),
+                    ] {
+                        finite_in(name, v, -360.0, 360.0)
+                            .map_err(|m| err(f(&format!("attitude.{name}")), m))?;
+                    }
+                    a.rotation()
+                }
+                (false, Some(_)) => {
+                    return Err(err(
+                        f("attitude"),
+                        "give the initial attitude once: orientation or attitude, not both".into(),
+                    ))
+                }
+                (true, None) => {
+                    return Err(err(
+                        f("orientation"),
+                        "every operation needs its initial attitude: orientation (e.g. \
+                         \"E=+x N=+y U=+z\") or attitude (Euler angles)"
+                            .into(),
+                    ))
+                }
+            };
             let tilt = match &o.tilt {
                 Some(t) => parse_tilts(t).map_err(|m| err(f("tilt"), m))?,
                 None => Rotation3::identity(),
             };
+            let initial = tilt * orient;
             let align_s = o.align_s.unwrap_or(d.align_s);
             positive(align_s).map_err(|m| err(f("align_s"), m))?;
             let pre_s = o.pre_s.unwrap_or(0.0);
             non_negative(pre_s).map_err(|m| err(f("pre_s"), m))?;
-            let nav_s = o.nav_s.unwrap_or(d.nav_s);
-            positive(nav_s).map_err(|m| err(f("nav_s"), m))?;
-            let axis = parse_axis(&o.turn.axis).map_err(|m| err(f("turn.axis"), m))?;
-            if !o.turn.angle_deg.is_finite() || o.turn.angle_deg.abs() > 3600.0 {
-                return Err(err(
-                    f("turn.angle_deg"),
-                    format!(
-                        "expected a finite angle within ±3600°, got {}",
-                        o.turn.angle_deg
-                    ),
-                ));
-            }
-            let rate = o.turn.rate_deg_s.unwrap_or(d.rate_deg_s);
-            let accel = o.turn.accel_deg_s2.unwrap_or(d.accel_deg_s2);
-            let profile = TurnProfile::new(
-                o.turn.angle_deg.to_radians(),
-                rate.to_radians(),
-                accel.to_radians(),
-                o.turn.duration_s,
-            )
-            .map_err(|e| {
-                // Messages in the file's own units and values (the profile
-                // works in rad). Too short / too fast: only a prescribed
-                // duration can be unreachable, so that is the field named.
-                let duration = o.turn.duration_s.unwrap_or(f64::NAN);
-                let angle = o.turn.angle_deg;
-                match e {
-                    ProfileError::NotPositive { field, .. } => {
-                        let value = match field {
-                            "rate_deg_s" => rate,
-                            "accel_deg_s2" => accel,
-                            _ => duration,
-                        };
-                        err(
-                            f(&format!("turn.{field}")),
-                            format!("expected a positive finite number, got {value}"),
-                        )
-                    }
-                    ProfileError::TooShort { min_s, .. } => err(
-                        f("turn.duration_s"),
-                        format!(
-                            "{angle}° cannot be turned in {duration} s at an acceleration of \
-                             {accel}°/s²: expected at least {min_s:.3} s"
-                        ),
-                    ),
-                    ProfileError::TooFast { needed_deg_s, .. } => err(
-                        f("turn.duration_s"),
-                        format!(
-                            "{angle}° in {duration} s needs a coast rate of {needed_deg_s:.3}°/s, \
-                             above the maximum rate {rate}°/s: expected a longer duration_s \
-                             (or a higher rate_deg_s)"
-                        ),
-                    ),
+            // (turn, its field prefix, rest, the rest's field name)
+            let listed: Vec<(&TurnFile, String, f64, String)> = match (&o.turn, &o.steps) {
+                (Some(t), None) => {
+                    vec![(t, "turn".into(), o.nav_s.unwrap_or(d.nav_s), "nav_s".into())]
                 }
-            })?;
+                (None, Some(steps)) => {
+                    if o.nav_s.is_some() {
+                        return Err(err(
+                            f("nav_s"),
+                            "an operation with steps gives each step's rest_s (the last one is \
+                             the navigation time), not nav_s"
+                                .into(),
+                        ));
+                    }
+                    if steps.is_empty() {
+                        return Err(err(f("step"), "expected at least one step".into()));
+                    }
+                    steps
+                        .iter()
+                        .enumerate()
+                        .map(|(j, st)| {
+                            (
+                                &st.turn,
+                                format!("step[{}].turn", j + 1),
+                                st.rest_s.unwrap_or(d.nav_s),
+                                format!("step[{}].rest_s", j + 1),
+                            )
+                        })
+                        .collect()
+                }
+                (Some(_), Some(_)) => {
+                    return Err(err(
+                        f("step"),
+                        "give either one turn (turn, nav_s) or a list of steps, not both".into(),
+                    ))
+                }
+                (None, None) => {
+                    return Err(err(
+                        f("turn"),
+                        "every operation needs a turn (e.g. turn = { axis = \"U\", angle_deg = \
+                         180 }) or a list of steps ([[operation.step]] with turn and rest_s)"
+                            .into(),
+                    ))
+                }
+            };
+            let mut steps = Vec::with_capacity(listed.len());
+            let mut attitude = initial;
+            let mut parts = vec![
+                ("align_s".to_string(), align_s),
+                ("pre_s".to_string(), pre_s),
+            ];
+            let mut duration = align_s + pre_s;
+            let last = listed.len() - 1;
+            for (j, (t, prefix, rest_s, rest_field)) in listed.into_iter().enumerate() {
+                let (axis, profile) =
+                    parse_turn(t, d, &prefix).map_err(|(fl, m)| err(f(&fl), m))?;
+                if j == last {
+                    positive(rest_s).map_err(|m| err(f(&rest_field), m))?;
+                } else {
+                    non_negative(rest_s).map_err(|m| err(f(&rest_field), m))?;
+                }
+                let enu_axis = axis.in_enu(&attitude);
+                attitude = Rotation3::from_axis_angle(&enu_axis, profile.angle) * attitude;
+                duration += profile.duration() + rest_s;
+                parts.push((rest_field, rest_s));
+                steps.push(Step {
+                    axis,
+                    enu_axis,
+                    profile,
+                    rest_s,
+                });
+            }
             let start = match o.start_s {
                 Some(t) => {
                     if !t.is_finite() {
@@ -430,20 +610,14 @@ impl Plan {
                 }
                 None => next_start,
             };
-            check_operation_size(
-                align_s + pre_s + profile.duration() + nav_s,
-                b.output_rate_hz,
-                [("align_s", align_s), ("pre_s", pre_s), ("nav_s", nav_s)],
-            )
-            .map_err(|(field, m)| err(f(field), m))?;
+            check_operation_size(duration, b.output_rate_hz, &parts)
+                .map_err(|(field, m)| err(f(&field), m))?;
             let op = Operation {
                 name: o.name.clone().unwrap_or_else(|| format!("op{}", i + 1)),
-                initial: tilt * orient,
-                axis,
-                profile,
+                initial,
+                steps,
                 align_s,
                 pre_s,
-                nav_s,
                 start,
             };
             next_start = op.end() + b.gap_s;
@@ -451,6 +625,7 @@ impl Plan {
         }
         Ok(Plan {
             name: file.name.clone().unwrap_or_else(|| source_name.to_string()),
+            reference_on_axes: file.reference_on_axes.unwrap_or(true),
             site,
             gravity,
             gravity_sigma,
@@ -463,6 +638,60 @@ impl Plan {
         })
     }
 
+    /// One line per operation for reports: its initial attitude, turns,
+    /// alignment and navigation times, as the plan file gives them.
+    pub fn describe_operations(&self) -> Vec<String> {
+        self.file
+            .operations
+            .iter()
+            .zip(&self.operations)
+            .map(|(f, o)| {
+                let attitude = match &f.attitude {
+                    Some(a) => format!(
+                        "attitude pitch {}° roll {}° yaw {}°",
+                        a.pitch_deg, a.roll_deg, a.yaw_deg
+                    ),
+                    None => format!("orientation {}", f.orientation),
+                };
+                let tilt = f
+                    .tilt
+                    .as_ref()
+                    .map(|t| format!(", tilt {t}"))
+                    .unwrap_or_default();
+                match (&f.turn, &f.steps) {
+                    (Some(t), _) => format!(
+                        "{}: {attitude}{tilt}, turn {:+}° about {}, align {} s, nav {} s",
+                        o.name,
+                        t.angle_deg,
+                        t.axis,
+                        o.align_s,
+                        o.nav_s()
+                    ),
+                    (None, steps) => {
+                        let steps = steps.as_deref().unwrap_or_default();
+                        let turns: Vec<String> = steps
+                            .iter()
+                            .zip(&o.steps)
+                            .map(|(sf, st)| {
+                                format!(
+                                    "{:+}° about {} then {} s",
+                                    sf.turn.angle_deg, sf.turn.axis, st.rest_s
+                                )
+                            })
+                            .collect();
+                        format!(
+                            "{}: {attitude}{tilt}, align {} s, {} turns: {}",
+                            o.name,
+                            o.align_s,
+                            o.steps.len(),
+                            turns.join(", ")
+                        )
+                    }
+                }
+            })
+            .collect()
+    }
+
     /// Whether every operation carries an absolute start time (`start_s`);
     /// without them the log must be segmented first.
     pub fn has_times(&self) -> bool {
@@ -472,6 +701,195 @@ impl Plan {
     /// End of the last operation (s).
     pub fn end(&self) -> f64 {
         self.operations.last().map_or(0.0, |o| o.end())
+    }
+}
+
+impl OperationFile {
+    /// Sets the rest after the last turn (`nav_s`, or the last step's
+    /// `rest_s`).
+    pub fn set_nav_s(&mut self, rest_s: f64) {
+        match self.steps.as_mut().and_then(|s| s.last_mut()) {
+            Some(last) => last.rest_s = Some(rest_s),
+            None => self.nav_s = Some(rest_s),
+        }
+    }
+
+    /// The rests after the turns as written (None: the default).
+    pub fn rests(&self) -> Vec<Option<f64>> {
+        match &self.steps {
+            Some(steps) => steps.iter().map(|s| s.rest_s).collect(),
+            None => vec![self.nav_s],
+        }
+    }
+
+    /// Sets the rest after turn `j` (from 0).
+    pub fn set_rest(&mut self, j: usize, rest_s: f64) {
+        match self.steps.as_mut() {
+            Some(steps) => {
+                if let Some(st) = steps.get_mut(j) {
+                    st.rest_s = Some(rest_s);
+                }
+            }
+            None if j == 0 => self.nav_s = Some(rest_s),
+            None => {}
+        }
+    }
+}
+
+/// A turn's axis and profile; on error the field (below the operation)
+/// and the message.
+fn parse_turn(
+    t: &TurnFile,
+    d: &DefaultsFile,
+    prefix: &str,
+) -> Result<(TurnAxis, TurnProfile), (String, String)> {
+    let field = |name: &str| format!("{prefix}.{name}");
+    let frame = match t.frame.as_deref() {
+        None => None,
+        Some("enu") | Some("ENU") | Some("bench") => Some(false),
+        Some("body") => Some(true),
+        Some(other) => {
+            return Err((
+                field("frame"),
+                format!("unknown frame '{other}': expected enu (a bench axis) or body"),
+            ))
+        }
+    };
+    let axis = match &t.axis {
+        AxisFile::Name(name) => {
+            let axis = parse_turn_axis(name).map_err(|m| (field("axis"), m))?;
+            let body = matches!(axis, TurnAxis::Body(_));
+            if frame.is_some_and(|f| f != body) {
+                return Err((
+                    field("frame"),
+                    format!(
+                        "axis '{name}' is a {} axis, but frame says {}",
+                        if body { "body" } else { "bench (ENU)" },
+                        t.frame.as_deref().unwrap_or_default()
+                    ),
+                ));
+            }
+            axis
+        }
+        AxisFile::Vector(v) => {
+            let body = frame.ok_or_else(|| {
+                (
+                    field("frame"),
+                    format!(
+                        "axis [{}, {}, {}] is a vector: say which frame it is fixed in, \
+                         frame = \"enu\" or \"body\"",
+                        v[0], v[1], v[2]
+                    ),
+                )
+            })?;
+            let u = Vector3::new(v[0], v[1], v[2]);
+            let norm = u.norm();
+            if !(norm.is_finite() && (norm - 1.0).abs() <= AXIS_NORM_TOLERANCE) {
+                return Err((
+                    field("axis"),
+                    format!(
+                        "[{}, {}, {}] has norm {norm:.6}: expected a unit vector (norm 1 within \
+                         {AXIS_NORM_TOLERANCE:e})",
+                        v[0], v[1], v[2]
+                    ),
+                ));
+            }
+            let u = Unit::new_normalize(u);
+            if body {
+                TurnAxis::Body(u)
+            } else {
+                TurnAxis::Enu(u)
+            }
+        }
+    };
+    if !t.angle_deg.is_finite() || t.angle_deg.abs() > 3600.0 {
+        return Err((
+            field("angle_deg"),
+            format!("expected a finite angle within ±3600°, got {}", t.angle_deg),
+        ));
+    }
+    let shape = match t.profile.as_deref() {
+        None | Some("trapezoid") => Shape::Trapezoid,
+        Some("smooth") | Some("raised-cosine") => Shape::RaisedCosine,
+        Some(other) => {
+            return Err((
+                field("profile"),
+                format!("unknown profile '{other}': expected trapezoid or smooth"),
+            ))
+        }
+    };
+    let rate = t.rate_deg_s.unwrap_or(d.rate_deg_s);
+    let accel = t.accel_deg_s2.unwrap_or(d.accel_deg_s2);
+    let profile = TurnProfile::with_shape(
+        t.angle_deg.to_radians(),
+        rate.to_radians(),
+        accel.to_radians(),
+        t.duration_s,
+        shape,
+    )
+    .map_err(|e| {
+        // Messages in the file's own units and values (the profile
+        // works in rad). Too short / too fast: only a prescribed
+        // duration can be unreachable, so that is the field named.
+        let duration = t.duration_s.unwrap_or(f64::NAN);
+        let angle = t.angle_deg;
+        match e {
+            ProfileError::NotPositive { field: name, .. } => {
+                let value = match name {
+                    "rate_deg_s" => rate,
+                    "accel_deg_s2" => accel,
+                    _ => duration,
+                };
+                (
+                    field(name),
+                    format!("expected a positive finite number, got {value}"),
+                )
+            }
+            ProfileError::TooShort { min_s, .. } => (
+                field("duration_s"),
+                format!(
+                    "{angle}° cannot be turned in {duration} s at an acceleration of \
+                     {accel}°/s²: expected at least {min_s:.3} s"
+                ),
+            ),
+            ProfileError::TooFast { needed_deg_s, .. } => (
+                field("duration_s"),
+                format!(
+                    "{angle}° in {duration} s needs a coast rate of {needed_deg_s:.3}°/s, \
+                     above the maximum rate {rate}°/s: expected a longer duration_s \
+                     (or a higher rate_deg_s)"
+                ),
+            ),
+        }
+    })?;
+    Ok((axis, profile))
+}
+
+/// How far from 1 the norm of a vector turn axis may be (it is then
+/// normalized): four written decimals, e.g. [0, 0.7071, 0.7071].
+pub const AXIS_NORM_TOLERANCE: f64 = 1e-4;
+
+/// A named turn axis: `E`, `N`, `U` (bench, fixed in ENU) or `x`, `y`, `z`
+/// (body), with an optional sign.
+pub fn parse_turn_axis(text: &str) -> Result<TurnAxis, String> {
+    let t = text.trim();
+    let (sign, name) = match t.as_bytes().first() {
+        Some(b'-') => (-1.0, &t[1..]),
+        Some(b'+') => (1.0, &t[1..]),
+        _ => (1.0, t),
+    };
+    let body = |v: Vector3<f64>| Ok(TurnAxis::Body(Unit::new_unchecked(v * sign)));
+    match name {
+        "x" => body(Vector3::x()),
+        "y" => body(Vector3::y()),
+        "z" => body(Vector3::z()),
+        _ => parse_axis(text).map(TurnAxis::Enu).map_err(|_| {
+            format!(
+                "unknown axis '{text}': expected E, N or U (bench axes fixed in ENU, \
+                     optionally signed, e.g. -N), x, y or z (the unit's body axes, e.g. +y), \
+                     or a unit vector [x, y, z] with frame"
+            )
+        }),
     }
 }
 
@@ -490,17 +908,21 @@ pub const BYTES_PER_OUTPUT_INTERVAL: f64 = 24.0;
 fn check_operation_size(
     duration_s: f64,
     output_rate_hz: f64,
-    parts: [(&'static str, f64); 3],
-) -> Result<(), (&'static str, String)> {
+    parts: &[(String, f64)],
+) -> Result<(), (String, String)> {
     let need = BYTES_PER_OUTPUT_INTERVAL * (duration_s * output_rate_hz + 2.0);
     if need.is_finite() && need <= MAX_OPERATION_BYTES {
         return Ok(());
     }
-    let (field, value) =
-        parts.iter().copied().fold(
-            ("nav_s", f64::NEG_INFINITY),
-            |a, b| if b.1 > a.1 { b } else { a },
-        );
+    let (field, value) = parts
+        .iter()
+        .fold(("nav_s".to_string(), f64::NEG_INFINITY), |a, b| {
+            if b.1 > a.1 {
+                b.clone()
+            } else {
+                a
+            }
+        });
     let max_s = MAX_OPERATION_BYTES / BYTES_PER_OUTPUT_INTERVAL / output_rate_hz;
     Err((
         field,
@@ -589,37 +1011,45 @@ impl Plan {
             why: String::new(),
         };
         for (k, op) in self.operations.iter().enumerate() {
-            let p = &op.profile;
-            if p.angle == 0.0 {
-                continue;
-            }
-            let horizontal = (op.axis.x * op.axis.x + op.axis.y * op.axis.y).sqrt();
-            let g_perp = self.gravity * horizontal.max(0.05);
-            let w = p.coast_rate;
-            let k3 = g_perp * w.powi(3) * p.duration();
-            // δV(h) = k3·h³ = fraction·σ  ⇒  rate = (k3 / (fraction·σ))^(1/3).
-            let sculling = |fraction: f64| (k3 / (fraction * sigma)).cbrt();
-            let resolve = |samples: f64| samples / p.t_accel;
-            let refuse = sculling(RATE_REFUSE_FRACTION).max(resolve(ACCEL_PHASE_SAMPLES.0));
-            let warn = sculling(RATE_WARN_FRACTION).max(resolve(ACCEL_PHASE_SAMPLES.1));
-            if refuse > limit.refuse_below_hz {
-                limit.refuse_below_hz = refuse;
-                limit.why = format!(
-                    "operation {} turns {:.1}° at {:.1}°/s and {:.1}°/s²; below {:.1} Hz the \
+            for (j, step) in op.steps.iter().enumerate() {
+                let p = &step.profile;
+                if p.angle == 0.0 {
+                    continue;
+                }
+                let axis = &step.enu_axis;
+                let horizontal = (axis.x * axis.x + axis.y * axis.y).sqrt();
+                let g_perp = self.gravity * horizontal.max(0.05);
+                let w = p.coast_rate;
+                let k3 = g_perp * w.powi(3) * p.duration();
+                // δV(h) = k3·h³ = fraction·σ  ⇒  rate = (k3 / (fraction·σ))^(1/3).
+                let sculling = |fraction: f64| (k3 / (fraction * sigma)).cbrt();
+                let resolve = |samples: f64| samples / p.t_accel;
+                let refuse = sculling(RATE_REFUSE_FRACTION).max(resolve(ACCEL_PHASE_SAMPLES.0));
+                let warn = sculling(RATE_WARN_FRACTION).max(resolve(ACCEL_PHASE_SAMPLES.1));
+                if refuse > limit.refuse_below_hz {
+                    limit.refuse_below_hz = refuse;
+                    let which = if op.steps.len() == 1 {
+                        format!("{}", k + 1)
+                    } else {
+                        format!("{}, step {},", k + 1, j + 1)
+                    };
+                    limit.why = format!(
+                        "operation {} turns {:.1}° at {:.1}°/s and {:.1}°/s²; below {:.1} Hz the \
                      navigator's coning/sculling residual over that turn exceeds the bench's \
                      velocity noise of {:.1e} m/s, or its {:.3} s acceleration phase spans fewer \
                      than {} samples",
-                    k + 1,
-                    p.angle.to_degrees(),
-                    w.to_degrees(),
-                    p.accel.to_degrees(),
-                    refuse,
-                    sigma,
-                    p.t_accel,
-                    ACCEL_PHASE_SAMPLES.0
-                );
+                        which,
+                        p.angle.to_degrees(),
+                        w.to_degrees(),
+                        p.accel.to_degrees(),
+                        refuse,
+                        sigma,
+                        p.t_accel,
+                        ACCEL_PHASE_SAMPLES.0
+                    );
+                }
+                limit.warn_below_hz = limit.warn_below_hz.max(warn);
             }
-            limit.warn_below_hz = limit.warn_below_hz.max(warn);
         }
         limit
     }

@@ -55,10 +55,10 @@ impl SampleBounds {
     /// `dt` is the sample interval (s).
     pub fn for_plan(plan: &Plan, vrw: f64, arw: f64, dt: f64) -> SampleBounds {
         let (mut w, mut a) = (0.0f64, 0.0f64);
-        for op in &plan.operations {
-            if op.profile.angle != 0.0 {
-                w = w.max(op.profile.coast_rate);
-                a = a.max(op.profile.accel);
+        for step in plan.operations.iter().flat_map(|o| &o.steps) {
+            if step.profile.angle != 0.0 {
+                w = w.max(step.profile.coast_rate);
+                a = a.max(step.profile.accel);
             }
         }
         let k = BOUND_NOISE_SIGMAS;

@@ -32,22 +32,29 @@
 //!   which with the plan's slope would bias the start by 3 ms over a 2 s
 //!   phase); the plan's θ̈ is used when the fitted slope is not within a
 //!   factor two of it, or when fewer than three samples are available.
-//! - **Matching.** Segment k is operation k of the plan: one turn (none when
-//!   the plan's angle is 0) whose angle is the plan's |angle| within
-//!   tolerance, whose duration is the plan profile's within
-//!   [`crate::errmodel::TURN_MARGIN_S`] (the error model's turn window relies
-//!   on it), at least `pre_s + min_align_fraction·align_s` at rest before it
-//!   and `min_nav_fraction·nav_s` after it.
+//! - **Matching.** Segment k is operation k of the plan: as many turns as
+//!   the operation has steps of non-zero angle (none when every angle is
+//!   0), in order, each with the planned |angle| within tolerance and a
+//!   duration the plan profile's within [`crate::errmodel::TURN_MARGIN_S`]
+//!   (the error model's turn windows rely on it), at least
+//!   `pre_s + min_align_fraction·align_s` at rest before the first and
+//!   `min_nav_fraction·nav_s` after the last (and `min_nav_fraction` of each
+//!   planned rest between turns). ω̄_rest is learnt before the first turn;
+//!   a body-axis turn changes the Earth rate's body components by at most
+//!   2Ω, inside the threshold.
 //!
-//! The operation start written into the plan is the found turn start minus
-//! `align_s + pre_s`, so the plan's turn lines up with the data's even when
-//! the first samples of an operation are missing; `nav_s` is shortened
+//! The operation start written into the plan is the found first turn start
+//! minus `align_s + pre_s` (and the planned zero-angle steps before it), so
+//! the plan's turns line up with the data's even when the first samples of
+//! an operation are missing; the rest before each later turn is set so that
+//! the turn starts where it was found; `nav_s` (the last rest) is shortened
 //! where the log ends before the planned end (missing last samples).
 
 use std::fmt;
 
 use nalgebra::Vector3;
 
+use crate::bench::Shape;
 use crate::earth::WGS84_OMEGA;
 use crate::io::{ImuSample, LogError};
 use crate::plan::{Plan, PlanError};
@@ -166,8 +173,11 @@ impl FoundSegment {
 pub struct OperationReport {
     pub name: String,
     pub segment: FoundSegment,
-    /// The turn matched to the plan's (None for a zero-angle operation).
+    /// The (first) turn matched to the plan's (None for a zero-angle
+    /// operation).
     pub turn: Option<FoundTurn>,
+    /// Every turn matched, in order.
+    pub turns: Vec<FoundTurn>,
     /// Alignment start written into the plan (s).
     pub start: f64,
     /// Rest from the first sample to the turn (s; without a turn, at most
@@ -176,7 +186,8 @@ pub struct OperationReport {
     pub planned_rest_before_s: f64,
     pub planned_angle_deg: f64,
     pub planned_turn_s: f64,
-    /// Rest from the turn's end to the last sample (s) and the plan's nav_s.
+    /// Rest from the last turn's end to the last sample (s) and the plan's
+    /// nav_s.
     pub rest_after_s: f64,
     pub planned_nav_s: f64,
     /// nav_s written into the plan (shorter when the log ends early).
@@ -251,25 +262,37 @@ pub enum SegmentError {
         planned_deg: f64,
         threshold: f64,
     },
-    #[error("operation {op}: found {} turn(s) ({}), the plan says {}", .found_deg.len(), degrees(.found_deg), planned_turns(*.planned_deg))]
+    #[error("operation {op}: found {} turn(s) ({}), the plan says {}", .found_deg.len(), degrees(.found_deg), planned_turns(.planned_deg))]
     TurnCount {
         op: usize,
         found_deg: Vec<f64>,
-        planned_deg: f64,
+        /// The plan's non-zero turn angles (deg).
+        planned_deg: Vec<f64>,
     },
-    #[error("operation {op}: found a turn of {found_deg:.1}°, the plan says {planned_deg}° (tolerance ±{tol_deg:.1}°)")]
+    #[error("operation {op}{which}: found a turn of {found_deg:.1}°, the plan says {planned_deg}° (tolerance ±{tol_deg:.1}°)")]
     TurnAngle {
         op: usize,
+        /// Empty for a one-turn operation, else `, turn j of n`.
+        which: String,
         found_deg: f64,
         planned_deg: f64,
         tol_deg: f64,
     },
-    #[error("operation {op}: the turn at {start:.3} s lasts {found_s:.2} s, the plan's profile {planned_s:.2} s: give the turn's rate_deg_s, accel_deg_s2 or duration_s in the plan")]
+    #[error("operation {op}{which}: the turn at {start:.3} s lasts {found_s:.2} s, the plan's profile {planned_s:.2} s: give the turn's rate_deg_s, accel_deg_s2 or duration_s in the plan")]
     TurnDuration {
         op: usize,
+        which: String,
         start: f64,
         found_s: f64,
         planned_s: f64,
+    },
+    #[error("operation {op}, turn {turn}: it starts {found_s:.3} s after the end of the previous turn, the plan's rest there is {planned_s} s, which needs at least {needed_s:.3} s")]
+    ShortStepRest {
+        op: usize,
+        turn: usize,
+        found_s: f64,
+        planned_s: f64,
+        needed_s: f64,
     },
     #[error("operation {op}: only {found_s:.3} s at rest before the turn at {turn_start:.3} s; the plan has align_s = {align_s} s and pre_s = {pre_s} s, which needs at least {needed_s:.3} s")]
     ShortRest {
@@ -306,11 +329,11 @@ fn degrees(v: &[f64]) -> String {
         .join(", ")
 }
 
-fn planned_turns(deg: f64) -> String {
-    if deg == 0.0 {
-        "no turn (angle 0)".to_string()
-    } else {
-        format!("one turn of {deg}°")
+fn planned_turns(deg: &[f64]) -> String {
+    match deg {
+        [] => "no turn (angle 0)".to_string(),
+        [d] => format!("one turn of {d}°"),
+        many => format!("{} turns ({})", many.len(), degrees(many)),
     }
 }
 
@@ -380,8 +403,9 @@ fn fit_ramp_start(samples: &[(f64, f64, Vector3<f64>)], ramp: Ramp, guess: f64) 
 #[derive(Debug, Clone)]
 struct Detector {
     opts: SegmentOptions,
-    /// The plan's ramp of this operation's turn (None: no turn planned).
-    ramp: Option<Ramp>,
+    /// The plan's ramp of each of this operation's turns, in order (None:
+    /// not a linear ramp).
+    ramps: Vec<Option<Ramp>>,
     /// The first moving samples of the current run or turn, for the fit of
     /// its start: (end time, dt, excess rate), at most one ramp long.
     ramp_samples: Vec<(f64, f64, Vector3<f64>)>,
@@ -406,10 +430,10 @@ struct Detector {
 }
 
 impl Detector {
-    fn new(opts: SegmentOptions, ramp: Option<Ramp>, s: &ImuSample) -> Self {
+    fn new(opts: SegmentOptions, ramps: Vec<Option<Ramp>>, s: &ImuSample) -> Self {
         Detector {
             opts,
-            ramp,
+            ramps,
             ramp_samples: Vec::new(),
             first: s.t - s.dt,
             last: s.t,
@@ -428,6 +452,11 @@ impl Detector {
             open: None,
             turns: Vec::new(),
         }
+    }
+
+    /// The ramp of the turn being looked for (the next one).
+    fn ramp(&self) -> Option<Ramp> {
+        self.ramps.get(self.turns.len()).copied().flatten()
     }
 
     fn rest_rate(&self) -> Vector3<f64> {
@@ -478,7 +507,7 @@ impl Detector {
         let excess = (rate - rest).norm();
         let angle = (s.dtheta - rest * s.dt).norm();
         let moving = excess > self.threshold();
-        if let Some(ramp) = self.ramp {
+        if let Some(ramp) = self.ramp() {
             let from = match self.open {
                 Some(t) => t.start,
                 None if self.run == 0 => s.t - s.dt, // this sample starts a run
@@ -538,7 +567,7 @@ impl Detector {
             // the bench started at most threshold/θ̈ plus a sample earlier
             // (twice that for the fitted slope's error).
             let start = self
-                .ramp
+                .ramp()
                 .and_then(|ramp| {
                     let lag = self.threshold() / ramp.accel;
                     let t0 = fit_ramp_start(&samples, ramp, t.start - lag)?;
@@ -595,16 +624,26 @@ pub fn segment_with(
                 segments.push(det.take().expect("checked above").finish());
             }
         }
-        let ramp = plan
-            .operations
-            .get(segments.len())
-            .filter(|op| op.profile.angle != 0.0 && op.profile.t_accel > 0.0)
-            .map(|op| Ramp {
-                accel: op.profile.accel,
-                t_accel: op.profile.t_accel,
-            });
-        det.get_or_insert_with(|| Detector::new(*opts, ramp, &s))
-            .add(&s);
+        det.get_or_insert_with(|| {
+            let ramps = plan
+                .operations
+                .get(segments.len())
+                .map_or(Vec::new(), |op| {
+                    op.steps
+                        .iter()
+                        .filter(|st| st.profile.angle != 0.0)
+                        .map(|st| {
+                            let p = &st.profile;
+                            (p.t_accel > 0.0 && p.shape == Shape::Trapezoid).then_some(Ramp {
+                                accel: p.accel,
+                                t_accel: p.t_accel,
+                            })
+                        })
+                        .collect()
+                });
+            Detector::new(*opts, ramps, &s)
+        })
+        .add(&s);
     }
     match det {
         Some(d) => segments.push(d.finish()),
@@ -630,65 +669,86 @@ fn match_plan(
         });
     }
     let mut reports = Vec::with_capacity(segments.len());
+    let mut rests = Vec::with_capacity(segments.len());
     let mut prev_end = f64::NEG_INFINITY;
     for (k, (op, seg)) in plan.operations.iter().zip(segments).enumerate() {
         let n = k + 1;
-        let planned_deg = op.profile.angle.to_degrees();
-        let before = op.align_s + op.pre_s;
-        let turn = if op.profile.angle == 0.0 {
-            if !seg.turns.is_empty() {
-                return Err(SegmentError::TurnCount {
+        // The planned turns of non-zero angle: (step index, offset of its
+        // start from the operation start).
+        let mut planned = Vec::new();
+        let mut offset = op.align_s + op.pre_s;
+        for (j, st) in op.steps.iter().enumerate() {
+            if st.profile.angle != 0.0 {
+                planned.push((j, offset));
+            }
+            offset += st.profile.duration() + st.rest_s;
+        }
+        let planned_deg: Vec<f64> = planned
+            .iter()
+            .map(|&(j, _)| op.steps[j].profile.angle.to_degrees())
+            .collect();
+        let first_deg = planned_deg.first().copied().unwrap_or(0.0);
+        let before = planned.first().map_or(op.align_s + op.pre_s, |p| p.1);
+        if seg.turns.len() != planned.len() {
+            if planned.len() == 1 && seg.turns.is_empty() {
+                return Err(SegmentError::NoTurn {
                     op: n,
-                    found_deg: seg.turns.iter().map(|t| t.angle.to_degrees()).collect(),
-                    planned_deg,
+                    first: seg.first,
+                    last: seg.last,
+                    planned_deg: first_deg,
+                    threshold: seg.threshold,
                 });
             }
-            None
-        } else {
-            let t = match seg.turns.as_slice() {
-                [] => {
-                    return Err(SegmentError::NoTurn {
-                        op: n,
-                        first: seg.first,
-                        last: seg.last,
-                        planned_deg,
-                        threshold: seg.threshold,
-                    })
-                }
-                [t] => *t,
-                many => {
-                    return Err(SegmentError::TurnCount {
-                        op: n,
-                        found_deg: many.iter().map(|t| t.angle.to_degrees()).collect(),
-                        planned_deg,
-                    })
-                }
-            };
-            let tol = opts.angle_tol_deg + opts.angle_tol_fraction * planned_deg.abs();
-            if (t.angle.to_degrees() - planned_deg.abs()).abs() > tol {
+            return Err(SegmentError::TurnCount {
+                op: n,
+                found_deg: seg.turns.iter().map(|t| t.angle.to_degrees()).collect(),
+                planned_deg,
+            });
+        }
+        let which = |i: usize| {
+            if planned.len() == 1 {
+                String::new()
+            } else {
+                format!(", turn {} of {}", i + 1, planned.len())
+            }
+        };
+        for (i, (t, &(j, _))) in seg.turns.iter().zip(&planned).enumerate() {
+            let p = &op.steps[j].profile;
+            let deg = p.angle.to_degrees();
+            let tol = opts.angle_tol_deg + opts.angle_tol_fraction * deg.abs();
+            if (t.angle.to_degrees() - deg.abs()).abs() > tol {
                 return Err(SegmentError::TurnAngle {
                     op: n,
+                    which: which(i),
                     found_deg: t.angle.to_degrees(),
-                    planned_deg,
+                    planned_deg: deg,
                     tol_deg: tol,
                 });
             }
-            if (t.duration() - op.profile.duration()).abs() > opts.turn_duration_tol_s {
+            if (t.duration() - p.duration()).abs() > opts.turn_duration_tol_s {
                 return Err(SegmentError::TurnDuration {
                     op: n,
+                    which: which(i),
                     start: t.start,
                     found_s: t.duration(),
-                    planned_s: op.profile.duration(),
+                    planned_s: p.duration(),
                 });
             }
-            Some(t)
-        };
+        }
+        let turn = seg.turns.first().copied();
         // The rest before the turn; without a turn, the part of the run
         // that the plan gives to align_s + pre_s.
         let rest_before = turn.map_or((seg.last - seg.first).min(before), |t| t.start - seg.first);
         let start = match turn {
             Some(t) => {
-                let needed = op.pre_s + opts.min_align_fraction * op.align_s;
+                // Zero-angle steps before the first turn are rest too.
+                let extra: f64 = op
+                    .steps
+                    .iter()
+                    .take_while(|st| st.profile.angle == 0.0)
+                    .map(|st| st.rest_s)
+                    .sum();
+                let needed = op.pre_s + extra + opts.min_align_fraction * op.align_s;
                 if rest_before < needed - 0.5 * seg.dt {
                     return Err(SegmentError::ShortRest {
                         op: n,
@@ -710,16 +770,47 @@ fn match_plan(
                 prev_end,
             });
         }
-        // Navigation after the turn: the plan's timeline from `start`, cut
-        // where the data ends.
-        let planned_turn_end = start + before + op.profile.duration();
-        let rest_after = turn.map_or(seg.last - (start + before), |t| seg.last - t.end);
+        // The rests between turns: each later turn starts where it was
+        // found (the rest of the step before it takes the difference).
+        let mut op_rests: Vec<f64> = op.steps.iter().map(|st| st.rest_s).collect();
+        for i in 1..planned.len() {
+            let (j, off) = planned[i];
+            let (_, prev_off) = planned[i - 1];
+            let shift =
+                (seg.turns[i].start - start - off) - (seg.turns[i - 1].start - start - prev_off);
+            let planned_rest = op.steps[j - 1].rest_s;
+            let rest = planned_rest + shift;
+            let needed = opts.min_nav_fraction * planned_rest;
+            let found = seg.turns[i].start - seg.turns[i - 1].end;
+            if rest < needed || rest < 0.0 {
+                return Err(SegmentError::ShortStepRest {
+                    op: n,
+                    turn: i + 1,
+                    found_s: found,
+                    planned_s: planned_rest,
+                    needed_s: needed,
+                });
+            }
+            op_rests[j - 1] = rest;
+        }
+        // Navigation after the last turn: the plan's timeline from `start`,
+        // cut where the data ends.
+        let last_dur = planned
+            .last()
+            .map_or(0.0, |&(j, _)| op.steps[j].profile.duration());
+        let planned_turn_end = match seg.turns.len() {
+            0 | 1 => start + before + last_dur,
+            m => seg.turns[m - 1].start + last_dur,
+        };
+        let last_turn = seg.turns.last().copied();
+        let rest_after = last_turn.map_or(seg.last - (start + before), |t| seg.last - t.end);
         let available = seg.last - planned_turn_end;
-        let needed = opts.min_nav_fraction * op.nav_s;
+        let planned_nav_s = op.nav_s();
+        let needed = opts.min_nav_fraction * planned_nav_s;
         if rest_after.min(available) < needed {
             return Err(SegmentError::ShortNav {
                 op: n,
-                after: match turn {
+                after: match last_turn {
                     Some(t) => format!("the turn ending at {:.3} s", t.end),
                     None => format!(
                         "align_s + pre_s = {before} s from the start at {:.3} s (no turn)",
@@ -728,30 +819,45 @@ fn match_plan(
                 },
                 found_s: rest_after.min(available).max(0.0),
                 needed_s: needed,
-                nav_s: op.nav_s,
+                nav_s: planned_nav_s,
             });
         }
-        let nav_s = op.nav_s.min(available);
+        let nav_s = planned_nav_s.min(available);
         prev_end = planned_turn_end + nav_s;
+        rests.push(op_rests);
         reports.push(OperationReport {
             name: op.name.clone(),
             turn,
+            turns: seg.turns.clone(),
             start,
             rest_before_s: rest_before,
             planned_rest_before_s: before,
-            planned_angle_deg: planned_deg,
-            planned_turn_s: op.profile.duration(),
+            planned_angle_deg: first_deg,
+            planned_turn_s: planned
+                .first()
+                .map_or(0.0, |&(j, _)| op.steps[j].profile.duration()),
             rest_after_s: rest_after,
-            planned_nav_s: op.nav_s,
+            planned_nav_s,
             nav_s,
             segment: seg,
         });
     }
     let mut file = plan.to_file();
-    for (o, r) in file.operations.iter_mut().zip(&reports) {
+    for ((o, r), (op, op_rests)) in file
+        .operations
+        .iter_mut()
+        .zip(&reports)
+        .zip(plan.operations.iter().zip(&rests))
+    {
         o.start_s = Some(r.start);
+        let last = op_rests.len() - 1;
+        for (j, (&rest, st)) in op_rests.iter().zip(&op.steps).enumerate().take(last) {
+            if rest != st.rest_s {
+                o.set_rest(j, rest);
+            }
+        }
         if r.nav_s < r.planned_nav_s {
-            o.nav_s = Some(r.nav_s);
+            o.set_nav_s(r.nav_s);
         }
     }
     let plan = Plan::from_file(file, &plan.name)?;

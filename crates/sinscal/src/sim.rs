@@ -1,10 +1,11 @@
 //! Truth simulator: the exact bench motion (Earth rate included) integrated
 //! into the increments a unit with given instrument errors would output.
 //!
-//! Each sample interval is split at the profile's breakpoints (where θ̈
-//! jumps) and at the base-vibration knots; smooth pieces inside a turn are
-//! integrated with 4-point Gauss–Legendre quadrature (the integrand is
-//! sin/cos of a quadratic in t: error ~ (θ̇·dt)⁸), pieces at rest exactly.
+//! Each sample interval is split at the breakpoints of every turn's profile
+//! (where θ̈, or for a raised cosine its derivative, jumps) and at the
+//! base-vibration knots; smooth pieces inside a turn are integrated with
+//! 4-point Gauss–Legendre quadrature (the integrand is sin/cos of a smooth
+//! function of t: error ~ (θ̇·dt)⁸), pieces at rest exactly.
 //! The ω̇ part of the size effect is integrated exactly as the difference of
 //! the rates at the interval ends.
 //!
@@ -169,9 +170,10 @@ pub fn simulate<E>(
     let mut total = 0usize;
     for (k, op) in timed.operations.iter().enumerate() {
         let start = op.start;
-        let mut motion = op.motion(&plan.site);
-        motion.initial = Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k])
-            * motion.initial;
+        let motion = op.motion(&plan.site).rotated(&Rotation3::from_axis_angle(
+            &Vector3::z_axis(),
+            truth.heading_errors[k],
+        ));
         let n = samples_in(op, dt);
         let n_knots = (n as f64 * dt / knot_dt).ceil() as usize + 2;
         let knots: Vec<Vector3<f64>> = (0..n_knots)
@@ -194,40 +196,40 @@ pub fn simulate<E>(
             let (v, a) = vib(tau);
             a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
         };
+        // Breakpoints of all turns, in time order; `next_break` is the first
+        // not before the current sample.
         let breaks = motion.breakpoints();
-        let (turn_lo, turn_hi) = (motion.turn_start, motion.turn_end());
+        let mut next_break = 0;
+        let mut cuts: Vec<f64> = Vec::with_capacity(8);
         let mut w_prev = motion.kinematics(0.0).rate;
         for i in 1..=n {
             let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
             // Cut points inside (a, b).
-            let mut cuts: [f64; 8] = [0.0; 8];
-            let mut nc = 0;
-            cuts[nc] = a;
-            nc += 1;
-            for &bp in &breaks {
-                if bp > a && bp < b {
-                    cuts[nc] = bp;
-                    nc += 1;
-                }
+            cuts.clear();
+            cuts.push(a);
+            while next_break < breaks.len() && breaks[next_break] <= a {
+                next_break += 1;
+            }
+            for &bp in breaks[next_break..].iter().take_while(|&&bp| bp < b) {
+                cuts.push(bp);
             }
             let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
             if knot > a + 1e-12 && knot < b - 1e-12 {
-                cuts[nc] = knot;
-                nc += 1;
+                cuts.push(knot);
             }
-            cuts[nc] = b;
-            nc += 1;
-            cuts[..nc].sort_by(f64::total_cmp);
+            cuts.push(b);
+            cuts.sort_by(f64::total_cmp);
             let mut int_w = Vector3::zeros();
             let mut int_f = Vector3::zeros();
             let mut quad = RateProducts::default();
-            for s in cuts[..nc].windows(2) {
+            for s in cuts.windows(2) {
                 let (lo, hi) = (s[0], s[1]);
                 let h = hi - lo;
                 if h <= 0.0 {
                     continue;
                 }
-                let moving = hi > turn_lo && lo < turn_hi;
+                // Pieces are split at every turn's start and end.
+                let moving = motion.turning(0.5 * (lo + hi));
                 let mut add = |tau: f64, weight: f64| {
                     let kin = motion.kinematics(tau);
                     let f = kin.attitude.transpose() * specific_force_n(tau);
@@ -401,10 +403,13 @@ pub fn timed_plan(plan: &Plan) -> Plan {
 /// accuracy checks of the navigator).
 pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::Matrix3<f64> {
     let op = &plan.operations[k];
-    let mut motion = op.motion(&plan.site);
-    motion.initial =
-        Rotation3::from_axis_angle(&Vector3::z_axis(), truth.heading_errors[k]) * motion.initial;
-    motion.kinematics(t - op.start).attitude
+    op.motion(&plan.site)
+        .rotated(&Rotation3::from_axis_angle(
+            &Vector3::z_axis(),
+            truth.heading_errors[k],
+        ))
+        .kinematics(t - op.start)
+        .attitude
 }
 
 /// Runs the simulator in a second thread and hands the samples to `consume`

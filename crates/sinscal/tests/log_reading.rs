@@ -558,7 +558,7 @@ fn the_sculling_bound_covers_the_navigators_error() {
         (25.0, "N", 15.0, 50.0, 720.0),
     ] {
         let (err, plan) = nav_error(rate, axis, w, a, angle);
-        let p = &plan.operations[0].profile;
+        let p = &plan.operations[0].steps[0].profile;
         let h = 1.0 / rate;
         let bound = plan.gravity * p.coast_rate.powi(3) * h.powi(3) * p.duration();
         assert!(

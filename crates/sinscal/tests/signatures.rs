@@ -296,7 +296,9 @@ fn check_vertical_turn(
     let e = Earth::of(&run.plan);
     let op = &run.plan.operations[0];
     let c0: Matrix3<f64> = op.initial.into_inner();
-    let c1 = Rotation3::from_axis_angle(&op.axis, op.profile.angle).into_inner() * c0;
+    let c1 = Rotation3::from_axis_angle(&op.steps[0].enu_axis, op.steps[0].profile.angle)
+        .into_inner()
+        * c0;
     let (df0, dw0) = e.nav_errors(&p, &c0);
     let (df1, _) = e.nav_errors(&p, &c1);
     let phi0 = e.aligned_phi(&df0, &dw0);
@@ -545,7 +547,9 @@ fn check_horizontal_turn(
     let e = Earth::of(&run.plan);
     let op = &run.plan.operations[0];
     let c0: Matrix3<f64> = op.initial.into_inner();
-    let c1 = Rotation3::from_axis_angle(&op.axis, op.profile.angle).into_inner() * c0;
+    let c1 = Rotation3::from_axis_angle(&op.steps[0].enu_axis, op.steps[0].profile.angle)
+        .into_inner()
+        * c0;
     let (df0, dw0) = e.nav_errors(&p, &c0);
     let (_, dw1) = e.nav_errors(&p, &c1);
     let phi0 = e.aligned_phi(&df0, &dw0);
@@ -899,18 +903,23 @@ fn predicted_size_transient(run: &Run, k: usize, rho: &[f64; 6], ts: &[f64]) -> 
     ];
     let op = &run.plan.operations[k];
     let t_s = op.turn_start();
-    let a = op.axis.into_inner();
+    let a = op.steps[0].enu_axis.into_inner();
     let w_ie = run.plan.site.earth_rate_enu();
     let integrand = |t: f64| -> Vector3<f64> {
-        let (theta, rate, acc) = op.profile.eval(t - t_s);
+        let (theta, rate, acc) = op.steps[0].profile.eval(t - t_s);
         let c: Matrix3<f64> =
-            (Rotation3::from_axis_angle(&op.axis, theta) * op.initial).into_inner();
+            (Rotation3::from_axis_angle(&op.steps[0].enu_axis, theta) * op.initial).into_inner();
         let ct = c.transpose();
         let w = ct * (a * rate + w_ie);
         let wd = ct * a * acc - (ct * a * rate).cross(&(ct * w_ie));
         c * size_effect(rho, &w, &wd)
     };
-    let mut cuts: Vec<f64> = op.profile.breakpoints().iter().map(|b| b + t_s).collect();
+    let mut cuts: Vec<f64> = op.steps[0]
+        .profile
+        .breakpoints()
+        .iter()
+        .map(|b| b + t_s)
+        .collect();
     cuts.extend_from_slice(ts);
     cuts.push(t_s);
     cuts.sort_by(f64::total_cmp);
