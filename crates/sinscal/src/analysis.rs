@@ -124,6 +124,9 @@ fn dropped_intervals(rest_s: f64, out_dt: f64) -> usize {
 struct AlignmentTime<'a, O: NavObserver> {
     inner: &'a mut O,
     align_s: Vec<f64>,
+    /// Velocity outputs (t_nav > 0) per operation, with those the model
+    /// takes no measurement at (inside turns, `reference_on_axes = false`).
+    outputs: Vec<usize>,
 }
 
 impl<O: NavObserver> NavObserver for AlignmentTime<'_, O> {
@@ -139,6 +142,12 @@ impl<O: NavObserver> NavObserver for AlignmentTime<'_, O> {
         self.inner.on_step(step)
     }
     fn on_output(&mut self, r: &NavRecord) -> Result<(), O::Error> {
+        if r.t_nav > 0.0 {
+            if self.outputs.len() <= r.op {
+                self.outputs.resize(r.op + 1, 0);
+            }
+            self.outputs[r.op] += 1;
+        }
         self.inner.on_output(r)
     }
     fn on_operation_end(&mut self, op: usize) -> Result<(), O::Error> {
@@ -186,12 +195,14 @@ impl NominalModel {
         nominal.truth = Some(ParamVector::zeros());
         let truth = sim::draw_truth(&short, &nominal, 0);
         let mut model = StoredModel::default();
+        let short_outputs;
         {
             let mut builder =
                 ModelBuilder::new(&short, opts.alignment, model_noise(plan, unit), &mut model);
             let mut observer = AlignmentTime {
                 inner: &mut builder,
                 align_s: plan.operations.iter().map(|o| o.align_s).collect(),
+                outputs: vec![0; plan.operations.len()],
             };
             let nav = NavOptions {
                 mode: opts.alignment,
@@ -201,8 +212,8 @@ impl NominalModel {
                 run_plan(&short, samples, nav, &mut observer)
             })
             .map_err(|e: ModelError<FilterError>| CalibrationError::from(e))?;
+            short_outputs = observer.outputs;
         }
-        let short_outputs = model.intervals.iter().map(Vec::len).collect();
         Ok(NominalModel {
             plan: plan.clone(),
             setup: filter_setup(plan, unit, opts.gravity_measurement),

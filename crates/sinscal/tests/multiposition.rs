@@ -1,0 +1,461 @@
+//! General plans (issue 10 part 1): the 19-position plan of the toolbox's
+//! turntable calibration (one operation, 18 turns about the unit's own
+//! axes), body-axis turns with the smoothed profile, many rests per
+//! operation in the analysis, segmentation of several turns per operation,
+//! and the errors of bad step and axis fields.
+
+mod common;
+
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+use sinscal::analysis::{analyze, analyze_step_by_step};
+use sinscal::calibration::{build_model, calibrate, calibrate_once, CalibrationOptions};
+use sinscal::errmodel::{Vec7, VecC};
+use sinscal::filter::StoredModel;
+use sinscal::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
+use sinscal::io::ImuSample;
+use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
+use sinscal::plan::Plan;
+use sinscal::sim;
+
+fn plan_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../plans/multiposition-19.toml")
+}
+
+fn plan19() -> Plan {
+    Plan::from_path(&plan_path()).expect("the shipped plan is valid")
+}
+
+/// A short plan of body-axis turns with the smoothed profile, two
+/// operations, the second with an Euler-angle initial attitude. 200 Hz: at
+/// 100 Hz the navigator's error at the end of the tilted −z turn (a step in
+/// θ̈ within a sample) is 2.2e-5 m/s, falling as h² (5.4e-6 at 200 Hz).
+const BODY_TURNS: &str = r#"
+name = "body-turns"
+reference_on_axes = true
+[site]
+lat_deg = 34.0
+lon_deg = 108.9
+height_m = 380.0
+[bench]
+sample_rate_hz = 200.0
+output_rate_hz = 10.0
+gap_s = 10.0
+vibration_sigma_m_s = 1e-4
+[defaults]
+align_s = 30.0
+nav_s = 15.0
+rate_deg_s = 30.0
+accel_deg_s2 = 40.0
+[[operation]]
+orientation = "E=+x N=+y U=+z"
+[[operation.step]]
+turn = { axis = "+y", angle_deg = 90.0, duration_s = 9.0, profile = "smooth" }
+[[operation.step]]
+turn = { axis = "+x", angle_deg = 90.0, duration_s = 9.0, profile = "smooth" }
+[[operation.step]]
+turn = { axis = [0.0, 0.6, 0.8], frame = "body", angle_deg = -120.0, profile = "smooth" }
+rest_s = 20.0
+[[operation]]
+attitude = { pitch_deg = 30.0, roll_deg = -20.0, yaw_deg = 45.0 }
+[[operation.step]]
+turn = { axis = "-z", angle_deg = 90.0, duration_s = 9.0 }
+[[operation.step]]
+turn = { axis = "U", angle_deg = 180.0, profile = "smooth" }
+"#;
+
+fn body_plan() -> Plan {
+    Plan::from_toml_str(BODY_TURNS, "body-turns").unwrap()
+}
+
+#[test]
+fn the_19_positions_turn_about_the_current_body_axes() {
+    let plan = plan19();
+    assert_eq!(plan.operations.len(), 1);
+    let op = &plan.operations[0];
+    assert_eq!(op.steps.len(), 18);
+    assert_eq!(op.align_s, 70.0);
+    // 70 + 18·9 + 90 + 17·40 = 1002 s.
+    assert!((op.end() - op.start - 1002.0).abs() < 1e-9);
+    // Each turn is about a body axis: in ENU it is C_j·u for the attitude
+    // C_j at its start, so the body sees its rate along one axis only.
+    let motion = op.motion(&plan.site);
+    let mut ups = Vec::new();
+    for (j, (step, turn)) in motion.steps().iter().zip(op.turns()).enumerate() {
+        let mid = 0.5 * (turn.0 + turn.1) - op.start;
+        let k = motion.kinematics(mid);
+        let turning = k.rate - k.attitude.transpose() * plan.site.earth_rate_enu();
+        let body_axis = match step.axis {
+            sinscal::bench::TurnAxis::Body(u) => u.into_inner(),
+            _ => panic!("step {j} is not a body-axis turn"),
+        };
+        assert!((turning.normalize() - body_axis).norm() < 1e-12, "step {j}");
+        let c = motion.kinematics(turn.1 - op.start + 1.0).attitude;
+        ups.push(c.transpose() * nalgebra::Vector3::z());
+    }
+    // The 19 positions put each of ±x, ±y, ±z up at least once.
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            assert!(
+                ups.iter().any(|u| (u[axis] * sign - 1.0).abs() < 1e-9),
+                "no position with body axis {axis} {sign:+} up"
+            );
+        }
+    }
+}
+
+#[test]
+fn ideal_unit_navigates_the_19_position_plan() {
+    let plan = plan19();
+    let unit = UnitSpec::preset("ideal").unwrap();
+    let (run, truth, samples) = common::simulate_to_vec(&plan, &unit, 1);
+    let out = common::navigate(&run.plan, &samples);
+    let (mut worst_v, mut worst_phi) = (0.0f64, 0.0f64);
+    for r in &out.records {
+        let c_true = sim::true_attitude(&run.plan, &truth, r.op, r.t);
+        let phi = attitude_error(&r.attitude.to_rotation_matrix().into_inner(), &c_true).norm();
+        worst_v = worst_v.max(r.v_e.hypot(r.v_n));
+        worst_phi = worst_phi.max(phi);
+    }
+    eprintln!("19 positions: worst |V| {worst_v:.3e} m/s, |phi| {worst_phi:.3e} rad");
+    // The project's navigation tolerances (docs/model.md §1).
+    assert!(out.records.len() > 9300);
+    assert!(worst_v < 1e-5, "velocity error {worst_v}");
+    assert!(worst_phi < 1e-6, "attitude error {worst_phi}");
+}
+
+#[test]
+fn ideal_unit_navigates_body_axis_smooth_turns() {
+    let plan = body_plan();
+    let unit = UnitSpec::preset("ideal").unwrap();
+    let (run, truth, samples) = common::simulate_to_vec(&plan, &unit, 1);
+    let out = common::navigate(&run.plan, &samples);
+    let (mut worst_v, mut worst_phi) = (0.0f64, 0.0f64);
+    for r in &out.records {
+        let c_true = sim::true_attitude(&run.plan, &truth, r.op, r.t);
+        let phi = attitude_error(&r.attitude.to_rotation_matrix().into_inner(), &c_true).norm();
+        worst_v = worst_v.max(r.v_e.hypot(r.v_n));
+        worst_phi = worst_phi.max(phi);
+    }
+    eprintln!("body turns: worst |V| {worst_v:.3e} m/s, |phi| {worst_phi:.3e} rad");
+    assert!(worst_v < 1e-5, "velocity error {worst_v}");
+    assert!(worst_phi < 1e-6, "attitude error {worst_phi}");
+}
+
+/// A nav-grade unit whose model noise is 100 times lower (so that the
+/// prior does not pull a determined estimate), its errors at +σ/−σ in
+/// turn, no noise in the data.
+fn quiet_unit() -> (UnitSpec, ParamVector) {
+    let mut unit = UnitSpec::preset("nav").unwrap();
+    unit.vrw *= 1e-2;
+    unit.arw *= 1e-2;
+    let p = ParamVector::from_fn(|i, _| {
+        let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+        s * unit.prior_sigma[i]
+    });
+    unit.truth = Some(p);
+    unit.noise = false;
+    (unit, p)
+}
+
+#[test]
+fn noise_free_19_positions_recover_the_parameters() {
+    let (unit, p) = quiet_unit();
+    // Quiet bench, site gravity known (it is degenerate with the common
+    // accelerometer scale factor: the plan's weakest direction).
+    let p19 = plan19();
+    let mut file = p19.to_file();
+    file.bench.vibration_sigma_m_s = 1e-6;
+    file.site.gravity_m_s2 = Some(p19.gravity);
+    file.site.gravity_sigma_m_s2 = Some(1e-7);
+    let plan = sim::timed_plan(&Plan::from_file(file, "quiet-19").unwrap());
+    let mut opts = CalibrationOptions::for_unit(&unit);
+    opts.max_iterations = 4;
+    // What the analysis says this plan does not determine to 1e-3 of the
+    // prior: posterior σ above 1e-3 of the prior at this noise level. The
+    // noise-free errors of those are not noise but a systematic floor:
+    // compensating this log with the true parameters and calibrating once
+    // leaves γ_a_yx = −γ_g_xy = 0.034, s_gz = 0.007, b_gx,y = 0.0017 prior σ
+    // (the default plan: ≤ 6e-4), along the plan's weakest directions
+    // (source not identified; with zero errors the floor is 6e-5).
+    let a = analyze(&plan, &unit, &opts, None).unwrap();
+    let (_, _, samples) = common::simulate_to_vec(&plan, &unit, 3);
+    let r = calibrate(&plan, &unit, &opts, || {
+        Ok::<_, sinscal::io::LogError>(samples.iter().copied().map(Ok))
+    })
+    .unwrap();
+    let mut undetermined = Vec::new();
+    for prm in Param::ALL {
+        let i = prm.index();
+        let err = (r.posterior.estimate[i] - p[i]) / unit.prior_sigma[i];
+        let ratio = a.rows[i].ratio();
+        eprintln!(
+            "{:12} error {:+.2e} prior σ, analysis σ/prior {ratio:.2e}",
+            prm.name(),
+            err
+        );
+        if ratio > 1e-3 {
+            undetermined.push(prm.name());
+            // Still no worse than the analysis' σ says.
+            assert!(
+                err.abs() < 3.0 * ratio,
+                "{}: error {err:e} prior σ",
+                prm.name()
+            );
+        } else {
+            assert!(err.abs() < 1e-3, "{}: error {err:e} prior σ", prm.name());
+        }
+    }
+    eprintln!("not determined by the plan: {undetermined:?}");
+    assert!(undetermined.len() <= 8, "{undetermined:?}");
+}
+
+/// Normalized errors of the 27 parameters of one noisy run.
+fn normalized_errors(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<f64> {
+    let truth = sim::draw_truth(plan, unit, seed);
+    let opts = CalibrationOptions::for_unit(unit);
+    let post = sim::with_stream(plan, unit, &truth, seed, |s| {
+        calibrate_once(plan, unit, &opts, s, None)
+    })
+    .unwrap();
+    (0..N_PARAMS)
+        .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
+        .collect()
+}
+
+fn monte_carlo(runs: u64) -> (Vec<f64>, Vec<f64>) {
+    let plan = sim::timed_plan(&plan19());
+    let unit = UnitSpec::preset("nav").unwrap();
+    let z: Vec<Vec<f64>> = (0..runs)
+        .into_par_iter()
+        .map(|s| normalized_errors(&plan, &unit, 500 + s))
+        .collect();
+    let n = runs as f64;
+    let mean: Vec<f64> = (0..N_PARAMS)
+        .map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n)
+        .collect();
+    let std: Vec<f64> = (0..N_PARAMS)
+        .map(|i| (z.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+        .collect();
+    for i in 0..N_PARAMS {
+        eprintln!(
+            "{:12} mean {:+.3} std {:.3}",
+            Param::ALL[i].name(),
+            mean[i],
+            std[i]
+        );
+    }
+    (mean, std)
+}
+
+/// CI version, 10 runs: bounds at the 99.9 % level of N(0, 1) statistics
+/// (mean: 3.29/√10; std: χ²(9) 0.05 % and 99.95 % quantiles 0.97 and
+/// 29.67, tables), so that 27 parameters pass together by chance ≳ 95 %.
+#[test]
+fn monte_carlo_19_positions_small() {
+    let runs = 10;
+    let (mean, std) = monte_carlo(runs);
+    let n = runs as f64;
+    let (lo, hi) = ((0.97 / (n - 1.0)).sqrt(), (29.67 / (n - 1.0)).sqrt());
+    for i in 0..N_PARAMS {
+        let name = Param::ALL[i].name();
+        assert!(mean[i].abs() < 3.29 / n.sqrt(), "{name}: mean {}", mean[i]);
+        assert!(std[i] > lo && std[i] < hi, "{name}: std {}", std[i]);
+    }
+}
+
+/// The issue's check, 100 runs (~4 min on 2 cores):
+/// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_100
+#[test]
+#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored"]
+fn monte_carlo_19_positions_100_runs() {
+    let (mean, std) = monte_carlo(100);
+    for i in 0..N_PARAMS {
+        let name = Param::ALL[i].name();
+        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
+        assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
+    }
+}
+
+/// Worst relative mismatch of the linear model against simulator +
+/// navigator (pattern of tests/linear_model.rs).
+fn mismatch(plan: &Plan, p: ParamVector) -> f64 {
+    let mut unit = UnitSpec::preset("ideal").unwrap();
+    unit.truth = Some(p);
+    let truth = sim::draw_truth(plan, &unit, 0);
+    let mut samples: Vec<ImuSample> = Vec::new();
+    let run = sim::simulate(plan, &unit, &truth, 0, |s| {
+        samples.push(*s);
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    let mut nav = RecordCollector::default();
+    run_plan(
+        &run.plan,
+        samples.iter().copied().map(Ok),
+        NavOptions::default(),
+        &mut nav,
+    )
+    .unwrap();
+    let nominal = UnitSpec::preset("nav").unwrap();
+    let opts = CalibrationOptions::for_unit(&nominal);
+    let mut model = StoredModel::default();
+    let c = VecC::from_fn(|i, _| if i < N_PARAMS { p[i] } else { 0.0 });
+    build_model(
+        &run.plan,
+        &nominal,
+        &opts,
+        samples.iter().copied().map(Ok),
+        &mut model,
+        Some(c),
+    )
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    for (k, (start, ints)) in model.starts.iter().zip(&model.intervals).enumerate() {
+        let mut x: Vec7 = start.link * c;
+        let recs: Vec<_> = nav
+            .records
+            .iter()
+            .filter(|r| r.op == k && r.t_nav > 0.0)
+            .collect();
+        assert_eq!(recs.len(), ints.len());
+        let peak = recs.iter().map(|r| r.v_e.hypot(r.v_n)).fold(0.0, f64::max);
+        let mut err: f64 = 0.0;
+        for (m, r) in ints.iter().zip(&recs) {
+            x = m.phi * x + m.g * c;
+            err = err.max((x[2] - r.v_e).hypot(x[3] - r.v_n));
+        }
+        // 1e-5 m/s: the navigator's own error floor (docs/model.md §1).
+        worst = worst.max(err / peak.max(1e-5));
+    }
+    worst
+}
+
+#[test]
+fn linear_model_matches_on_body_axis_turns() {
+    let plan = sim::timed_plan(&body_plan());
+    let sigma = UnitSpec::preset("nav").unwrap().prior_sigma;
+    let results: Vec<(usize, f64)> = (0..N_PARAMS)
+        .into_par_iter()
+        .map(|i| {
+            let mut p = ParamVector::zeros();
+            p[i] = 10.0 * sigma[i];
+            (i, mismatch(&plan, p))
+        })
+        .collect();
+    for (i, m) in results {
+        eprintln!("{:12} mismatch {:.2}%", Param::ALL[i].name(), 100.0 * m);
+        assert!(m < 0.03, "{}: {:.2}%", Param::ALL[i].name(), 100.0 * m);
+    }
+}
+
+/// The closed-form rests (several per operation) against the plain Riccati
+/// recursion over the whole nominal run; with `reference_on_axes = false`
+/// too (longer intervals over the turns).
+#[test]
+fn closed_form_rests_between_turns_equal_step_by_step() {
+    for on_axes in [true, false] {
+        let text = BODY_TURNS.replace(
+            "reference_on_axes = true",
+            &format!("reference_on_axes = {on_axes}"),
+        );
+        let plan = Plan::from_toml_str(&text, "body-turns").unwrap();
+        let unit = UnitSpec::preset("nav").unwrap();
+        let opts = CalibrationOptions::for_unit(&unit);
+        let fast = analyze(&plan, &unit, &opts, None).unwrap();
+        let slow = analyze_step_by_step(&plan, &unit, &opts, None).unwrap();
+        let mut ds: f64 = 0.0;
+        for (a, b) in fast.rows.iter().zip(&slow.rows) {
+            ds = ds.max((a.posterior_sigma / b.posterior_sigma - 1.0).abs());
+        }
+        eprintln!("reference_on_axes = {on_axes}: closed form vs step by step {ds:.2e}");
+        // The default plan's test holds 1e-9; the dropped rests here are
+        // repeated from an interval 2 s after a turn whose attitude equals
+        // the dropped ones' to the navigator's rounding.
+        assert!(ds < 1e-6, "{ds}");
+    }
+}
+
+#[test]
+fn untimed_19_positions_are_segmented_and_calibrate_like_the_timed_plan() {
+    let untimed = plan19();
+    assert!(!untimed.has_times());
+    let timed = sim::timed_plan(&untimed);
+    let unit = UnitSpec::preset("nav").unwrap();
+    let (_, _, samples) = common::simulate_to_vec(&timed, &unit, 11);
+    let seg = sinscal::segment::segment(&untimed, samples.iter().copied().map(Ok)).unwrap();
+    let found = &seg.plan.operations[0];
+    let planned = &timed.operations[0];
+    for (j, (f, t)) in found.turns().iter().zip(planned.turns()).enumerate() {
+        // The ramp fit puts each turn start within a few samples.
+        assert!(
+            (f.0 - t.0).abs() < 0.05,
+            "turn {}: {} vs {}",
+            j + 1,
+            f.0,
+            t.0
+        );
+    }
+    assert_eq!(seg.operations[0].turns.len(), 18);
+    let opts = CalibrationOptions::for_unit(&unit);
+    let run = |plan: &Plan| {
+        calibrate_once(plan, &unit, &opts, samples.iter().copied().map(Ok), None).unwrap()
+    };
+    let (a, b) = (run(&timed), run(&seg.plan));
+    for prm in Param::ALL {
+        let i = prm.index();
+        let d = (a.estimate[i] - b.estimate[i]).abs() / a.sigma(i);
+        // A timeline a few ms off moves the estimates by far less than σ.
+        assert!(d < 0.1, "{}: {d} σ", prm.name());
+        assert!(
+            (a.sigma(i) / b.sigma(i) - 1.0).abs() < 0.01,
+            "{}",
+            prm.name()
+        );
+    }
+}
+
+fn plan_error(text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("sinscal-multiposition-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let e = Plan::from_path(&path).unwrap_err().to_string();
+    assert!(e.contains("bad.toml"), "{e}");
+    e
+}
+
+#[test]
+fn bad_axis_and_negative_rest_name_file_and_field() {
+    let e = plan_error(&BODY_TURNS.replace("[0.0, 0.6, 0.8]", "[0.0, 0.6, 0.9]"));
+    assert!(
+        e.contains("field 'operation[1].step[3].turn.axis'") && e.contains("unit vector"),
+        "{e}"
+    );
+    let e = plan_error(&BODY_TURNS.replace("rest_s = 20.0", "rest_s = -5.0"));
+    assert!(
+        e.contains("field 'operation[1].step[3].rest_s'") && e.contains("got -5"),
+        "{e}"
+    );
+    // A rest between turns may be 0, not negative.
+    let text = BODY_TURNS.replacen(
+        "profile = \"smooth\" }\n[[operation.step]]",
+        "profile = \"smooth\" }\nrest_s = -1.0\n[[operation.step]]",
+        1,
+    );
+    let e = plan_error(&text);
+    assert!(e.contains("field 'operation[1].step[1].rest_s'"), "{e}");
+    let e = plan_error(&BODY_TURNS.replace("frame = \"body\", ", ""));
+    assert!(e.contains("step[3].turn.frame"), "{e}");
+    let e = plan_error(&BODY_TURNS.replace("axis = \"+x\"", "axis = \"+w\""));
+    assert!(
+        e.contains("step[2].turn.axis") && e.contains("x, y or z"),
+        "{e}"
+    );
+    let e = plan_error(&BODY_TURNS.replace("profile = \"smooth\"", "profile = \"sine\""));
+    assert!(
+        e.contains("turn.profile") && e.contains("trapezoid or smooth"),
+        "{e}"
+    );
+}
