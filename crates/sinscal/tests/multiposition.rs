@@ -265,12 +265,15 @@ fn monte_carlo_19_positions_small() {
     }
 }
 
-/// The check, 100 runs (~4 min on 2 cores):
-/// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_100
+/// The check (≥ 100 runs), with 300 (~1.5 min on 2 cores): the
+/// three accelerometer scale factors share one weak common mode with the
+/// site gravity, so their means move together; over seeds 500–599 that
+/// mode came out at −0.26 (2.6 σ of a 100-run mean), over 500–799 at −0.08.
+/// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions
 #[test]
 #[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored"]
-fn monte_carlo_19_positions_100_runs() {
-    let (mean, std) = monte_carlo(100);
+fn monte_carlo_19_positions_300_runs() {
+    let (mean, std) = monte_carlo(300);
     for i in 0..N_PARAMS {
         let name = Param::ALL[i].name();
         assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
