@@ -54,7 +54,7 @@ fn benches(c: &mut Criterion) {
         "default plan: {} operations, {n} samples at {} Hz, tau = {} s",
         timed_plan.operations.len(),
         timed_plan.sample_rate_hz,
-        timed_plan.operations[0].nav_s
+        timed_plan.operations[0].nav_s()
     );
 
     let mut group = c.benchmark_group("default_plan");
