@@ -447,3 +447,63 @@ fn navigate_with_a_bad_plan_leaves_no_output() {
 fn short_plan() -> String {
     common::short_plan("cli-short", 400.0)
 }
+
+// ------------------------------------------------------- general plans
+
+#[test]
+fn bad_steps_name_the_file_and_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("steps.toml");
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/multiposition-19.toml"),
+    )
+    .unwrap();
+    // Turn 3 about a body vector of norm 1.25; the rest after turn 5 negative.
+    let text = good
+        .replacen(
+            r#"axis = "+y", angle_deg"#,
+            r#"axis = [0.0, 1.0, 0.75], frame = "body", angle_deg"#,
+            3,
+        )
+        .replacen(
+            r#"axis = [0.0, 1.0, 0.75], frame = "body", angle_deg"#,
+            r#"axis = "+y", angle_deg"#,
+            2,
+        );
+    std::fs::write(&plan, &text).unwrap();
+    let out = sinscal(&["analyze", "--plan", s(&plan)]);
+    assert_fails(
+        &out,
+        &[
+            s(&plan),
+            "field 'operation[1].step[3].turn.axis'",
+            "unit vector",
+        ],
+    );
+    let mut rests = 0;
+    let text: String = good
+        .lines()
+        .map(|l| {
+            if l.starts_with("rest_s") {
+                rests += 1;
+                if rests == 5 {
+                    return "rest_s = -40.0".to_string();
+                }
+            }
+            l.to_string()
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&plan, text).unwrap();
+    let out = sinscal(&[
+        "simulate",
+        "--plan",
+        s(&plan),
+        "--out",
+        s(&dir.path().join("run")),
+    ]);
+    assert_fails(
+        &out,
+        &[s(&plan), "field 'operation[1].step[5].rest_s'", "got -40"],
+    );
+}

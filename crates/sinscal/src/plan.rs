@@ -352,6 +352,9 @@ impl Plan {
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Plan, PlanError> {
         let file: PlanFile = toml::from_str(text)
             .map_err(|e| PlanError::syntax(source_name, syntax_message(&e, text)))?;
+        if let Some(message) = missing_either(&file, text) {
+            return Err(PlanError::syntax(source_name, message));
+        }
         Plan::from_file(file, source_name)
     }
 
@@ -1065,6 +1068,47 @@ fn syntax_message(e: &toml::de::Error, text: &str) -> String {
         message.push_str(&note);
     }
     message
+}
+
+/// An operation with neither `orientation` nor `attitude`, or neither
+/// `turn` nor `step`: the message of a missing required field, at the
+/// operation's `[[operation]]` header, as the toml crate words it (these
+/// fields were required before the alternatives existed).
+fn missing_either(file: &PlanFile, text: &str) -> Option<String> {
+    let (k, field) = file.operations.iter().enumerate().find_map(|(k, o)| {
+        if o.orientation.is_empty() && o.attitude.is_none() {
+            Some((k, "orientation"))
+        } else if o.turn.is_none() && o.steps.is_none() {
+            Some((k, "turn"))
+        } else {
+            None
+        }
+    })?;
+    let header = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.replace([' ', '\t'], "").starts_with("[[operation]]"))
+        .nth(k);
+    let place = match header {
+        Some((i, line)) => format!(
+            "TOML parse error at line {}, column 1\n  |\n{} | {line}\n  | ^\n",
+            i + 1,
+            i + 1
+        ),
+        None => String::new(),
+    };
+    let alternative = if field == "turn" {
+        "a list of steps ([[operation.step]], each with turn and rest_s)"
+    } else {
+        "`attitude` (Euler angles)"
+    };
+    Some(format!(
+        "{}\n  note: every [[operation]] needs `orientation` (e.g. \"E=+x N=+y U=+z\") and \
+         `turn` (e.g. {{ axis = \"U\", angle_deg = 180 }}) (operation {}); instead of \
+         `{field}` it may give {alternative}",
+        format!("{place}missing field `{field}`").replace('\n', "\n  "),
+        k + 1
+    ))
 }
 
 fn missing_field_note(e: &toml::de::Error, text: &str) -> Option<String> {
