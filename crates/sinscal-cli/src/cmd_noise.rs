@@ -38,6 +38,12 @@ pub struct NoiseArgs {
     /// first time difference.
     #[arg(long)]
     pub sample_rate_hz: Option<f64>,
+    /// The bench's base-vibration velocity σ (m/s), as the plan's [bench]
+    /// vibration_sigma_m_s (the default with --plan): its share of the
+    /// accelerometers' white phase noise is kept out of noise-unit.toml's
+    /// accel_quantization.
+    #[arg(long)]
+    pub vibration_sigma_m_s: Option<f64>,
 }
 
 pub fn run(args: NoiseArgs) -> Result<()> {
@@ -47,13 +53,20 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         ..NoiseOptions::default()
     };
     let source = args.imu.display().to_string();
+    let mut vibration = args.vibration_sigma_m_s;
+    if let Some(v) = vibration {
+        anyhow::ensure!(
+            v.is_finite() && v >= 0.0,
+            "--vibration-sigma-m-s {v}: expected a velocity σ ≥ 0 in m/s"
+        );
+    }
     let segments = match &args.plan {
         Some(p) => {
             let plan = crate::timed_for_log(Plan::from_path(p)?, &args.imu)?;
-            opts.nominal_dt = Some(1.0 / plan.sample_rate_hz);
-            // Half a second at each end: turn starts and stops.
-            opts.margin_s = 0.5;
-            Some(noise::rest_segments(&plan, false))
+            let (segs, o) = noise::plan_rests(&plan, opts.per_octave);
+            opts = o;
+            vibration = vibration.or(Some(plan.vibration_sigma));
+            Some(segs)
         }
         None => None,
     };
@@ -63,9 +76,9 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    let doc = report_json(&report, &source);
+    let doc = report_json(&report, &source, vibration);
     if let Some(out) = &args.out {
-        write_outputs(&report, &doc, &source, out)?;
+        write_outputs(&report, &doc, &source, out, vibration)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -82,11 +95,12 @@ pub fn run(args: NoiseArgs) -> Result<()> {
 }
 
 /// The JSON document (SI): the shape plus the run's context.
-pub fn report_json(r: &NoiseReport, source: &str) -> Value {
+pub fn report_json(r: &NoiseReport, source: &str, vibration_sigma_m_s: Option<f64>) -> Value {
     let sensors: Vec<Value> = r
         .sensors
         .iter()
-        .map(|s| {
+        .enumerate()
+        .map(|(k, s)| {
             let mut fit = serde_json::Map::new();
             for t in Term::ALL {
                 let c = s.fit.as_ref().map(|f| f.get(t));
@@ -99,7 +113,7 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
                     }),
                 );
             }
-            json!({
+            let mut doc = json!({
                 "name": s.name,
                 "unit": s.kind.rate_unit(),
                 "tau": s.tau,
@@ -107,7 +121,20 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
                 "adev_lo": s.adev_lo,
                 "adev_hi": s.adev_hi,
                 "fit": fit,
-            })
+            });
+            // The accelerometer's own quantization, the bench's vibration
+            // removed (what noise-unit.toml writes).
+            if let Some(c) =
+                vibration_sigma_m_s.and_then(|sv| noise::quantization_without_vibration(r, k, sv))
+            {
+                doc["sensor_quantization"] = json!({
+                    "value": c.value,
+                    "sigma": c.sigma,
+                    "unit": s.kind.term_unit(Term::Quantization),
+                    "horizontal_share": noise::horizontal_fraction(r, k - 3),
+                });
+            }
+            doc
         })
         .collect();
     json!({
@@ -117,12 +144,19 @@ pub fn report_json(r: &NoiseReport, source: &str) -> Value {
         "samples": r.samples,
         "segments": r.segments.iter().map(|s| json!({"name": s.name, "start_s": s.start, "end_s": s.end, "samples": s.samples})).collect::<Vec<_>>(),
         "warnings": r.warnings,
+        "vibration_sigma_m_s": vibration_sigma_m_s,
         "log": source,
         "tool": format!("sinscal {}", env!("CARGO_PKG_VERSION")),
     })
 }
 
-fn write_outputs(r: &NoiseReport, doc: &Value, source: &str, out: &Path) -> Result<()> {
+fn write_outputs(
+    r: &NoiseReport,
+    doc: &Value,
+    source: &str,
+    out: &Path,
+    vibration_sigma_m_s: Option<f64>,
+) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create folder", out.display()))?;
     let write = |name: &str, bytes: &[u8]| -> Result<()> {
@@ -132,7 +166,7 @@ fn write_outputs(r: &NoiseReport, doc: &Value, source: &str, out: &Path) -> Resu
     write("noise.json", serde_json::to_string_pretty(doc)?.as_bytes())?;
     write(
         "noise-unit.toml",
-        noise::unit_fragment(r, source).as_bytes(),
+        noise::unit_fragment(r, source, vibration_sigma_m_s).as_bytes(),
     )?;
     for kind in [SensorKind::Gyro, SensorKind::Accel] {
         let svg = plot_group(r, kind)?;
