@@ -263,6 +263,24 @@ pub struct Interval<const C: usize = NC> {
     pub t_nav: f64,
 }
 
+/// The navigation-time windows (from the navigation start) in which the
+/// error model uses measured rates: each turn widened by
+/// [`TURN_MARGIN_S`] on both sides.
+pub fn turn_windows(op: &crate::plan::Operation) -> Vec<(f64, f64)> {
+    let mut from = op.pre_s;
+    op.steps
+        .iter()
+        .map(|s| {
+            let w = (
+                from - TURN_MARGIN_S,
+                from + s.profile.duration() + TURN_MARGIN_S,
+            );
+            from += s.profile.duration() + s.rest_s;
+            w
+        })
+        .collect()
+}
+
 /// Consumer of the model as it is built (the filters).
 pub trait ModelSink<const C: usize = NC> {
     type Error;
@@ -356,11 +374,17 @@ pub struct ModelBuilder<'a, S: ModelSink<C>, const C: usize = NC> {
     about: Option<VecC<C>>,
     /// Rotation applied to the computed attitude before evaluating B.
     correction: Matrix3<f64>,
-    /// Per operation, the window of the plan's timeline (absolute, s) that
-    /// contains the turn. The plan's times, not the navigation's: the
-    /// turn is where the plan puts it, whichever sample navigation starts.
-    turn_windows: Vec<(f64, f64)>,
-    window: (f64, f64),
+    /// Per operation, the navigation-time windows that contain its turns.
+    turn_windows: Vec<Vec<(f64, f64)>>,
+    windows: Vec<(f64, f64)>,
+    /// The same windows on the plan's timeline (absolute, s): the gyro
+    /// regressors use the plan's times, not the navigation's, so a turn is
+    /// where the plan puts it whichever sample navigation starts at.
+    plan_windows: Vec<Vec<(f64, f64)>>,
+    moving_windows: Vec<(f64, f64)>,
+    /// Velocity is measured inside the turn windows too (the reference
+    /// point lies on every turn axis).
+    measure_in_turns: bool,
     /// Per operation, the nominal motion and the operation start (its time
     /// origin, absolute s), for the ω̇ regressor.
     motions: Vec<(BenchMotion, f64)>,
@@ -395,12 +419,21 @@ impl<'a, S: ModelSink<C>, const C: usize> ModelBuilder<'a, S, C> {
             cache: None,
             about: None,
             correction: Matrix3::identity(),
-            turn_windows: plan
+            turn_windows: plan.operations.iter().map(turn_windows).collect(),
+            windows: Vec::new(),
+            plan_windows: plan
                 .operations
                 .iter()
-                .map(|o| (o.turn_start() - TURN_MARGIN_S, o.turn_end() + TURN_MARGIN_S))
+                .map(|o| {
+                    let t0 = o.nav_start();
+                    turn_windows(o)
+                        .iter()
+                        .map(|w| (t0 + w.0, t0 + w.1))
+                        .collect()
+                })
                 .collect(),
-            window: (0.0, 0.0),
+            moving_windows: Vec::new(),
+            measure_in_turns: plan.reference_on_axes,
             motions: plan
                 .operations
                 .iter()
@@ -467,7 +500,7 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
             return Vector3::zeros();
         };
         let (b, a) = (t - start, t - start - dt);
-        if b <= m.turn_start || a >= m.turn_end() {
+        if b <= m.turn_start() || a >= m.turn_end() {
             return Vector3::zeros();
         }
         m.kinematics(b).rate - m.kinematics(a).rate
@@ -546,11 +579,16 @@ where
         }
         self.s = [Mat7C::<C>::zeros(); 3];
         self.t_start = 0.0;
-        self.window = self
+        self.windows = self
             .turn_windows
             .get(op)
-            .copied()
-            .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+            .cloned()
+            .unwrap_or_else(|| vec![(0.0, f64::INFINITY)]);
+        self.moving_windows = self
+            .plan_windows
+            .get(op)
+            .cloned()
+            .unwrap_or_else(|| vec![(f64::NEG_INFINITY, f64::INFINITY)]);
         self.motion = self.motions.get(op).cloned();
         self.rest = (0.0, 0.0, 0.0);
         self.was_resting = false;
@@ -567,7 +605,10 @@ where
         // rest would put the angle random walk into the regressors of the
         // gyro scale factors and proof-mass offsets (errors in variables:
         // z-scores of 4–6 for a MEMS unit before this).
-        let moving = s.t >= self.window.0 && s.t - s.dt <= self.window.1;
+        let moving = self
+            .moving_windows
+            .iter()
+            .any(|w| s.t >= w.0 && s.t - s.dt <= w.1);
         let u = step.t_nav - 0.5 * s.dt - self.t_start;
         if !moving && self.was_resting {
             // At rest the regressors depend on the (nearly constant) computed
@@ -598,6 +639,12 @@ where
         let t_nav = r.t_nav;
         if t_nav <= 0.0 {
             return Ok(()); // the navigation start itself: V = 0 by construction
+        }
+        if !self.measure_in_turns && self.windows.iter().any(|w| t_nav > w.0 && t_nav < w.1) {
+            // The reference point moves during the turn: no velocity
+            // measurement; the interval goes on to the next output (its
+            // moments keep their origin `t_start`).
+            return Ok(());
         }
         self.flush_rest();
         let t = t_nav - self.t_start;
