@@ -92,7 +92,20 @@ pub fn run(args: CompareArgs) -> Result<()> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let progress = |done: usize| bar.set_position(done as u64);
+    // Not a terminal (a log, CI): one line with the expected duration, once
+    // the first round of runs (one per worker thread) has finished.
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let eta_line = if bar.is_hidden() {
+        Some(EtaLine::new(args.runs, threads.min(args.runs)))
+    } else {
+        None
+    };
+    let progress = |done: usize| {
+        bar.set_position(done as u64);
+        if let Some(line) = &eta_line {
+            line.report(done);
+        }
+    };
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -131,4 +144,50 @@ pub fn run(args: CompareArgs) -> Result<()> {
         plots
     );
     Ok(())
+}
+
+/// The one-line estimate of how long the runs take, for a log.
+struct EtaLine {
+    runs: usize,
+    first_round: usize,
+    started: Instant,
+    printed: std::sync::Once,
+}
+
+impl EtaLine {
+    fn new(runs: usize, first_round: usize) -> Self {
+        EtaLine {
+            runs,
+            first_round: first_round.max(1),
+            started: Instant::now(),
+            printed: std::sync::Once::new(),
+        }
+    }
+
+    /// Called with the number of finished runs; prints once.
+    fn report(&self, done: usize) {
+        if done < self.first_round || done >= self.runs {
+            return;
+        }
+        self.printed.call_once(|| {
+            let elapsed = self.started.elapsed().as_secs_f64();
+            let left = elapsed / done as f64 * (self.runs - done) as f64;
+            eprintln!(
+                "compare: {done} of {} runs in {}, about {} left",
+                self.runs,
+                duration(elapsed),
+                duration(left)
+            );
+        });
+    }
+}
+
+/// "42 s", "3 min 05 s".
+fn duration(s: f64) -> String {
+    let s = s.round() as u64;
+    if s < 60 {
+        format!("{s} s")
+    } else {
+        format!("{} min {:02} s", s / 60, s % 60)
+    }
 }

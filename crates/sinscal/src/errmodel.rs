@@ -309,6 +309,11 @@ pub struct ModelBuilder<'a, S: ModelSink> {
     q_c: Mat7,
     // Moments Σ u^j ΔB_i over the current interval (rows δV_E..φ_U).
     s: [Mat7C; 3],
+    /// Whether `s` holds anything this interval (else the interval is one
+    /// rest stretch, whose G needs one product instead of three).
+    s_used: bool,
+    /// ΦA and ΦA²/2 for the cached Φ (same T).
+    phi_powers: Option<(f64, Mat7, Mat7)>,
     t_start: f64,
     prev_rate: Option<Vector3<f64>>,
     cache: Option<(f64, Mat7, Mat7)>,
@@ -345,6 +350,8 @@ impl<'a, S: ModelSink> ModelBuilder<'a, S> {
             noise,
             q_c,
             s: [Mat7C::zeros(); 3],
+            s_used: false,
+            phi_powers: None,
             t_start: 0.0,
             prev_rate: None,
             cache: None,
@@ -446,23 +453,54 @@ impl<S: ModelSink> ModelBuilder<'_, S> {
         db
     }
 
-    /// Adds the accumulated rest steps: the regressor per unit time at the
-    /// last attitude, times the moments Σdt, Σu·dt, Σu²·dt.
-    fn flush_rest(&mut self) {
-        let (m0, m1, m2) = self.rest;
-        if m0 == 0.0 {
-            return;
+    /// The accumulated rest steps, taken out: the regressor per unit time
+    /// at the last attitude and the moments Σdt, Σu·dt, Σu²·dt.
+    fn take_rest(&mut self) -> Option<(Mat7C, (f64, f64, f64))> {
+        let moments = std::mem::replace(&mut self.rest, (0.0, 0.0, 0.0));
+        if moments.0 == 0.0 {
+            return None;
         }
         let c = self.rest_attitude;
         // Evaluated over a nominal 1 ms step (the half-step rotation in
         // `step_regressor` must stay a sample's, not a second's), per second.
         let h = 1e-3;
         let dtheta = c.transpose() * self.earth_rate * h;
-        let rate_db = self.step_regressor(&c, &dtheta, h) / h;
-        self.s[0] += rate_db * m0;
-        self.s[1] += rate_db * m1;
-        self.s[2] += rate_db * m2;
-        self.rest = (0.0, 0.0, 0.0);
+        Some((self.step_regressor(&c, &dtheta, h) / h, moments))
+    }
+
+    /// Adds the accumulated rest steps to the moments `s`.
+    fn flush_rest(&mut self) {
+        if let Some((rate_db, (m0, m1, m2))) = self.take_rest() {
+            self.s[0] += rate_db * m0;
+            self.s[1] += rate_db * m1;
+            self.s[2] += rate_db * m2;
+            self.s_used = true;
+        }
+    }
+
+    /// G of the interval that ends at `t` (from its start) with transition Φ.
+    /// An interval that is one rest stretch (the common case) has
+    /// s_j = R·m_j for one regressor R, so G = (m₀Φ − m₁ΦA + ½m₂ΦA²)·R: one
+    /// 7×7 by 7×NC product instead of three.
+    fn interval_g(&mut self, t: f64, phi: &Mat7) -> Mat7C {
+        if self.s_used {
+            self.flush_rest();
+            return phi * (self.s[0] - self.a * self.s[1] + 0.5 * self.a2 * self.s[2]);
+        }
+        let Some((rate_db, (m0, m1, m2))) = self.take_rest() else {
+            return Mat7C::zeros();
+        };
+        // Keyed like Φ itself: by the T of `transition`'s cache.
+        let key = self.cache.map_or(t, |c| c.0);
+        let (pa, pa2) = match self.phi_powers {
+            Some((tc, pa, pa2)) if tc == key => (pa, pa2),
+            _ => {
+                let (pa, pa2) = (phi * self.a, 0.5 * phi * self.a2);
+                self.phi_powers = Some((key, pa, pa2));
+                (pa, pa2)
+            }
+        };
+        (phi * m0 - pa * m1 + pa2 * m2) * rate_db
     }
 }
 
@@ -484,6 +522,7 @@ where
             start = operation_start(&self.site, self.g, self.mode, &corrected, &self.noise);
         }
         self.s = [Mat7C::zeros(); 3];
+        self.s_used = false;
         self.t_start = 0.0;
         self.window = self
             .turn_windows
@@ -529,6 +568,7 @@ where
         self.s[0] += db;
         self.s[1] += db * u;
         self.s[2] += db * (u * u);
+        self.s_used = true;
         Ok(())
     }
 
@@ -537,10 +577,9 @@ where
         if t_nav <= 0.0 {
             return Ok(()); // the navigation start itself: V = 0 by construction
         }
-        self.flush_rest();
         let t = t_nav - self.t_start;
         let (phi, q) = self.transition(t);
-        let g = phi * (self.s[0] - self.a * self.s[1] + 0.5 * self.a2 * self.s[2]);
+        let g = self.interval_g(t, &phi);
         let sig = self.noise.velocity_sigma.max(1e-7);
         let interval = Interval {
             phi,
@@ -550,7 +589,10 @@ where
             r: Matrix2::identity() * (sig * sig),
             t_nav,
         };
-        self.s = [Mat7C::zeros(); 3];
+        if self.s_used {
+            self.s = [Mat7C::zeros(); 3];
+            self.s_used = false;
+        }
         self.t_start = t_nav;
         self.sink
             .interval(r.op, &interval)

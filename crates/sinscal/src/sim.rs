@@ -6,13 +6,16 @@
 //! integrated with 4-point Gauss–Legendre quadrature (the integrand is
 //! sin/cos of a quadratic in t: error ~ (θ̇·dt)⁸), pieces at rest exactly.
 //! The ω̇ part of the size effect is integrated exactly as the difference of
-//! the rates at the interval ends.
+//! the rates at the interval ends. A sample interval wholly at rest (the
+//! alignment, the rests before and after the turn) takes the closed form of
+//! [`rest`] instead, which is the same integral without the pieces.
 //!
 //! Sensor noise: white (VRW, ARW) on every increment, and, when the unit
 //! switches them on ([`crate::imu::NoiseTerms`]), the terms of [`AxisNoise`]:
 //! bias instability, bias random walk and quantization, from their own
 //! random stream so that switching them on changes nothing else.
 
+mod rest;
 pub mod truth_file;
 
 use nalgebra::{Rotation3, Vector3};
@@ -51,6 +54,7 @@ fn rng(seed: u64, stream: Stream) -> ChaCha8Rng {
     r
 }
 
+#[inline]
 fn normal(r: &mut ChaCha8Rng) -> f64 {
     StandardNormal.sample(r)
 }
@@ -117,6 +121,40 @@ pub fn simulate<E>(
     unit: &UnitSpec,
     truth: &Truth,
     seed: u64,
+    sink: impl FnMut(&ImuSample) -> Result<(), E>,
+) -> Result<SimRun, E> {
+    simulate_with(plan, unit, truth, seed, Integration::AnalyticRest, sink)
+}
+
+/// How the true increments of a sample interval at rest are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Integration {
+    /// Closed form at rest ([`rest`]), quadrature pieces while moving.
+    AnalyticRest,
+    /// The quadrature pieces everywhere (the reference for the tests).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Pieces,
+}
+
+/// The interval of the operation's timeline (s from its start) at rest that
+/// contains [a, b], if any: before the turn or after it.
+fn rest_span(motion: &crate::bench::BenchMotion, a: f64, b: f64) -> Option<(f64, f64)> {
+    let (turn_lo, turn_hi) = (motion.turn_start, motion.turn_end());
+    if b <= turn_lo {
+        Some((f64::NEG_INFINITY, turn_lo))
+    } else if a >= turn_hi {
+        Some((turn_hi, f64::INFINITY))
+    } else {
+        None
+    }
+}
+
+fn simulate_with<E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    truth: &Truth,
+    seed: u64,
+    integration: Integration,
     mut sink: impl FnMut(&ImuSample) -> Result<(), E>,
 ) -> Result<SimRun, E> {
     let dt = 1.0 / plan.sample_rate_hz;
@@ -185,7 +223,8 @@ pub fn simulate<E>(
             .collect();
         // Base velocity (ENU) and acceleration at time τ from the op start.
         let vib = |tau: f64| -> (Vector3<f64>, Vector3<f64>) {
-            let m = ((tau / knot_dt).floor() as usize).min(n_knots - 2);
+            // τ ≥ 0: the cast is the floor, without a call to libm's floor.
+            let m = ((tau / knot_dt) as usize).min(n_knots - 2);
             let u = tau / knot_dt - m as f64;
             let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
             (v, (knots[m + 1] - knots[m]) / knot_dt)
@@ -194,59 +233,36 @@ pub fn simulate<E>(
             let (v, a) = vib(tau);
             a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
         };
-        let breaks = motion.breakpoints();
-        let (turn_lo, turn_hi) = (motion.turn_start, motion.turn_end());
         let mut w_prev = motion.kinematics(0.0).rate;
+        let mut phase: Option<rest::RestPhase> = None;
         for i in 1..=n {
             let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
-            // Cut points inside (a, b).
-            let mut cuts: [f64; 8] = [0.0; 8];
-            let mut nc = 0;
-            cuts[nc] = a;
-            nc += 1;
-            for &bp in &breaks {
-                if bp > a && bp < b {
-                    cuts[nc] = bp;
-                    nc += 1;
-                }
+            let knot = ((a / knot_dt) as usize + 1) as f64 * knot_dt;
+            let knot_inside = knot > a + 1e-12 && knot < b - 1e-12;
+            if integration == Integration::AnalyticRest
+                && !phase.as_ref().is_some_and(|p| p.covers(a, b))
+            {
+                phase = rest_span(&motion, a, b)
+                    .map(|span| rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b))));
             }
-            let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
-            if knot > a + 1e-12 && knot < b - 1e-12 {
-                cuts[nc] = knot;
-                nc += 1;
-            }
-            cuts[nc] = b;
-            nc += 1;
-            cuts[..nc].sort_by(f64::total_cmp);
-            let mut int_w = Vector3::zeros();
-            let mut int_f = Vector3::zeros();
-            let mut quad = RateProducts::default();
-            for s in cuts[..nc].windows(2) {
-                let (lo, hi) = (s[0], s[1]);
-                let h = hi - lo;
-                if h <= 0.0 {
-                    continue;
+            let (int_w, int_f, quad, w_end) = match phase.as_ref().filter(|p| p.covers(a, b)) {
+                Some(rest) => {
+                    // f^n is linear on each side of a knot inside: midpoints.
+                    let int_f_n = if knot_inside {
+                        specific_force_n(0.5 * (a + knot)) * (knot - a)
+                            + specific_force_n(0.5 * (knot + b)) * (b - knot)
+                    } else {
+                        specific_force_n(0.5 * (a + b)) * (b - a)
+                    };
+                    let r = rest.integrals(b - a, &int_f_n);
+                    (r.w, r.f, r.quad, rest.rate)
                 }
-                let moving = hi > turn_lo && lo < turn_hi;
-                let mut add = |tau: f64, weight: f64| {
-                    let kin = motion.kinematics(tau);
-                    let f = kin.attitude.transpose() * specific_force_n(tau);
-                    int_w += kin.rate * weight;
-                    int_f += f * weight;
-                    quad.xy += kin.rate.x * kin.rate.y * weight;
-                    quad.xz += kin.rate.x * kin.rate.z * weight;
-                    quad.yz += kin.rate.y * kin.rate.z * weight;
-                };
-                if moving {
-                    for j in 0..4 {
-                        add(0.5 * (lo + hi) + 0.5 * h * GL_X[j], 0.5 * h * GL_W[j]);
-                    }
-                } else {
-                    // At rest the rate is constant and f linear in τ.
-                    add(0.5 * (lo + hi), h);
+                None => {
+                    let cut = knot_inside.then_some(knot);
+                    let (w, f, q) = integrate_pieces(&motion, a, b, cut, &specific_force_n);
+                    (w, f, q, motion.kinematics(b).rate)
                 }
-            }
-            let w_end = motion.kinematics(b).rate;
+            };
             let d_rate = w_end - w_prev;
             w_prev = w_end;
             let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
@@ -272,6 +288,67 @@ pub fn simulate<E>(
         plan: timed,
         samples: total,
     })
+}
+
+/// ∫ω, ∫f (body) and ∫ω_iω_j over [a, b] (s from the operation start),
+/// split at the profile's breakpoints and at a vibration knot inside:
+/// 4-point Gauss–Legendre on moving pieces, the midpoint on pieces at rest.
+fn integrate_pieces(
+    motion: &crate::bench::BenchMotion,
+    a: f64,
+    b: f64,
+    knot: Option<f64>,
+    specific_force_n: &impl Fn(f64) -> Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>, RateProducts) {
+    let breaks = motion.breakpoints();
+    let (turn_lo, turn_hi) = (motion.turn_start, motion.turn_end());
+    // Cut points inside (a, b).
+    let mut cuts: [f64; 8] = [0.0; 8];
+    let mut nc = 0;
+    cuts[nc] = a;
+    nc += 1;
+    for &bp in &breaks {
+        if bp > a && bp < b {
+            cuts[nc] = bp;
+            nc += 1;
+        }
+    }
+    if let Some(knot) = knot {
+        cuts[nc] = knot;
+        nc += 1;
+    }
+    cuts[nc] = b;
+    nc += 1;
+    cuts[..nc].sort_by(f64::total_cmp);
+    let mut int_w = Vector3::zeros();
+    let mut int_f = Vector3::zeros();
+    let mut quad = RateProducts::default();
+    for s in cuts[..nc].windows(2) {
+        let (lo, hi) = (s[0], s[1]);
+        let h = hi - lo;
+        if h <= 0.0 {
+            continue;
+        }
+        let moving = hi > turn_lo && lo < turn_hi;
+        let mut add = |tau: f64, weight: f64| {
+            let kin = motion.kinematics(tau);
+            let f = kin.attitude.transpose() * specific_force_n(tau);
+            int_w += kin.rate * weight;
+            int_f += f * weight;
+            quad.xy += kin.rate.x * kin.rate.y * weight;
+            quad.xz += kin.rate.x * kin.rate.z * weight;
+            quad.yz += kin.rate.y * kin.rate.z * weight;
+        };
+        if moving {
+            for j in 0..4 {
+                add(0.5 * (lo + hi) + 0.5 * h * GL_X[j], 0.5 * h * GL_W[j]);
+            }
+        } else {
+            // At rest the rate is constant and f linear in τ.
+            add(0.5 * (lo + hi), h);
+        }
+    }
+    (int_w, int_f, quad)
 }
 
 /// Correlation times (s) of the Gauss–Markov processes whose sum stands for
@@ -417,9 +494,12 @@ pub fn with_stream<R: Send>(
     seed: u64,
     consume: impl FnOnce(&mut dyn Iterator<Item = Result<ImuSample, crate::io::LogError>>) -> R + Send,
 ) -> R {
-    const CHUNK: usize = 8192;
+    // 1024 samples (64 KiB) a chunk, 8 in flight: small enough to stay in
+    // the cache and below malloc's mmap threshold (128 KiB by default), so
+    // a chunk is not a fresh mapping whose pages fault in one by one.
+    const CHUNK: usize = 1024;
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(16);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(8);
         let producer = scope.spawn(move || {
             let mut buf = Vec::with_capacity(CHUNK);
             let run = simulate(plan, unit, truth, seed, |s| {

@@ -43,6 +43,7 @@ use crate::errmodel::{ModelBuilder, ModelError};
 pub use crate::filter::information::WindowedInformation;
 use crate::filter::{FilterError, Posterior};
 use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
+use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
 use crate::plan::{Plan, PlanError};
 use crate::sim::{self, Truth};
@@ -359,6 +360,16 @@ impl Study {
     /// One simulation of the longest-τ plan with the given truth and seed;
     /// the filter and the original algorithm for every τ window.
     pub fn run_windows(&self, truth: &Truth, seed: u64) -> Result<WindowResults, StudyError> {
+        let (plan, unit) = (&self.timed, &self.config.unit);
+        sim::with_stream(plan, unit, truth, seed, |s| self.run_windows_on(s))
+    }
+
+    /// The filter and the original algorithm for every τ window on a log of
+    /// the longest-τ plan ([`Study::timed`]), e.g. one simulated in memory.
+    pub fn run_windows_on(
+        &self,
+        samples: impl IntoIterator<Item = Result<ImuSample, LogError>>,
+    ) -> Result<WindowResults, StudyError> {
         let (plan, unit, opts) = (&self.timed, &self.config.unit, &self.config.options);
         let cutoffs = self.windows.cutoffs.clone();
         let setup = filter_setup(plan, unit, opts.gravity_measurement);
@@ -375,9 +386,7 @@ impl Study {
                 first: &mut builder,
                 second: &mut slopes,
             };
-            sim::with_stream(plan, unit, truth, seed, |s| {
-                run_plan(plan, s, nav, &mut fan)
-            })?;
+            run_plan(plan, samples, nav, &mut fan)?;
         }
         let ops = slopes.finish()?;
         let noise = model_noise(plan, unit);

@@ -39,13 +39,15 @@ pub struct WindowedInformation {
     /// `cutoffs[w][k]`: the last navigation time (s since the navigation
     /// start of operation k) that window w takes.
     cutoffs: Vec<Vec<f64>>,
-    /// Information and information vector of each window, all operations.
+    /// Information and information vector of each window, all operations
+    /// (full symmetric matrices).
     total_j: Vec<MatCC>,
     total_h: Vec<VecCC>,
     // Current operation.
     op: Option<usize>,
     next_window: usize,
     block: Option<BlockGivenConstants>,
+    /// The current operation's information, lower triangle only.
     j_op: MatCC,
     h_op: VecCC,
 }
@@ -79,9 +81,14 @@ impl WindowedInformation {
     /// Adds the current operation's information to windows up to (not
     /// including) `until`.
     fn close_windows(&mut self, until: usize) {
+        if self.next_window >= until {
+            return;
+        }
+        let j_op = self.j_op.lower_triangle() + self.j_op.lower_triangle().transpose()
+            - MatCC::from_diagonal(&self.j_op.diagonal());
         while self.next_window < until {
             let w = self.next_window;
-            self.total_j[w] += self.j_op;
+            self.total_j[w] += j_op;
             self.total_h[w] += self.h_op;
             self.next_window += 1;
         }
@@ -154,13 +161,27 @@ impl ModelSink for WindowedInformation {
             .ok_or(FilterError::OutOfOrder { op: op + 1 })?;
         block.predict(&m);
         let w = block.velocity(&m, h, op)?;
-        let chol = Cholesky::new(w.s).ok_or(FilterError::NotPositiveDefinite {
+        // Whitened by S = LLᵀ: b = L⁻¹Ã, y = L⁻¹e, so ÃᵀS⁻¹Ã = bᵀb and
+        // ÃᵀS⁻¹e = bᵀy; two rank-one updates of the lower triangle.
+        let not_pd = FilterError::NotPositiveDefinite {
             op: op + 1,
             context: "innovation covariance",
-        })?;
-        let sa = chol.solve(&w.a); // S⁻¹Ã
-        self.j_op += w.a.transpose() * sa;
-        self.h_op += sa.transpose() * w.e;
+        };
+        let l00 = w.s[(0, 0)].sqrt();
+        let l10 = w.s[(1, 0)] / l00;
+        let d11 = w.s[(1, 1)] - l10 * l10;
+        if !(l00 > 0.0 && d11 > 0.0) {
+            return Err(not_pd);
+        }
+        let l11 = d11.sqrt();
+        let b0 = w.a.row(0).transpose() / l00;
+        let b1 = (w.a.row(1).transpose() - b0 * l10) / l11;
+        let y0 = w.e[0] / l00;
+        let y1 = (w.e[1] - l10 * y0) / l11;
+        self.j_op.syger(1.0, &b0, &b0, 1.0);
+        self.j_op.syger(1.0, &b1, &b1, 1.0);
+        self.h_op.axpy(y0, &b0, 1.0);
+        self.h_op.axpy(y1, &b1, 1.0);
         Ok(())
     }
 
