@@ -297,9 +297,11 @@ fn plot_group(r: &NoiseReport, kind: SensorKind) -> Result<String> {
 
 /// The calibration's noise check: ARW/VRW from the alignments against the
 /// prior; prints a warning per sensor that disagrees. Never fails the
-/// calibration: a check that cannot run says why and is skipped.
+/// calibration: a check that cannot run says why and is skipped. Reads the
+/// log a second time (the telescopic calibration runs the check on its own
+/// pass instead: [`noise_check`], [`print_noise_check`]).
 pub fn warn_prior(plan: &Plan, unit: &UnitSpec, imu: &Path) {
-    if unit.arw <= 0.0 && unit.vrw <= 0.0 {
+    if noise_check(plan, unit, imu).is_none() {
         return;
     }
     let samples = match sinscal::io::open_log(imu, Some(1.0 / plan.sample_rate_hz)) {
@@ -309,7 +311,21 @@ pub fn warn_prior(plan: &Plan, unit: &UnitSpec, imu: &Path) {
             return;
         }
     };
-    let checks = match noise::check_white_noise(plan, unit, samples, &imu.display().to_string()) {
+    let checks = noise::check_white_noise(plan, unit, samples, &imu.display().to_string());
+    print_noise_check(checks, imu);
+}
+
+/// The noise check to run beside a calibration of `imu`, or None when the
+/// unit has no white noise to check.
+pub fn noise_check(plan: &Plan, unit: &UnitSpec, imu: &Path) -> Option<noise::WhiteNoiseCheck> {
+    (unit.arw > 0.0 || unit.vrw > 0.0)
+        .then(|| noise::WhiteNoiseCheck::new(plan, unit, &imu.display().to_string()))
+}
+
+/// Prints the noise check's warnings (one per sensor that disagrees with
+/// the prior), or why it was skipped.
+pub fn print_noise_check(checks: Result<Vec<noise::WhiteCheck>, noise::NoiseError>, imu: &Path) {
+    let checks = match checks {
         Ok(c) => c,
         Err(e) => {
             eprintln!("warning: noise-model check skipped: {e}");

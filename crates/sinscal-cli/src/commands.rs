@@ -10,7 +10,9 @@ use std::io::IsTerminal;
 
 use sinscal::analysis::{analyze_sweep, Analysis};
 use sinscal::calibration::file::{CalibrationFile, InnovationEntry};
-use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions, WeakDirection};
+use sinscal::calibration::{
+    calibrate as run_calibration, calibrate_observed, CalibrationOptions, WeakDirection,
+};
 use sinscal::earth::WGS84_OMEGA;
 use sinscal::imu::{AlignmentMode, Param, UnitSpec, N_PARAMS};
 use sinscal::plan::Plan;
@@ -92,10 +94,19 @@ pub fn calibrate(
         eprintln!("{w}");
     }
     let pb = spinner("calibrating: alignment, navigation, telescopic Kalman filter");
-    let result = run_calibration(plan, unit, opts, || crate::open_imu(imu))
-        .with_context(|| format!("calibrating {}", imu.display()));
+    // The noise-model check watches the first pass (so a pipe is checked too).
+    let mut check = crate::cmd_noise::noise_check(plan, unit, imu);
+    let source = || crate::open_imu(imu);
+    let result = match check.as_mut() {
+        Some(c) => calibrate_observed(plan, unit, opts, source, c),
+        None => run_calibration(plan, unit, opts, source),
+    }
+    .with_context(|| format!("calibrating {}", imu.display()));
     pb.finish_and_clear();
     let result = result?;
+    if let Some(c) = check {
+        crate::cmd_noise::print_noise_check(c.finish(), imu);
+    }
     let doc =
         CalibrationFile::from_telescopic(plan, unit, opts, &result, &imu.display().to_string());
     let failure = doc

@@ -490,15 +490,16 @@ fn run(cli: Cli) -> Result<()> {
             };
             one_pass(&imu, passes, "--iterate")?;
             let plan = timed_for_log(plan, &imu)?;
-            // A second pass over the log: not for a pipe.
-            if !is_stream(&imu) {
-                cmd_noise::warn_prior(&plan, &unit, &imu);
-            }
             match algorithm {
+                // The noise check runs on the calibration's own pass.
                 Algorithm::Telescopic => {
                     commands::calibrate(&plan, &unit, &opts, &imu, &out, json, strict)?
                 }
                 Algorithm::Original => {
+                    // A second pass over the log: not for a pipe.
+                    if !is_stream(&imu) {
+                        cmd_noise::warn_prior(&plan, &unit, &imu);
+                    }
                     commands::calibrate_original(&plan, &unit, &opts, &imu, &out, json)?
                 }
             }

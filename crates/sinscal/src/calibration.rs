@@ -13,7 +13,7 @@ use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, TelescopicFilter};
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
-use crate::nav::{run_plan, NavError, NavOptions};
+use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
 
@@ -164,6 +164,25 @@ where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
     S: ModelSink<Error = FilterError>,
 {
+    build_model_observed(plan, unit, opts, samples, sink, about, &mut NoObserver)
+}
+
+/// [`build_model`], with `extra` watching the same navigation (e.g. the
+/// noise check, [`crate::noise::WhiteNoiseCheck`]).
+pub fn build_model_observed<I, S, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    sink: &mut S,
+    about: Option<crate::errmodel::VecC>,
+    extra: &mut E,
+) -> Result<(), CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    S: ModelSink<Error = FilterError>,
+    E: NavObserver<Error = NavError>,
+{
     let mut builder = ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), sink);
     if let Some(c) = about {
         builder = builder.linearize_about(c);
@@ -171,6 +190,10 @@ where
     let nav_opts = NavOptions {
         mode: opts.alignment,
         check_units: true,
+    };
+    let mut builder = FanOut {
+        first: &mut builder,
+        second: extra,
     };
     if opts.check_orientation && opts.alignment == AlignmentMode::BenchHeading {
         let mut guard = OrientationGuard {
@@ -202,6 +225,9 @@ where
     CalibrationError: From<O::Error>,
 {
     type Error = CalibrationError;
+    fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), Self::Error> {
+        Ok(self.inner.on_alignment_sample(op, s)?)
+    }
     fn on_alignment(&mut self, op: usize, a: &crate::nav::Alignment) -> Result<(), Self::Error> {
         crate::orientation::check_up(self.plan, self.unit, op, a)?;
         self.alignments.push(*a);
@@ -244,12 +270,28 @@ pub fn calibrate_once_with_innovations<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
+    calibrate_once_observed(plan, unit, opts, samples, prior_mean, &mut NoObserver)
+}
+
+/// [`calibrate_once_with_innovations`], with `extra` watching the navigation.
+pub fn calibrate_once_observed<I, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    prior_mean: Option<DVector<f64>>,
+    extra: &mut E,
+) -> Result<(Posterior, InnovationStats), CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    E: NavObserver<Error = NavError>,
+{
     let mut setup = filter_setup(plan, unit, opts.gravity_measurement);
     if let Some(m) = prior_mean {
         setup.prior_mean = m;
     }
     let mut filter = StructuredFilter::new(setup);
-    build_model(plan, unit, opts, samples, &mut filter, None)?;
+    build_model_observed(plan, unit, opts, samples, &mut filter, None, extra)?;
     Ok((filter.posterior(), filter.innovation_stats()))
 }
 
@@ -258,11 +300,28 @@ pub fn calibrate<I, F>(
     plan: &Plan,
     unit: &UnitSpec,
     opts: &CalibrationOptions,
-    mut source: F,
+    source: F,
 ) -> Result<CalibrationResult, CalibrationError>
 where
     I: Iterator<Item = Result<ImuSample, LogError>>,
     F: FnMut() -> Result<I, LogError>,
+{
+    calibrate_observed(plan, unit, opts, source, &mut NoObserver)
+}
+
+/// [`calibrate`], with `first_pass` watching the navigation of the first
+/// pass over the log (the raw log, before any compensation).
+pub fn calibrate_observed<I, F, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    mut source: F,
+    first_pass: &mut E,
+) -> Result<CalibrationResult, CalibrationError>
+where
+    I: Iterator<Item = Result<ImuSample, LogError>>,
+    F: FnMut() -> Result<I, LogError>,
+    E: NavObserver<Error = NavError>,
 {
     check_prior(unit)?;
     let setup = filter_setup(plan, unit, opts.gravity_measurement);
@@ -279,7 +338,7 @@ where
         }
         let samples = source().map_err(NavError::from)?;
         let (post, stats) = if it == 0 {
-            calibrate_once_with_innovations(plan, unit, opts, samples, None)?
+            calibrate_once_observed(plan, unit, opts, samples, None, first_pass)?
         } else {
             let errors = InstrumentErrors::new(total);
             let mut comp = crate::imu::Compensator::new(errors);

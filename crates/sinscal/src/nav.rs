@@ -382,6 +382,12 @@ pub trait NavObserver {
     /// Why the observer stops a run; the navigation's own errors convert
     /// into it.
     type Error: From<NavError>;
+    /// Every sample of an alignment interval, in order, before the
+    /// alignment itself ([`NavObserver::on_alignment`]) is computed. An
+    /// observer that wraps another must pass it on.
+    fn on_alignment_sample(&mut self, _op: usize, _sample: &ImuSample) -> Result<(), Self::Error> {
+        Ok(())
+    }
     fn on_alignment(&mut self, _op: usize, _alignment: &Alignment) -> Result<(), Self::Error> {
         Ok(())
     }
@@ -394,6 +400,49 @@ pub trait NavObserver {
     fn on_operation_end(&mut self, _op: usize) -> Result<(), Self::Error> {
         Ok(())
     }
+}
+
+/// Hands every navigation event to two observers (e.g. the filter's model
+/// and the original algorithm, or the model and the noise check), so one
+/// navigation feeds both; an error of either stops the run.
+pub struct FanOut<'a, A: NavObserver, B: NavObserver> {
+    pub first: &'a mut A,
+    pub second: &'a mut B,
+}
+
+impl<A: NavObserver, B: NavObserver> NavObserver for FanOut<'_, A, B>
+where
+    B::Error: Into<A::Error>,
+{
+    type Error = A::Error;
+    fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), A::Error> {
+        self.first.on_alignment_sample(op, s)?;
+        self.second.on_alignment_sample(op, s).map_err(Into::into)
+    }
+    fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), A::Error> {
+        self.first.on_alignment(op, a)?;
+        self.second.on_alignment(op, a).map_err(Into::into)
+    }
+    fn on_step(&mut self, step: &StepView<'_>) -> Result<(), A::Error> {
+        self.first.on_step(step)?;
+        self.second.on_step(step).map_err(Into::into)
+    }
+    fn on_output(&mut self, r: &NavRecord) -> Result<(), A::Error> {
+        self.first.on_output(r)?;
+        self.second.on_output(r).map_err(Into::into)
+    }
+    fn on_operation_end(&mut self, op: usize) -> Result<(), A::Error> {
+        self.first.on_operation_end(op)?;
+        self.second.on_operation_end(op).map_err(Into::into)
+    }
+}
+
+/// An observer that watches nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl NavObserver for NoObserver {
+    type Error = NavError;
 }
 
 /// Collects the outputs (for `navigate` and tests).
@@ -501,6 +550,7 @@ where
         state.last_dt = s.dt;
         state.covered += s.dt;
         if s.t <= op.nav_start() + tol {
+            observer.on_alignment_sample(k, &s)?;
             state.align.add(&s);
             state.last_sample = Some((s.dtheta, s.dv));
             continue;

@@ -44,7 +44,8 @@ pub use crate::filter::information::WindowedInformation;
 use crate::filter::{FilterError, Posterior};
 use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
-use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
+pub use crate::nav::FanOut;
+use crate::nav::{run_plan, NavError, NavOptions};
 use crate::plan::{Plan, PlanError};
 use crate::sim::{self, Truth};
 
@@ -120,36 +121,6 @@ impl Windows {
             taus: sorted,
             cutoffs,
         })
-    }
-}
-
-/// Hands every navigation event to two observers (the filter's model and
-/// the original algorithm), so one navigation feeds both.
-pub struct FanOut<'a, A: NavObserver, B: NavObserver> {
-    pub first: &'a mut A,
-    pub second: &'a mut B,
-}
-
-impl<A: NavObserver, B: NavObserver> NavObserver for FanOut<'_, A, B>
-where
-    B::Error: Into<A::Error>,
-{
-    type Error = A::Error;
-    fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), A::Error> {
-        self.first.on_alignment(op, a)?;
-        self.second.on_alignment(op, a).map_err(Into::into)
-    }
-    fn on_step(&mut self, step: &StepView<'_>) -> Result<(), A::Error> {
-        self.first.on_step(step)?;
-        self.second.on_step(step).map_err(Into::into)
-    }
-    fn on_output(&mut self, r: &NavRecord) -> Result<(), A::Error> {
-        self.first.on_output(r)?;
-        self.second.on_output(r).map_err(Into::into)
-    }
-    fn on_operation_end(&mut self, op: usize) -> Result<(), A::Error> {
-        self.first.on_operation_end(op)?;
-        self.second.on_operation_end(op).map_err(Into::into)
     }
 }
 

@@ -387,48 +387,85 @@ pub fn collect<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
-    let whole = [Segment {
-        name: "log".to_string(),
-        start: f64::NEG_INFINITY,
-        end: f64::INFINITY,
-    }];
-    let mut segs: Vec<Segment> = segments.unwrap_or(&whole).to_vec();
-    segs.sort_by(|a, b| a.start.total_cmp(&b.start));
-    let mut data: Vec<SegmentData> = segs
-        .iter()
-        .map(|s| {
-            SegmentData::new(&Segment {
-                name: s.name.clone(),
-                start: s.start + opts.margin_s,
-                end: s.end - opts.margin_s,
-            })
-        })
-        .collect();
-    let mut tau0 = opts.nominal_dt;
-    let mut window_len = tau0.map(|dt| ((0.1 / dt).round() as usize).max(1));
-    let mut cur = 0usize;
-    let mut total = 0usize;
+    let mut c = Collector::new(source_name, segments, opts);
     for s in samples {
-        let s = s?;
-        // A quarter interval of slack, as the plan's own membership rule.
-        let slack = 0.25 * tau0.unwrap_or(s.dt);
-        while cur < data.len() && s.t > data[cur].end + slack {
-            cur += 1;
-        }
-        if cur == data.len() {
+        if !c.push(&s?)? {
             break;
         }
-        let seg = &mut data[cur];
+    }
+    c.finish()
+}
+
+/// [`collect`] one sample at a time, for a log that streams past on its
+/// way elsewhere (the calibration's noise check, [`WhiteNoiseCheck`]).
+#[derive(Debug, Clone)]
+pub struct Collector {
+    source_name: String,
+    segmented: bool,
+    segs: Vec<Segment>,
+    data: Vec<SegmentData>,
+    tau0: Option<f64>,
+    window_len: Option<usize>,
+    cur: usize,
+    total: usize,
+}
+
+impl Collector {
+    pub fn new(source_name: &str, segments: Option<&[Segment]>, opts: &NoiseOptions) -> Self {
+        let whole = [Segment {
+            name: "log".to_string(),
+            start: f64::NEG_INFINITY,
+            end: f64::INFINITY,
+        }];
+        let mut segs: Vec<Segment> = segments.unwrap_or(&whole).to_vec();
+        segs.sort_by(|a, b| a.start.total_cmp(&b.start));
+        let data: Vec<SegmentData> = segs
+            .iter()
+            .map(|s| {
+                SegmentData::new(&Segment {
+                    name: s.name.clone(),
+                    start: s.start + opts.margin_s,
+                    end: s.end - opts.margin_s,
+                })
+            })
+            .collect();
+        let tau0 = opts.nominal_dt;
+        Collector {
+            source_name: source_name.to_string(),
+            segmented: segments.is_some(),
+            segs,
+            data,
+            tau0,
+            window_len: tau0.map(|dt| ((0.1 / dt).round() as usize).max(1)),
+            cur: 0,
+            total: 0,
+        }
+    }
+
+    /// Takes the next sample of the log (in time order); `Ok(false)` once
+    /// the sample is past the last segment (the rest is not needed).
+    pub fn push(&mut self, s: &ImuSample) -> Result<bool, NoiseError> {
+        let source_name = &self.source_name;
+        let data = &mut self.data;
+        // A quarter interval of slack, as the plan's own membership rule.
+        let slack = 0.25 * self.tau0.unwrap_or(s.dt);
+        while self.cur < data.len() && s.t > data[self.cur].end + slack {
+            self.cur += 1;
+        }
+        if self.cur == data.len() {
+            return Ok(false);
+        }
+        let seg = &mut data[self.cur];
         if s.t - s.dt < seg.start - slack {
-            continue;
+            return Ok(true);
         }
         if let Some(last) = seg.last_t {
             let interval = s.t - last;
-            let dt0 = match tau0 {
+            let dt0 = match self.tau0 {
                 Some(v) => v,
                 None => {
-                    tau0 = Some(interval);
-                    window_len = Some(((0.1 / interval).round() as usize).max(1));
+                    self.tau0 = Some(interval);
+                    self.window_len = Some(((0.1 / interval).round() as usize).max(1));
                     interval
                 }
             };
@@ -442,7 +479,7 @@ where
                 });
             }
         }
-        if let Some(dt0) = tau0 {
+        if let Some(dt0) = self.tau0 {
             if (s.dt - dt0).abs() > 0.01 * dt0 {
                 return Err(NoiseError::NonUniform {
                     source_name: source_name.to_string(),
@@ -453,33 +490,48 @@ where
                 });
             }
         }
-        seg.push(&s, window_len.unwrap_or(40));
-        total += 1;
+        seg.push(s, self.window_len.unwrap_or(40));
+        self.total += 1;
+        Ok(true)
     }
-    data.retain(|d| d.n > 0);
-    if data.is_empty() {
-        return Err(NoiseError::NoSegmentData {
+
+    /// The samples taken, checked.
+    pub fn finish(self) -> Result<Collected, NoiseError> {
+        let Collector {
+            source_name,
+            segmented,
+            segs,
+            mut data,
+            tau0,
+            total,
+            ..
+        } = self;
+        let source_name = source_name.as_str();
+        data.retain(|d| d.n > 0);
+        if data.is_empty() {
+            return Err(NoiseError::NoSegmentData {
+                source_name: source_name.to_string(),
+                segments: segs
+                    .iter()
+                    .map(|s| format!("{} [{}, {}] s", s.name, s.start, s.end))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        let tau0 = tau0.unwrap_or(data[0].dt_sum / data[0].n as f64);
+        let mut warnings = Vec::new();
+        for d in &data {
+            check_segment(d, source_name, &mut warnings)?;
+        }
+        Ok(Collected {
             source_name: source_name.to_string(),
-            segments: segs
-                .iter()
-                .map(|s| format!("{} [{}, {}] s", s.name, s.start, s.end))
-                .collect::<Vec<_>>()
-                .join(", "),
-        });
+            segmented,
+            data,
+            tau0,
+            total,
+            warnings,
+        })
     }
-    let tau0 = tau0.unwrap_or(data[0].dt_sum / data[0].n as f64);
-    let mut warnings = Vec::new();
-    for d in &data {
-        check_segment(d, source_name, &mut warnings)?;
-    }
-    Ok(Collected {
-        source_name: source_name.to_string(),
-        segmented: segments.is_some(),
-        data,
-        tau0,
-        total,
-        warnings,
-    })
 }
 
 impl Collected {
@@ -674,7 +726,8 @@ pub struct WhiteCheck {
 
 /// Estimates ARW/VRW from the alignment segments of a timed plan and
 /// compares them with the unit's prior values (the calibration's noise
-/// model). Sensors without a white fit are left out.
+/// model). Sensors without a white fit are left out. Reads the log; the
+/// calibration runs the same check on its own pass ([`WhiteNoiseCheck`]).
 pub fn check_white_noise<I>(
     plan: &Plan,
     unit: &crate::imu::UnitSpec,
@@ -684,31 +737,94 @@ pub fn check_white_noise<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
-    let segs = rest_segments(plan, true);
-    let opts = NoiseOptions {
-        nominal_dt: Some(1.0 / plan.sample_rate_hz),
-        ..NoiseOptions::default()
-    };
-    let report = analyse(samples, source_name, Some(&segs), &opts)?;
-    Ok(report
-        .sensors
-        .iter()
-        .filter_map(|s| {
-            let c = s.fit.as_ref()?.get(Term::White);
-            let prior = match s.kind {
-                SensorKind::Gyro => unit.arw,
-                SensorKind::Accel => unit.vrw,
-            };
-            Some(WhiteCheck {
-                sensor: s.name,
-                kind: s.kind,
-                fitted: c.value,
-                sigma: c.sigma,
-                prior,
-                agrees: (prior - c.value).abs() <= 2.0 * c.sigma,
+    let mut check = WhiteNoiseCheck::new(plan, unit, source_name);
+    for s in samples {
+        if !check.collector.push(&s?)? {
+            break;
+        }
+    }
+    check.finish()
+}
+
+/// [`check_white_noise`] as a [`crate::nav::NavObserver`]: it takes the
+/// alignment samples as the navigation passes them
+/// ([`crate::nav::NavObserver::on_alignment_sample`]), so the log is read
+/// once (and a pipe can be checked). The alignment segments are the ones
+/// [`check_white_noise`] reads, with the same membership rule, so the result
+/// is the same. It never stops the navigation: a check that cannot run
+/// keeps its reason for [`WhiteNoiseCheck::finish`].
+#[derive(Debug)]
+pub struct WhiteNoiseCheck {
+    collector: Collector,
+    opts: NoiseOptions,
+    arw: f64,
+    vrw: f64,
+    /// Past the last alignment segment, or failed.
+    done: bool,
+    failed: Option<NoiseError>,
+}
+
+impl WhiteNoiseCheck {
+    /// The check of `unit`'s ARW and VRW on the alignments of the timed `plan`.
+    pub fn new(plan: &Plan, unit: &crate::imu::UnitSpec, source_name: &str) -> Self {
+        let segs = rest_segments(plan, true);
+        let opts = NoiseOptions {
+            nominal_dt: Some(1.0 / plan.sample_rate_hz),
+            ..NoiseOptions::default()
+        };
+        WhiteNoiseCheck {
+            collector: Collector::new(source_name, Some(&segs), &opts),
+            opts,
+            arw: unit.arw,
+            vrw: unit.vrw,
+            done: false,
+            failed: None,
+        }
+    }
+
+    /// The white coefficients against the prior, or why the check could
+    /// not run.
+    pub fn finish(self) -> Result<Vec<WhiteCheck>, NoiseError> {
+        if let Some(e) = self.failed {
+            return Err(e);
+        }
+        let report = self.collector.finish()?.analyse(&self.opts)?;
+        Ok(report
+            .sensors
+            .iter()
+            .filter_map(|s| {
+                let c = s.fit.as_ref()?.get(Term::White);
+                let prior = match s.kind {
+                    SensorKind::Gyro => self.arw,
+                    SensorKind::Accel => self.vrw,
+                };
+                Some(WhiteCheck {
+                    sensor: s.name,
+                    kind: s.kind,
+                    fitted: c.value,
+                    sigma: c.sigma,
+                    prior,
+                    agrees: (prior - c.value).abs() <= 2.0 * c.sigma,
+                })
             })
-        })
-        .collect())
+            .collect())
+    }
+}
+
+impl crate::nav::NavObserver for WhiteNoiseCheck {
+    type Error = crate::nav::NavError;
+    fn on_alignment_sample(&mut self, _op: usize, s: &ImuSample) -> Result<(), Self::Error> {
+        if !self.done {
+            match self.collector.push(s) {
+                Ok(more) => self.done = !more,
+                Err(e) => {
+                    self.failed = Some(e);
+                    self.done = true;
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The unit-file fragment (TOML, `[noise]` table of docs/formats.md) with
