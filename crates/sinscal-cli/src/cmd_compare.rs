@@ -27,7 +27,8 @@ pub struct CompareArgs {
     #[arg(long, default_value = "nav")]
     pub unit: String,
     /// Monte Carlo runs (each one simulation that serves every τ). The
-    /// default sweep (100 runs × 8 τ) takes 7–9 minutes on a 2-core machine.
+    /// default sweep (100 runs × 8 τ) needs about 6 CPU minutes (3 minutes
+    /// on 2 free cores).
     #[arg(long, default_value_t = 100, value_parser = crate::at_least::<2>)]
     pub runs: usize,
     /// Post-turn navigation times to sweep (s), comma separated.
@@ -182,8 +183,11 @@ impl EtaLine {
     }
 }
 
-/// "42 s", "3 min 05 s".
+/// "4.2 s", "42 s", "3 min 05 s".
 fn duration(s: f64) -> String {
+    if s < 9.95 {
+        return format!("{s:.1} s");
+    }
     let s = s.round() as u64;
     if s < 60 {
         format!("{s} s")

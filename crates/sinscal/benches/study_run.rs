@@ -55,7 +55,10 @@ fn timed(name: &str, reps: usize, samples: usize, mut f: impl FnMut()) {
     for _ in 0..reps {
         f();
     }
-    let (wall, cpu) = (w0.elapsed().as_secs_f64() / reps as f64, (cpu_s() - c0) / reps as f64);
+    let (wall, cpu) = (
+        w0.elapsed().as_secs_f64() / reps as f64,
+        (cpu_s() - c0) / reps as f64,
+    );
     println!(
         "{name:>7}: {wall:7.3} s wall, {cpu:7.3} s CPU per run ({:.1} ns CPU per sample)",
         cpu / samples as f64 * 1e9

@@ -109,29 +109,57 @@ impl AllanSums {
     /// weights w_r = their term counts, so by Satterthwaite's rule
     /// edf = (Σ w_r)² / Σ (w_r² / edf_r).
     pub fn edf(&self, j: usize, alpha: i32) -> f64 {
-        let m = self.m[j];
-        let (mut w_sum, mut den) = (0.0, 0.0);
-        for &n in &self.runs {
-            if n > 2 * m {
-                let w = (n - 2 * m) as f64;
-                let e = edf_oavar(n as f64, m as f64, alpha);
-                if e > 0.0 {
-                    w_sum += w;
-                    den += w * w / e;
-                }
+        pooled_edf(&self.runs, self.m[j], alpha)
+    }
+}
+
+/// EDF of the overlapping Allan variance at factor `m` pooled over
+/// independent runs of the given phase lengths (see [`AllanSums::edf`]).
+pub fn pooled_edf(runs: &[usize], m: usize, alpha: i32) -> f64 {
+    let (mut w_sum, mut den) = (0.0, 0.0);
+    for &n in runs {
+        if n > 2 * m {
+            let w = (n - 2 * m) as f64;
+            let e = edf_oavar(n as f64, m as f64, alpha);
+            if e > 0.0 {
+                w_sum += w;
+                den += w * w / e;
             }
         }
-        if den > 0.0 {
-            w_sum * w_sum / den
-        } else {
-            0.0
-        }
+    }
+    if den > 0.0 {
+        w_sum * w_sum / den
+    } else {
+        0.0
     }
 }
 
 /// Σ_{i} (x_{i+2m} − 2x_{i+m} + x_i)² over i = 0 … N−2m−1 (0 when N ≤ 2m).
-/// Eight independent accumulators let the compiler vectorise the loop.
+///
+/// Eight independent accumulators let the compiler vectorise the loop. On
+/// an x86-64 CPU with AVX2 the same code runs compiled for AVX2 (four
+/// lanes instead of SSE2's two): every lane does the same IEEE operations
+/// in the same order (no fused multiply-add), so the result is the same
+/// bit for bit; only the instruction count halves.
 pub fn second_difference_sum(x: &[f64], m: usize) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { second_difference_sum_avx2(x, m) };
+        }
+    }
+    second_difference_sum_body(x, m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn second_difference_sum_avx2(x: &[f64], m: usize) -> f64 {
+    second_difference_sum_body(x, m)
+}
+
+#[inline(always)]
+fn second_difference_sum_body(x: &[f64], m: usize) -> f64 {
     if x.len() <= 2 * m || m == 0 {
         return 0.0;
     }
@@ -488,6 +516,18 @@ mod tests {
             for (a, b) in fused[j].iter().zip(&plain) {
                 assert!((a - b).abs() <= 1e-9 * b.abs(), "m {m}: {a} vs {b}");
             }
+        }
+    }
+
+    #[test]
+    fn vectorised_sum_is_the_plain_sum_bit_for_bit() {
+        let x: Vec<f64> = (0..10_007)
+            .map(|i| ((i * 7919) % 10007) as f64 * 1e-3 + (i as f64).sqrt())
+            .collect();
+        for m in [1, 2, 5, 64, 2000] {
+            let a = second_difference_sum(&x, m);
+            let b = second_difference_sum_body(&x, m);
+            assert_eq!(a.to_bits(), b.to_bits(), "m {m}: {a} vs {b}");
         }
     }
 

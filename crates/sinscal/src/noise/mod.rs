@@ -192,6 +192,8 @@ pub struct SegmentInfo {
     pub start: f64,
     pub end: f64,
     pub samples: usize,
+    /// The mean specific force's direction in body axes: "up" at rest.
+    pub up_body: [f64; 3],
 }
 
 /// The result of an analysis.
@@ -235,6 +237,20 @@ pub fn rest_segments(plan: &Plan, alignments_only: bool) -> Vec<Segment> {
         }
     }
     out
+}
+
+/// The analysis of a calibration log's rests (`sinscal noise --plan`, the
+/// report's Allan section): the segments of [`rest_segments`] (alignments
+/// and rests), 0.5 s trimmed at each end against turn transients, at the
+/// plan's sample interval. `per_octave` as [`NoiseOptions::per_octave`].
+pub fn plan_rests(plan: &Plan, per_octave: usize) -> (Vec<Segment>, NoiseOptions) {
+    let opts = NoiseOptions {
+        per_octave,
+        nominal_dt: Some(1.0 / plan.sample_rate_hz),
+        margin_s: 0.5,
+        ..NoiseOptions::default()
+    };
+    (rest_segments(plan, false), opts)
 }
 
 const CHUNK: usize = 1 << 20;
@@ -323,12 +339,14 @@ impl SegmentData {
         }
     }
 
-    /// The phase run of channel j (mean increment removed, which the second
-    /// difference ignores but which keeps the sums well-conditioned),
-    /// consuming the channel's chunks.
-    fn take_phase(&mut self, j: usize) -> Vec<f64> {
+    /// The phase run of channel j into `x` (mean increment removed, which
+    /// the second difference ignores but which keeps the sums
+    /// well-conditioned), consuming the channel's chunks. `x` is reused
+    /// from channel to channel: its pages are touched once per analysis.
+    fn take_phase(&mut self, j: usize, x: &mut Vec<f64>) {
         let mean = self.sum[j] / self.n.max(1) as f64;
-        let mut x = Vec::with_capacity(self.n + 1);
+        x.clear();
+        x.reserve(self.n + 1);
         x.push(0.0);
         let mut acc = 0.0;
         for chunk in std::mem::take(&mut self.chunks[j]) {
@@ -337,7 +355,6 @@ impl SegmentData {
                 acc
             }));
         }
-        x
     }
 }
 
@@ -389,16 +406,20 @@ where
 {
     let mut c = Collector::new(source_name, segments, opts);
     for s in samples {
-        if !c.push(&s?)? {
+        c.push(&s?);
+        if c.is_done() {
             break;
         }
     }
     c.finish()
 }
 
-/// [`collect`] one sample at a time, for a log that streams past on its
-/// way elsewhere (the calibration's noise check, [`WhiteNoiseCheck`]).
-#[derive(Debug, Clone)]
+/// The incremental form of [`collect`]: fed one sample at a time by
+/// whatever pass reads the log (a navigation observer, a simulation's
+/// sink), so that the noise analysis needs no pass of its own. The first
+/// problem found is kept and returned by [`Collector::finish`]; samples
+/// after it are ignored.
+#[derive(Debug)]
 pub struct Collector {
     source_name: String,
     segmented: bool,
@@ -408,9 +429,12 @@ pub struct Collector {
     window_len: Option<usize>,
     cur: usize,
     total: usize,
+    error: Option<NoiseError>,
 }
 
 impl Collector {
+    /// All of the log as one static segment (`segments` = `None`) or the
+    /// given segments, trimmed by `opts.margin_s` at each end.
     pub fn new(source_name: &str, segments: Option<&[Segment]>, opts: &NoiseOptions) -> Self {
         let whole = [Segment {
             name: "log".to_string(),
@@ -419,7 +443,7 @@ impl Collector {
         }];
         let mut segs: Vec<Segment> = segments.unwrap_or(&whole).to_vec();
         segs.sort_by(|a, b| a.start.total_cmp(&b.start));
-        let data: Vec<SegmentData> = segs
+        let data = segs
             .iter()
             .map(|s| {
                 SegmentData::new(&Segment {
@@ -429,36 +453,58 @@ impl Collector {
                 })
             })
             .collect();
-        let tau0 = opts.nominal_dt;
         Collector {
             source_name: source_name.to_string(),
             segmented: segments.is_some(),
             segs,
             data,
-            tau0,
-            window_len: tau0.map(|dt| ((0.1 / dt).round() as usize).max(1)),
+            tau0: opts.nominal_dt,
+            window_len: opts
+                .nominal_dt
+                .map(|dt| ((0.1 / dt).round() as usize).max(1)),
             cur: 0,
             total: 0,
+            error: None,
         }
     }
 
-    /// Takes the next sample of the log (in time order); `Ok(false)` once
-    /// the sample is past the last segment (the rest is not needed).
-    pub fn push(&mut self, s: &ImuSample) -> Result<bool, NoiseError> {
-        let source_name = &self.source_name;
-        let data = &mut self.data;
+    /// Whether no later sample can matter (past the last segment, or a
+    /// problem was found).
+    pub fn is_done(&self) -> bool {
+        self.error.is_some() || self.cur >= self.data.len()
+    }
+
+    /// Takes one sample (time-ordered; samples outside the segments are
+    /// skipped; a sample belongs to a segment when its interval lies inside).
+    pub fn push(&mut self, s: &ImuSample) {
+        if self.error.is_none() {
+            if let Err(e) = self.push_checked(s) {
+                self.error = Some(e);
+            }
+        }
+    }
+
+    fn push_checked(&mut self, s: &ImuSample) -> Result<(), NoiseError> {
         // A quarter interval of slack, as the plan's own membership rule.
         let slack = 0.25 * self.tau0.unwrap_or(s.dt);
-        while self.cur < data.len() && s.t > data[self.cur].end + slack {
+        while self.cur < self.data.len() && s.t > self.data[self.cur].end + slack {
             self.cur += 1;
         }
-        if self.cur == data.len() {
-            return Ok(false);
+        if self.cur == self.data.len() {
+            return Ok(());
         }
-        let seg = &mut data[self.cur];
+        let seg = &mut self.data[self.cur];
         if s.t - s.dt < seg.start - slack {
-            return Ok(true);
+            return Ok(());
         }
+        let non_uniform =
+            |seg: &SegmentData, interval_s: f64, expected_s: f64| NoiseError::NonUniform {
+                source_name: self.source_name.clone(),
+                segment: seg.name.clone(),
+                t: s.t,
+                interval_s,
+                expected_s,
+            };
         if let Some(last) = seg.last_t {
             let interval = s.t - last;
             let dt0 = match self.tau0 {
@@ -470,33 +516,25 @@ impl Collector {
                 }
             };
             if interval.is_nan() || interval <= 0.0 || (interval - dt0).abs() > 0.01 * dt0 {
-                return Err(NoiseError::NonUniform {
-                    source_name: source_name.to_string(),
-                    segment: seg.name.clone(),
-                    t: s.t,
-                    interval_s: interval,
-                    expected_s: dt0,
-                });
+                return Err(non_uniform(seg, interval, dt0));
             }
         }
         if let Some(dt0) = self.tau0 {
             if (s.dt - dt0).abs() > 0.01 * dt0 {
-                return Err(NoiseError::NonUniform {
-                    source_name: source_name.to_string(),
-                    segment: seg.name.clone(),
-                    t: s.t,
-                    interval_s: s.dt,
-                    expected_s: dt0,
-                });
+                return Err(non_uniform(seg, s.dt, dt0));
             }
         }
         seg.push(s, self.window_len.unwrap_or(40));
         self.total += 1;
-        Ok(true)
+        Ok(())
     }
 
-    /// The samples taken, checked.
+    /// The increments read, checked for motion and units; or the first
+    /// problem found.
     pub fn finish(self) -> Result<Collected, NoiseError> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
         let Collector {
             source_name,
             segmented,
@@ -506,11 +544,10 @@ impl Collector {
             total,
             ..
         } = self;
-        let source_name = source_name.as_str();
         data.retain(|d| d.n > 0);
         if data.is_empty() {
             return Err(NoiseError::NoSegmentData {
-                source_name: source_name.to_string(),
+                source_name,
                 segments: segs
                     .iter()
                     .map(|s| format!("{} [{}, {}] s", s.name, s.start, s.end))
@@ -521,10 +558,10 @@ impl Collector {
         let tau0 = tau0.unwrap_or(data[0].dt_sum / data[0].n as f64);
         let mut warnings = Vec::new();
         for d in &data {
-            check_segment(d, source_name, &mut warnings)?;
+            check_segment(d, &source_name, &mut warnings)?;
         }
         Ok(Collected {
-            source_name: source_name.to_string(),
+            source_name,
             segmented,
             data,
             tau0,
@@ -590,9 +627,10 @@ fn compute(
     // Second-difference sums per channel, segment by segment; each
     // channel's increments are freed as its phase is built.
     let mut sums: Vec<AllanSums> = (0..6).map(|_| AllanSums::new(tau0, m.clone())).collect();
+    let mut x = Vec::new();
     for d in data.iter_mut() {
         for (j, s) in sums.iter_mut().enumerate() {
-            let x = d.take_phase(j);
+            d.take_phase(j, &mut x);
             let blocks = allan::all_block_sums(&x, &m);
             s.add_blocks(x.len(), &blocks);
         }
@@ -604,6 +642,10 @@ fn compute(
             start: d.first_t - tau0,
             end: d.last_t.unwrap_or(d.first_t),
             samples: d.n,
+            up_body: {
+                let f = (d.sum[3].powi(2) + d.sum[4].powi(2) + d.sum[5].powi(2)).sqrt();
+                [d.sum[3] / f, d.sum[4] / f, d.sum[5] / f]
+            },
         })
         .collect();
     let kernels = fit::Kernels::new(&sums[0]);
@@ -709,6 +751,51 @@ pub fn sensor_result(
     out
 }
 
+/// The rule for the Allan section of a calibration report: the rests are
+/// "long enough" when at least [`REPORT_MIN_TAUS`] octave-spaced cluster
+/// times have a pooled white-noise EDF (SP 1065 Table 5, white FM, pooled
+/// over the segments by Satterthwaite's rule) of at least
+/// [`REPORT_MIN_EDF`], and the longest of them is at least
+/// [`REPORT_MIN_TAU_S`]. EDF 30 puts the 95 % interval of σ(τ) within
+/// −20 % … +34 % of the estimate, so ARW/VRW is known to about ±10 %
+/// (the fit pools several τ); τ ≥ 1 s is where ARW/VRW is customarily read
+/// and where a bias instability can begin to show. At 400 Hz this needs
+/// about 26 s of rest in total, in segments of at least 5 s.
+pub const REPORT_MIN_TAUS: usize = 8;
+/// See [`REPORT_MIN_TAUS`].
+pub const REPORT_MIN_EDF: f64 = 30.0;
+/// See [`REPORT_MIN_TAUS`].
+pub const REPORT_MIN_TAU_S: f64 = 1.0;
+
+/// How much of an analysis passes the report rule ([`REPORT_MIN_TAUS`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Adequacy {
+    /// Octave cluster times with a pooled white-noise EDF ≥ [`REPORT_MIN_EDF`].
+    pub usable_taus: usize,
+    /// The longest of them (s); 0 when none.
+    pub longest_usable_tau_s: f64,
+    pub enough: bool,
+}
+
+/// Applies the report rule to the segments of an analysis.
+pub fn adequacy(report: &NoiseReport) -> Adequacy {
+    let runs: Vec<usize> = report.segments.iter().map(|s| s.samples + 1).collect();
+    let longest = runs.iter().copied().max().unwrap_or(0);
+    let mut usable = 0;
+    let mut tau_max = 0.0f64;
+    for m in allan::octave_factors(longest, 1, NoiseOptions::default().min_clusters) {
+        if allan::pooled_edf(&runs, m, Term::White.alpha()) >= REPORT_MIN_EDF {
+            usable += 1;
+            tau_max = tau_max.max(m as f64 * report.tau0);
+        }
+    }
+    Adequacy {
+        usable_taus: usable,
+        longest_usable_tau_s: tau_max,
+        enough: usable >= REPORT_MIN_TAUS && tau_max >= REPORT_MIN_TAU_S,
+    }
+}
+
 /// The white-noise coefficient of one sensor from the alignments, against
 /// the prior's value.
 #[derive(Debug, Clone, PartialEq)]
@@ -739,7 +826,8 @@ where
 {
     let mut check = WhiteNoiseCheck::new(plan, unit, source_name);
     for s in samples {
-        if !check.collector.push(&s?)? {
+        check.collector.push(&s?);
+        if check.collector.is_done() {
             break;
         }
     }
@@ -759,9 +847,6 @@ pub struct WhiteNoiseCheck {
     opts: NoiseOptions,
     arw: f64,
     vrw: f64,
-    /// Past the last alignment segment, or failed.
-    done: bool,
-    failed: Option<NoiseError>,
 }
 
 impl WhiteNoiseCheck {
@@ -777,17 +862,12 @@ impl WhiteNoiseCheck {
             opts,
             arw: unit.arw,
             vrw: unit.vrw,
-            done: false,
-            failed: None,
         }
     }
 
     /// The white coefficients against the prior, or why the check could
     /// not run.
     pub fn finish(self) -> Result<Vec<WhiteCheck>, NoiseError> {
-        if let Some(e) = self.failed {
-            return Err(e);
-        }
         let report = self.collector.finish()?.analyse(&self.opts)?;
         Ok(report
             .sensors
@@ -814,38 +894,116 @@ impl WhiteNoiseCheck {
 impl crate::nav::NavObserver for WhiteNoiseCheck {
     type Error = crate::nav::NavError;
     fn on_alignment_sample(&mut self, _op: usize, s: &ImuSample) -> Result<(), Self::Error> {
-        if !self.done {
-            match self.collector.push(s) {
-                Ok(more) => self.done = !more,
-                Err(e) => {
-                    self.failed = Some(e);
-                    self.done = true;
-                }
-            }
+        if !self.collector.is_done() {
+            self.collector.push(s);
         }
         Ok(())
     }
+}
+
+/// Share of the analysed samples in which accelerometer `axis` (0 = x)
+/// was horizontal: Σ n_r (1 − u_r²) / Σ n_r, with u_r the axis's
+/// component of "up" (the mean specific force) in segment r.
+pub fn horizontal_fraction(report: &NoiseReport, axis: usize) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for s in &report.segments {
+        let u = s.up_body[axis];
+        if u.is_finite() {
+            num += s.samples as f64 * (1.0 - u * u);
+            den += s.samples as f64;
+        }
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        0.0
+    }
+}
+
+/// Quantization-equivalent of a horizontal base vibration: Q_vib² per
+/// σ_v² (m/s)². The bench's vibration (the simulator's, and the
+/// calibration filter's velocity noise) is a white velocity drawn at the
+/// output-rate knots and linear between them; the phase of an
+/// accelerometer (Σ Δv) holds that velocity, so at τ a multiple of the
+/// knot interval Var(x_{i+2m} − 2x_{i+m} + x_i) = 6σ_v²⟨(1−u)² + u²⟩ =
+/// 4σ_v² and σ²(τ) = 2σ_v²/τ², the 3Q²/τ² of quantization with
+/// Q² = (2/3)σ_v². On an axis horizontal a share h of the time it is
+/// (2/3)·h·σ_v². Between the multiples, from 1.5 knot intervals on, the
+/// octave τ agree with it within the fit's interval (tests/allan.rs).
+pub const VIBRATION_Q2_PER_SIGMA2: f64 = 2.0 / 3.0;
+
+/// An accelerometer's own quantization: the fitted white phase noise
+/// minus the known share of the bench's base vibration (σ_v in m/s; see
+/// [`VIBRATION_Q2_PER_SIGMA2`]). `sensor` indexes [`SENSORS`] (3–5).
+/// The interval is that of the fitted Q² (σ_v is the bench's stated
+/// value, taken as exact).
+pub fn quantization_without_vibration(
+    report: &NoiseReport,
+    sensor: usize,
+    vibration_sigma_m_s: f64,
+) -> Option<Coefficient> {
+    let s = report.sensors.get(sensor)?;
+    if s.kind != SensorKind::Accel {
+        return None;
+    }
+    let f = s.fit.as_ref()?;
+    let i = Term::Quantization.index();
+    let h = horizontal_fraction(report, sensor - 3);
+    let c = f.c[i] - VIBRATION_Q2_PER_SIGMA2 * h * vibration_sigma_m_s.powi(2);
+    Some(Coefficient::from_square(c, f.c_sigma[i], f.terms[i].fitted))
 }
 
 /// The unit-file fragment (TOML, `[noise]` table of docs/formats.md) with
 /// the fitted noise: per group the largest value over the three axes (a
 /// conservative prior) among those significant at 95 % (value > 2σ);
 /// a term significant on no axis is written as 0 (off).
-pub fn unit_fragment(report: &NoiseReport, source_name: &str) -> String {
+///
+/// Base vibration is a velocity noise of the bench, not of the sensor, and
+/// belongs to the plan's `[bench] vibration_sigma_m_s`, not to the unit
+/// file. On the Allan curve it has the τ⁻² law of quantization, so the
+/// curve alone cannot separate the two. With the bench's σ_v given
+/// (`vibration_sigma_m_s`), its share is removed from
+/// `accel_quantization` ([`quantization_without_vibration`]); without it
+/// the fragment says that the term may hold the bench's vibration.
+pub fn unit_fragment(
+    report: &NoiseReport,
+    source_name: &str,
+    vibration_sigma_m_s: Option<f64>,
+) -> String {
+    let significant = |c: Coefficient| (c.value > 2.0 * c.sigma).then_some(c.value);
     let group_max = |kind: SensorKind, t: Term| -> f64 {
         report
             .sensors
             .iter()
-            .filter(|s| s.kind == kind)
-            .filter_map(|s| s.fit.as_ref().map(|f| f.get(t)))
-            .filter(|c| c.value > 2.0 * c.sigma)
-            .map(|c| c.value)
+            .enumerate()
+            .filter(|(_, s)| s.kind == kind)
+            .filter_map(|(k, s)| {
+                let c = match (t, vibration_sigma_m_s) {
+                    (Term::Quantization, Some(sv)) if kind == SensorKind::Accel => {
+                        quantization_without_vibration(report, k, sv)?
+                    }
+                    _ => s.fit.as_ref()?.get(t),
+                };
+                significant(c)
+            })
             .fold(0.0, f64::max)
     };
     let mut out = String::new();
     out.push_str(&format!(
-        "# Noise fitted by sinscal noise from {source_name}: per sensor group the\n# largest of the three axes significant at 95 % (0 = off), SI.\n# Everything else comes from the preset.\n# Note: on a simulated log the accelerometer quantization term also holds\n# the base vibration of the bench.\npreset = \"nav\"\n\n[noise]\n"
+        "# Noise fitted by sinscal noise from {source_name}: per sensor group the\n# largest of the three axes significant at 95 % (0 = off), SI.\n# Everything else comes from the preset.\n"
     ));
+    match vibration_sigma_m_s {
+        Some(sv) => out.push_str(&format!(
+            "# Bench vibration: sigma_v = {sv:e} m/s (the plan's [bench] vibration_sigma_m_s)\n# is a velocity noise of the bench, not of the sensors. On the Allan\n# curve it is white phase noise, 2*sigma_v^2*h/tau^2 (h: the share of the\n# time an axis is horizontal), the tau^-2 law of quantization; that share\n# was removed from accel_quantization. Horizontal shares x, y, z: {:.3}, {:.3}, {:.3}.\n",
+            horizontal_fraction(report, 0),
+            horizontal_fraction(report, 1),
+            horizontal_fraction(report, 2)
+        )),
+        None => out.push_str(
+            "# accel_quantization is the accelerometers' white phase noise: their\n# quantization and, on a vibrating bench, the bench's base vibration\n# (the same tau^-2 law on the Allan curve, not separable from it). With\n# the bench's vibration sigma given, its share is removed.\n",
+        ),
+    }
+    out.push_str("preset = \"nav\"\n\n[noise]\n");
     out.push_str(&format!(
         "vrw = \"{:e} m/s/sqrt(s)\"\narw = \"{:e} rad/sqrt(s)\"\n",
         group_max(SensorKind::Accel, Term::White),
@@ -909,7 +1067,7 @@ mod tests {
             sensors,
             warnings: vec![],
         };
-        let text = unit_fragment(&report, "test");
+        let text = unit_fragment(&report, "test", None);
         let unit = UnitSpec::from_toml_str(&text, "fragment.toml").expect("reader accepts");
         assert!((unit.arw - 1e-3).abs() < 1e-9, "{}", unit.arw);
         assert!((unit.vrw - 1e-3).abs() < 1e-9);
