@@ -497,10 +497,6 @@ fn run(cli: Cli) -> Result<()> {
             };
             one_pass(&imu, passes, "--iterate")?;
             let plan = timed_for_log(plan, &imu)?;
-            // A second pass over the log: not for a pipe.
-            if !is_stream(&imu) {
-                cmd_noise::warn_prior(&plan, &unit, &imu);
-            }
             let job = commands::CalibrateJob {
                 plan: &plan,
                 unit: &unit,
@@ -510,8 +506,15 @@ fn run(cli: Cli) -> Result<()> {
                 as_json: json,
             };
             match algorithm {
+                // The noise check runs on the calibration's own pass.
                 Algorithm::Telescopic => commands::calibrate(&job, strict)?,
-                Algorithm::Original => commands::calibrate_original(&job)?,
+                Algorithm::Original => {
+                    // A second pass over the log: not for a pipe.
+                    if !is_stream(&imu) {
+                        cmd_noise::warn_prior(&plan, &unit, &imu);
+                    }
+                    commands::calibrate_original(&job)?
+                }
             }
             print_log_summary();
             Ok(())

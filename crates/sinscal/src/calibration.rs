@@ -14,7 +14,7 @@ use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, TelescopicFilter};
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
-use crate::nav::{run_plan, NavError, NavOptions};
+use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
 
@@ -175,6 +175,25 @@ where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
     S: ModelSink<C, Error = FilterError>,
 {
+    build_model_observed::<C, I, S, _>(plan, unit, opts, samples, sink, about, &mut NoObserver)
+}
+
+/// [`build_model`], with `extra` watching the same navigation (e.g. the
+/// noise check, [`crate::noise::WhiteNoiseCheck`]).
+pub fn build_model_observed<const C: usize, I, S, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    sink: &mut S,
+    about: Option<crate::errmodel::VecC<C>>,
+    extra: &mut E,
+) -> Result<(), CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    S: ModelSink<C, Error = FilterError>,
+    E: NavObserver<Error = NavError>,
+{
     let mut builder =
         ModelBuilder::<S, C>::new(plan, opts.alignment, model_noise(plan, unit), sink);
     if let Some(c) = about {
@@ -183,6 +202,10 @@ where
     let nav_opts = NavOptions {
         mode: opts.alignment,
         check_units: true,
+    };
+    let mut builder = FanOut {
+        first: &mut builder,
+        second: extra,
     };
     if opts.check_orientation && opts.alignment == AlignmentMode::BenchHeading {
         let mut guard = OrientationGuard {
@@ -214,6 +237,9 @@ where
     CalibrationError: From<O::Error>,
 {
     type Error = CalibrationError;
+    fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), Self::Error> {
+        Ok(self.inner.on_alignment_sample(op, s)?)
+    }
     fn on_alignment(&mut self, op: usize, a: &crate::nav::Alignment) -> Result<(), Self::Error> {
         crate::orientation::check_up(self.plan, self.unit, op, a)?;
         self.alignments.push(*a);
@@ -256,29 +282,47 @@ pub fn calibrate_once_with_innovations<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
+    calibrate_once_observed(plan, unit, opts, samples, prior_mean, &mut NoObserver)
+}
+
+/// [`calibrate_once_with_innovations`], with `extra` watching the navigation.
+pub fn calibrate_once_observed<I, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    prior_mean: Option<DVector<f64>>,
+    extra: &mut E,
+) -> Result<(Posterior, InnovationStats), CalibrationError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    E: NavObserver<Error = NavError>,
+{
     let mut setup = filter_setup(plan, unit, opts.gravity_measurement);
     if let Some(m) = prior_mean {
         setup.prior_mean = m;
     }
     match unit.terms {
-        TermSet::Base => once::<NC, I>(plan, unit, opts, samples, setup),
-        TermSet::Toolbox31 => once::<NC_31, I>(plan, unit, opts, samples, setup),
-        TermSet::Full46 => once::<NC_46, I>(plan, unit, opts, samples, setup),
+        TermSet::Base => once::<NC, I, E>(plan, unit, opts, samples, setup, extra),
+        TermSet::Toolbox31 => once::<NC_31, I, E>(plan, unit, opts, samples, setup, extra),
+        TermSet::Full46 => once::<NC_46, I, E>(plan, unit, opts, samples, setup, extra),
     }
 }
 
-fn once<const C: usize, I>(
+fn once<const C: usize, I, E>(
     plan: &Plan,
     unit: &UnitSpec,
     opts: &CalibrationOptions,
     samples: I,
     setup: FilterSetup,
+    extra: &mut E,
 ) -> Result<(Posterior, InnovationStats), CalibrationError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    E: NavObserver<Error = NavError>,
 {
     let mut filter = StructuredFilter::<C>::new(setup);
-    build_model::<C, I, _>(plan, unit, opts, samples, &mut filter, None)?;
+    build_model_observed::<C, I, _, E>(plan, unit, opts, samples, &mut filter, None, extra)?;
     Ok((filter.posterior(), filter.innovation_stats()))
 }
 
@@ -287,11 +331,28 @@ pub fn calibrate<I, F>(
     plan: &Plan,
     unit: &UnitSpec,
     opts: &CalibrationOptions,
-    mut source: F,
+    source: F,
 ) -> Result<CalibrationResult, CalibrationError>
 where
     I: Iterator<Item = Result<ImuSample, LogError>>,
     F: FnMut() -> Result<I, LogError>,
+{
+    calibrate_observed(plan, unit, opts, source, &mut NoObserver)
+}
+
+/// [`calibrate`], with `first_pass` watching the navigation of the first
+/// pass over the log (the raw log, before any compensation).
+pub fn calibrate_observed<I, F, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    mut source: F,
+    first_pass: &mut E,
+) -> Result<CalibrationResult, CalibrationError>
+where
+    I: Iterator<Item = Result<ImuSample, LogError>>,
+    F: FnMut() -> Result<I, LogError>,
+    E: NavObserver<Error = NavError>,
 {
     check_prior(unit)?;
     let setup = filter_setup(plan, unit, opts.gravity_measurement);
@@ -309,7 +370,7 @@ where
         }
         let samples = source().map_err(NavError::from)?;
         let (post, stats) = if it == 0 {
-            calibrate_once_with_innovations(plan, unit, opts, samples, None)?
+            calibrate_once_observed(plan, unit, opts, samples, None, first_pass)?
         } else {
             let errors = InstrumentErrors::new(total);
             let mut comp = crate::imu::Compensator::new(errors);

@@ -7,7 +7,9 @@
 //! 4-point Gauss–Legendre quadrature (the integrand is sin/cos of a smooth
 //! function of t: error ~ (θ̇·dt)⁸), pieces at rest exactly.
 //! The ω̇ part of the size effect is integrated exactly as the difference of
-//! the rates at the interval ends.
+//! the rates at the interval ends. A sample interval wholly at rest (the
+//! alignment, the rests before and after the turn) takes the closed form of
+//! [`rest`] instead, which is the same integral without the pieces.
 //!
 //! Extended terms (when the unit has them): the quadratic and asymmetry
 //! terms are integrated at the same quadrature nodes (∫k2·f², ∫as·|f|,
@@ -21,6 +23,7 @@
 //! bias instability, bias random walk and quantization, from their own
 //! random stream so that switching them on changes nothing else.
 
+mod rest;
 pub mod truth_file;
 
 use nalgebra::{Rotation3, Vector3};
@@ -59,6 +62,7 @@ fn rng(seed: u64, stream: Stream) -> ChaCha8Rng {
     r
 }
 
+#[inline]
 fn normal(r: &mut ChaCha8Rng) -> f64 {
     StandardNormal.sample(r)
 }
@@ -127,6 +131,45 @@ pub fn simulate<E>(
     unit: &UnitSpec,
     truth: &Truth,
     seed: u64,
+    sink: impl FnMut(&ImuSample) -> Result<(), E>,
+) -> Result<SimRun, E> {
+    simulate_with(plan, unit, truth, seed, Integration::AnalyticRest, sink)
+}
+
+/// How the true increments of a sample interval at rest are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Integration {
+    /// Closed form at rest ([`rest`]), quadrature pieces while moving.
+    AnalyticRest,
+    /// The quadrature pieces everywhere (the reference for the tests).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Pieces,
+}
+
+/// The interval of the operation's timeline (s from its start) at rest that
+/// contains [a, b], if any: before the first turn, between two turns or
+/// after the last.
+fn rest_span(motion: &crate::bench::BenchMotion, a: f64, b: f64) -> Option<(f64, f64)> {
+    let mut lo = f64::NEG_INFINITY;
+    for st in motion.steps().iter().filter(|st| st.profile.angle != 0.0) {
+        let (t0, t1) = (st.turn_start, st.turn_start + st.profile.duration());
+        if b <= t0 {
+            return (a >= lo).then_some((lo, t0));
+        }
+        if a < t1 {
+            return None;
+        }
+        lo = t1;
+    }
+    (a >= lo).then_some((lo, f64::INFINITY))
+}
+
+fn simulate_with<E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    truth: &Truth,
+    seed: u64,
+    integration: Integration,
     mut sink: impl FnMut(&ImuSample) -> Result<(), E>,
 ) -> Result<SimRun, E> {
     let dt = 1.0 / plan.sample_rate_hz;
@@ -204,7 +247,8 @@ pub fn simulate<E>(
             .collect();
         // Base velocity (ENU) and acceleration at time τ from the op start.
         let vib = |tau: f64| -> (Vector3<f64>, Vector3<f64>) {
-            let m = ((tau / knot_dt).floor() as usize).min(n_knots - 2);
+            // τ ≥ 0: the cast is the floor, without a call to libm's floor.
+            let m = ((tau / knot_dt) as usize).min(n_knots - 2);
             let u = tau / knot_dt - m as f64;
             let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
             (v, (knots[m + 1] - knots[m]) / knot_dt)
@@ -281,11 +325,41 @@ pub fn simulate<E>(
                 w_abs,
             }
         };
+        // The closed form at rest has no extended-term integrals (∫f², ∫|f|,
+        // ∫|ω|) and no shifted interval: a unit with extended terms takes
+        // the quadrature everywhere.
+        let analytic = integration == Integration::AnalyticRest && !extended;
+        let mut phase: Option<rest::RestPhase> = None;
         for i in 1..=n {
             let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
-            let gi = integrate(a, b);
+            if analytic && !phase.as_ref().is_some_and(|p| p.covers(a, b)) {
+                phase = rest_span(&motion, a, b)
+                    .map(|span| rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b))));
+            }
+            let (gi, w_end) = match phase.as_ref().filter(|p| p.covers(a, b)) {
+                Some(rest) => {
+                    // f^n is linear on each side of a knot inside: midpoints.
+                    let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
+                    let int_f_n = if knot > a + 1e-12 && knot < b - 1e-12 {
+                        specific_force_n(0.5 * (a + knot)) * (knot - a)
+                            + specific_force_n(0.5 * (knot + b)) * (b - knot)
+                    } else {
+                        specific_force_n(0.5 * (a + b)) * (b - a)
+                    };
+                    let r = rest.integrals(b - a, &int_f_n);
+                    let gi = Integrals {
+                        int_w: r.w,
+                        int_f: r.f,
+                        quad: r.quad,
+                        f2: Vector3::zeros(),
+                        f_abs: Vector3::zeros(),
+                        w_abs: Vector3::zeros(),
+                    };
+                    (gi, rest.rate)
+                }
+                None => (integrate(a, b), motion.kinematics(b).rate),
+            };
             let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
-            let w_end = motion.kinematics(b).rate;
             let d_rate = w_end - w_prev;
             w_prev = w_end;
             let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
@@ -487,9 +561,12 @@ pub fn with_stream<R: Send>(
     seed: u64,
     consume: impl FnOnce(&mut dyn Iterator<Item = Result<ImuSample, crate::io::LogError>>) -> R + Send,
 ) -> R {
-    const CHUNK: usize = 8192;
+    // 1024 samples (64 KiB) a chunk, 8 in flight: small enough to stay in
+    // the cache and below malloc's mmap threshold (128 KiB by default), so
+    // a chunk is not a fresh mapping whose pages fault in one by one.
+    const CHUNK: usize = 1024;
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(16);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(8);
         let producer = scope.spawn(move || {
             let mut buf = Vec::with_capacity(CHUNK);
             let run = simulate(plan, unit, truth, seed, |s| {

@@ -43,7 +43,9 @@ use crate::errmodel::{ModelBuilder, ModelError};
 pub use crate::filter::information::WindowedInformation;
 use crate::filter::{FilterError, Posterior};
 use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
-use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
+use crate::io::{ImuSample, LogError};
+pub use crate::nav::FanOut;
+use crate::nav::{run_plan, NavError, NavOptions};
 use crate::plan::{Plan, PlanError};
 use crate::sim::{self, Truth};
 
@@ -119,36 +121,6 @@ impl Windows {
             taus: sorted,
             cutoffs,
         })
-    }
-}
-
-/// Hands every navigation event to two observers (the filter's model and
-/// the original algorithm), so one navigation feeds both.
-pub struct FanOut<'a, A: NavObserver, B: NavObserver> {
-    pub first: &'a mut A,
-    pub second: &'a mut B,
-}
-
-impl<A: NavObserver, B: NavObserver> NavObserver for FanOut<'_, A, B>
-where
-    B::Error: Into<A::Error>,
-{
-    type Error = A::Error;
-    fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), A::Error> {
-        self.first.on_alignment(op, a)?;
-        self.second.on_alignment(op, a).map_err(Into::into)
-    }
-    fn on_step(&mut self, step: &StepView<'_>) -> Result<(), A::Error> {
-        self.first.on_step(step)?;
-        self.second.on_step(step).map_err(Into::into)
-    }
-    fn on_output(&mut self, r: &NavRecord) -> Result<(), A::Error> {
-        self.first.on_output(r)?;
-        self.second.on_output(r).map_err(Into::into)
-    }
-    fn on_operation_end(&mut self, op: usize) -> Result<(), A::Error> {
-        self.first.on_operation_end(op)?;
-        self.second.on_operation_end(op).map_err(Into::into)
     }
 }
 
@@ -361,6 +333,16 @@ impl Study {
     /// One simulation of the longest-τ plan with the given truth and seed;
     /// the filter and the original algorithm for every τ window.
     pub fn run_windows(&self, truth: &Truth, seed: u64) -> Result<WindowResults, StudyError> {
+        let (plan, unit) = (&self.timed, &self.config.unit);
+        sim::with_stream(plan, unit, truth, seed, |s| self.run_windows_on(s))
+    }
+
+    /// The filter and the original algorithm for every τ window on a log of
+    /// the longest-τ plan ([`Study::timed`]), e.g. one simulated in memory.
+    pub fn run_windows_on(
+        &self,
+        samples: impl IntoIterator<Item = Result<ImuSample, LogError>>,
+    ) -> Result<WindowResults, StudyError> {
         let (plan, unit, opts) = (&self.timed, &self.config.unit, &self.config.options);
         let cutoffs = self.windows.cutoffs.clone();
         let setup = filter_setup(plan, unit, opts.gravity_measurement);
@@ -377,9 +359,7 @@ impl Study {
                 first: &mut builder,
                 second: &mut slopes,
             };
-            sim::with_stream(plan, unit, truth, seed, |s| {
-                run_plan(plan, s, nav, &mut fan)
-            })?;
+            run_plan(plan, samples, nav, &mut fan)?;
         }
         let ops = slopes.finish()?;
         let noise = model_noise(plan, unit);

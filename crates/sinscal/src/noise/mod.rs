@@ -813,7 +813,8 @@ pub struct WhiteCheck {
 
 /// Estimates ARW/VRW from the alignment segments of a timed plan and
 /// compares them with the unit's prior values (the calibration's noise
-/// model). Sensors without a white fit are left out.
+/// model). Sensors without a white fit are left out. Reads the log; the
+/// calibration runs the same check on its own pass ([`WhiteNoiseCheck`]).
 pub fn check_white_noise<I>(
     plan: &Plan,
     unit: &crate::imu::UnitSpec,
@@ -823,31 +824,81 @@ pub fn check_white_noise<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
-    let segs = rest_segments(plan, true);
-    let opts = NoiseOptions {
-        nominal_dt: Some(1.0 / plan.sample_rate_hz),
-        ..NoiseOptions::default()
-    };
-    let report = analyse(samples, source_name, Some(&segs), &opts)?;
-    Ok(report
-        .sensors
-        .iter()
-        .filter_map(|s| {
-            let c = s.fit.as_ref()?.get(Term::White);
-            let prior = match s.kind {
-                SensorKind::Gyro => unit.arw,
-                SensorKind::Accel => unit.vrw,
-            };
-            Some(WhiteCheck {
-                sensor: s.name,
-                kind: s.kind,
-                fitted: c.value,
-                sigma: c.sigma,
-                prior,
-                agrees: (prior - c.value).abs() <= 2.0 * c.sigma,
+    let mut check = WhiteNoiseCheck::new(plan, unit, source_name);
+    for s in samples {
+        check.collector.push(&s?);
+        if check.collector.is_done() {
+            break;
+        }
+    }
+    check.finish()
+}
+
+/// [`check_white_noise`] as a [`crate::nav::NavObserver`]: it takes the
+/// alignment samples as the navigation passes them
+/// ([`crate::nav::NavObserver::on_alignment_sample`]), so the log is read
+/// once (and a pipe can be checked). The alignment segments are the ones
+/// [`check_white_noise`] reads, with the same membership rule, so the result
+/// is the same. It never stops the navigation: a check that cannot run
+/// keeps its reason for [`WhiteNoiseCheck::finish`].
+#[derive(Debug)]
+pub struct WhiteNoiseCheck {
+    collector: Collector,
+    opts: NoiseOptions,
+    arw: f64,
+    vrw: f64,
+}
+
+impl WhiteNoiseCheck {
+    /// The check of `unit`'s ARW and VRW on the alignments of the timed `plan`.
+    pub fn new(plan: &Plan, unit: &crate::imu::UnitSpec, source_name: &str) -> Self {
+        let segs = rest_segments(plan, true);
+        let opts = NoiseOptions {
+            nominal_dt: Some(1.0 / plan.sample_rate_hz),
+            ..NoiseOptions::default()
+        };
+        WhiteNoiseCheck {
+            collector: Collector::new(source_name, Some(&segs), &opts),
+            opts,
+            arw: unit.arw,
+            vrw: unit.vrw,
+        }
+    }
+
+    /// The white coefficients against the prior, or why the check could
+    /// not run.
+    pub fn finish(self) -> Result<Vec<WhiteCheck>, NoiseError> {
+        let report = self.collector.finish()?.analyse(&self.opts)?;
+        Ok(report
+            .sensors
+            .iter()
+            .filter_map(|s| {
+                let c = s.fit.as_ref()?.get(Term::White);
+                let prior = match s.kind {
+                    SensorKind::Gyro => self.arw,
+                    SensorKind::Accel => self.vrw,
+                };
+                Some(WhiteCheck {
+                    sensor: s.name,
+                    kind: s.kind,
+                    fitted: c.value,
+                    sigma: c.sigma,
+                    prior,
+                    agrees: (prior - c.value).abs() <= 2.0 * c.sigma,
+                })
             })
-        })
-        .collect())
+            .collect())
+    }
+}
+
+impl crate::nav::NavObserver for WhiteNoiseCheck {
+    type Error = crate::nav::NavError;
+    fn on_alignment_sample(&mut self, _op: usize, s: &ImuSample) -> Result<(), Self::Error> {
+        if !self.collector.is_done() {
+            self.collector.push(s);
+        }
+        Ok(())
+    }
 }
 
 /// Share of the analysed samples in which accelerometer `axis` (0 = x)
