@@ -4,6 +4,7 @@
 //! recalibrate) for units whose errors are too large for one linearization.
 
 pub mod detailed;
+pub mod export;
 pub mod file;
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};

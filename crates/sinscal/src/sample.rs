@@ -162,6 +162,9 @@ pub enum LogError {
     OutOfRange(Box<OutOfRange>),
     #[error(transparent)]
     RateTooLow(Box<RateTooLow>),
+    /// A log description, or a log read through one (column map, units).
+    #[error(transparent)]
+    Spec(Box<crate::io::spec::LogSpecError>),
     #[error("{path}: standard input can be read only once, and a second pass over the log was asked for: save the log to a file")]
     Reread { path: String },
 }

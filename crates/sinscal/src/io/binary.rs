@@ -282,11 +282,11 @@ impl<R: Read> RawSource for BinRecords<R> {
     }
 }
 
-fn non_increasing(path: &str, record: u64, t: f64, prev: f64) -> LogError {
+pub(crate) fn non_increasing(path: &str, record: u64, t: f64, prev: f64) -> LogError {
     BinLogProblem::NonIncreasing { record, t, prev }.at(path)
 }
 
-fn bad_dt(path: &str, record: u64, value: f64) -> LogError {
+pub(crate) fn bad_dt(path: &str, record: u64, value: f64) -> LogError {
     BinLogProblem::BadDt { record, value }.at(path)
 }
 

@@ -66,20 +66,26 @@ fn not_text(line: &[u8]) -> Option<String> {
     None
 }
 
-/// The rows of a CSV log as parsed records.
-pub(crate) struct CsvRows<R: Read> {
-    path: String,
+/// The lines of a text log, found with `memchr` in a growing buffer (used
+/// by the native CSV rows and the column-mapped CSV of [`super::columns`]).
+pub(crate) struct Lines<R: Read> {
+    pub(crate) path: String,
     input: R,
-    buf: Vec<u8>,
+    pub(crate) buf: Vec<u8>,
     start: usize,
     end: usize,
     eof: bool,
     /// Number of the last line taken from the buffer.
-    line: u64,
+    pub(crate) line: u64,
+}
+
+/// The rows of a CSV log as parsed records.
+pub(crate) struct CsvRows<R: Read> {
+    lines: Lines<R>,
     columns: usize,
 }
 
-enum Line {
+pub(crate) enum Line {
     /// A complete line (without its newline), as a range of `buf`.
     Full(usize, usize),
     /// The input ended after this many bytes without a newline.
@@ -87,10 +93,9 @@ enum Line {
     End,
 }
 
-impl<R: Read> CsvRows<R> {
-    /// Reads and checks the header.
-    pub(crate) fn new(input: R, path: &str) -> Result<(Self, bool), LogError> {
-        let mut rows = CsvRows {
+impl<R: Read> Lines<R> {
+    pub(crate) fn new(input: R, path: &str) -> Self {
+        Lines {
             path: path.to_string(),
             input,
             buf: vec![0; 1 << 20],
@@ -98,49 +103,11 @@ impl<R: Read> CsvRows<R> {
             end: 0,
             eof: false,
             line: 0,
-            columns: 7,
-        };
-        let header = rows.take_line(MAX_HEADER)?;
-        let expected = LOG_COLUMNS.join(",");
-        let (a, b) = match header {
-            Line::End => {
-                return Err(LogError::Header {
-                    path: rows.path,
-                    found: String::new(),
-                    expected,
-                })
-            }
-            Line::Full(a, b) | Line::Unterminated(a, b) => (a, b),
-        };
-        let text = &rows.buf[a..b];
-        if let Some(what) = not_text(text) {
-            return Err(LogError::NotText {
-                path: rows.path,
-                line: 1,
-                what,
-            });
         }
-        let text = std::str::from_utf8(text).unwrap_or_default();
-        let names: Vec<&str> = text
-            .trim_end_matches('\r')
-            .split(',')
-            .map(str::trim)
-            .collect();
-        let ok7 = names.len() >= 7 && names[..7].iter().zip(LOG_COLUMNS).all(|(a, b)| *a == b);
-        let has_dt = names.len() == 8 && names[7] == "dt";
-        if !ok7 || !(names.len() == 7 || has_dt) {
-            return Err(LogError::Header {
-                path: rows.path,
-                found: show_up_to(names.join(",").as_bytes(), 400),
-                expected,
-            });
-        }
-        rows.columns = names.len();
-        Ok((rows, has_dt))
     }
 
     /// The next line of at most `max` bytes; a longer one is an error.
-    fn take_line(&mut self, max: usize) -> Result<Line, LogError> {
+    pub(crate) fn take_line(&mut self, max: usize) -> Result<Line, LogError> {
         let mut searched = self.start;
         loop {
             if let Some(i) = memchr::memchr(b'\n', &self.buf[searched..self.end]) {
@@ -205,10 +172,58 @@ impl<R: Read> CsvRows<R> {
         }
     }
 
+}
+
+impl<R: Read> CsvRows<R> {
+    /// Reads and checks the header.
+    pub(crate) fn new(input: R, path: &str) -> Result<(Self, bool), LogError> {
+        let mut rows = CsvRows {
+            lines: Lines::new(input, path),
+            columns: 7,
+        };
+        let header = rows.lines.take_line(MAX_HEADER)?;
+        let expected = LOG_COLUMNS.join(",");
+        let (a, b) = match header {
+            Line::End => {
+                return Err(LogError::Header {
+                    path: rows.lines.path,
+                    found: String::new(),
+                    expected,
+                })
+            }
+            Line::Full(a, b) | Line::Unterminated(a, b) => (a, b),
+        };
+        let text = &rows.lines.buf[a..b];
+        if let Some(what) = not_text(text) {
+            return Err(LogError::NotText {
+                path: rows.lines.path,
+                line: 1,
+                what,
+            });
+        }
+        let text = std::str::from_utf8(text).unwrap_or_default();
+        let names: Vec<&str> = text
+            .trim_end_matches('\r')
+            .split(',')
+            .map(str::trim)
+            .collect();
+        let ok7 = names.len() >= 7 && names[..7].iter().zip(LOG_COLUMNS).all(|(a, b)| *a == b);
+        let has_dt = names.len() == 8 && names[7] == "dt";
+        if !ok7 || !(names.len() == 7 || has_dt) {
+            return Err(LogError::Header {
+                path: rows.lines.path,
+                found: show_up_to(names.join(",").as_bytes(), 400),
+                expected,
+            });
+        }
+        rows.columns = names.len();
+        Ok((rows, has_dt))
+    }
+
     fn cell_error(&self, i: usize, raw: &[u8], message: &str) -> LogError {
         LogError::Cell {
-            path: self.path.clone(),
-            line: self.line,
+            path: self.lines.path.clone(),
+            line: self.lines.line,
             column: if i < 7 { LOG_COLUMNS[i] } else { "dt" }.to_string(),
             value: show(trim(raw)),
             message: message.to_string(),
@@ -218,7 +233,7 @@ impl<R: Read> CsvRows<R> {
     /// Parses one line: each number is read in place (`parse_partial`),
     /// then a comma or the end of the line must follow.
     fn parse(&self, a: usize, b: usize) -> Result<RawRecord, LogError> {
-        let mut line = &self.buf[a..b];
+        let mut line = &self.lines.buf[a..b];
         if let [rest @ .., b'\r'] = line {
             line = rest;
         }
@@ -281,7 +296,7 @@ impl<R: Read> CsvRows<R> {
         let mut v = [0.0; 6];
         v.copy_from_slice(&cells[1..7]);
         Ok(RawRecord {
-            line: self.line,
+            line: self.lines.line,
             t: cells[0],
             v,
             dt: (self.columns == 8).then_some(cells[7]),
@@ -292,14 +307,14 @@ impl<R: Read> CsvRows<R> {
     fn columns_error(&self, line: &[u8]) -> LogError {
         if let Some(what) = not_text(line) {
             return LogError::NotText {
-                path: self.path.clone(),
-                line: self.line,
+                path: self.lines.path.clone(),
+                line: self.lines.line,
                 what,
             };
         }
         LogError::ColumnCount {
-            path: self.path.clone(),
-            line: self.line,
+            path: self.lines.path.clone(),
+            line: self.lines.line,
             found: memchr::memchr_iter(b',', line).count() + 1,
             expected: self.columns,
         }
@@ -322,7 +337,7 @@ fn trim(raw: &[u8]) -> &[u8] {
 impl<R: Read> RawSource for CsvRows<R> {
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
         loop {
-            match self.take_line(MAX_LINE)? {
+            match self.lines.take_line(MAX_LINE)? {
                 Line::End => return Ok(None),
                 Line::Full(a, b) => {
                     if a == b {
@@ -331,10 +346,10 @@ impl<R: Read> RawSource for CsvRows<R> {
                     return self.parse(a, b).map(Some);
                 }
                 Line::Unterminated(a, b) => {
-                    let last = self.buf[a..b].rsplit(|&c| c == b',').next().unwrap_or(&[]);
+                    let last = self.lines.buf[a..b].rsplit(|&c| c == b',').next().unwrap_or(&[]);
                     return Err(LogError::CutOff {
-                        path: self.path.clone(),
-                        line: self.line,
+                        path: self.lines.path.clone(),
+                        line: self.lines.line,
                         value: show(trim(last)),
                     });
                 }
@@ -398,7 +413,7 @@ impl<R: Read> ImuCsvReader<R> {
     }
 
     pub fn path(&self) -> &str {
-        &self.stream.source().path
+        &self.stream.source().lines.path
     }
 
     pub fn nominal_dt(&self) -> f64 {

@@ -1,7 +1,12 @@
-//! Files at the boundary: the IMU log in its formats (CSV, binary), read
-//! from a file, a pipe or standard input (`-`), the choice of format by its
-//! first bytes, and the outputs (atomic files, output checks, sets of files
-//! committed together).
+//! Files at the boundary: the IMU log in its formats (the native CSV and
+//! binary logs, a CSV in a bench's own layout read through a column map,
+//! the PSINS float32 layout), read from a file, a pipe or standard input
+//! (`-`), the choice of format (stated in a log description or by the
+//! caller, else by the first bytes and the name), and the outputs (atomic
+//! files, output checks, sets of files committed together).
+//!
+//! Every format is a row source ([`stream::RawSource`]) under the one
+//! [`stream::SampleStream`], which does the checks every log gets.
 
 use std::fs::File;
 use std::io::{Cursor, Read};
@@ -10,34 +15,54 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 pub mod atomic;
 pub mod binary;
+pub mod columns;
 pub mod csv;
 pub mod output;
+pub mod psins;
+pub mod spec;
 pub mod stream;
 
 pub use self::atomic::{write_atomic, AtomicFile, Staged};
 use self::binary::{read_full, MAGIC};
 pub use self::binary::{BinLogReader, BinLogWriter};
 pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
+pub use self::columns::MappedCsvWriter;
 pub use self::output::{OutputError, Outputs};
+pub use self::psins::PsinsWriter;
+pub use self::spec::{LogSpec, LogSpecError, SampleKind};
 pub use self::stream::{LogOptions, LogReport, LogSummary};
 pub use crate::sample::{ImuSample, LogError, SampleBounds};
 
-/// The two log formats.
+/// The log formats: CSV (the native header, or any layout through a
+/// column map), the native binary log, and the PSINS float32 layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LogFormat {
     Csv,
     Binary,
+    Psins,
 }
 
 impl LogFormat {
-    /// The format written to a path: `.bin` is binary, `.csv` is CSV
-    /// (case-insensitive); anything else is `None`.
+    /// The format written to a path: `.bin` is binary, `.csv` is CSV,
+    /// `.psins` is the PSINS layout (case-insensitive); anything else is
+    /// `None`. (PSINS logs are often named `.bin` too: without the native
+    /// magic such a file needs its format stated.)
     pub fn from_extension(path: &Path) -> Option<LogFormat> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
         match ext.as_str() {
             "bin" => Some(LogFormat::Binary),
             "csv" => Some(LogFormat::Csv),
+            "psins" => Some(LogFormat::Psins),
             _ => None,
+        }
+    }
+
+    /// The name in a log description or on a command line.
+    pub fn key(self) -> &'static str {
+        match self {
+            LogFormat::Csv => "csv",
+            LogFormat::Binary => "bin",
+            LogFormat::Psins => "psins",
         }
     }
 
@@ -48,7 +73,7 @@ impl LogFormat {
             return LogFormat::Binary;
         }
         match LogFormat::from_extension(path) {
-            Some(LogFormat::Binary) => LogFormat::Binary,
+            Some(f @ (LogFormat::Binary | LogFormat::Psins)) => f,
             _ => LogFormat::Csv,
         }
     }
@@ -73,6 +98,7 @@ impl LogFormat {
         match self {
             LogFormat::Csv => "CSV",
             LogFormat::Binary => "binary",
+            LogFormat::Psins => "PSINS float32",
         }
     }
 }
@@ -122,13 +148,23 @@ fn display_name(path: &Path) -> String {
 /// Samples handed from the reading thread per message.
 const CHUNK: usize = 4096;
 
-/// Opens a log of either format as a checked sample stream (see
-/// [`stream`]) and its report. The format is sniffed from the first bytes,
-/// which are kept, so a pipe or standard input (`-`) reads whole. The
-/// header, the nominal interval and the sample rate are checked here; the
-/// samples are then parsed on a second thread, ahead of the consumer.
+/// Opens a log as a checked sample stream (see [`stream`]) and its report.
+/// The format is `opts.spec`'s (or that of the description beside the log,
+/// `<log>.toml`), else sniffed from the first bytes, which are kept, so a
+/// pipe or standard input (`-`) reads whole. The header, the nominal
+/// interval, the sample rate and (for a log read through a description)
+/// the units are checked here; the samples are then parsed on a second
+/// thread, ahead of the consumer.
 pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogReport), LogError> {
     let name = display_name(path);
+    let found;
+    let spec = match &opts.spec {
+        Some(s) => Some(s),
+        None => {
+            found = LogSpec::resolve(path, None, None).map_err(|e| LogError::Spec(Box::new(e)))?;
+            found.as_ref()
+        }
+    };
     let mut input = open_input(path)?;
     let mut head = [0u8; 8];
     let n = read_full(&mut input, &mut head).map_err(|err| LogError::Io {
@@ -136,16 +172,83 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
         err,
     })?;
     let input: Box<dyn Read + Send> = Box::new(Cursor::new(head[..n].to_vec()).chain(input));
-    match LogFormat::sniff(&head[..n], path) {
+    let sniffed = LogFormat::sniff(&head[..n], path);
+    let format = spec.and_then(|s| s.format).unwrap_or(sniffed);
+    let spec_err = |message: String| {
+        LogError::Spec(Box::new(LogSpecError::Format {
+            log: name.clone(),
+            message,
+        }))
+    };
+    if sniffed == LogFormat::Binary && head[..n] == MAGIC && format != LogFormat::Binary {
+        return Err(spec_err(format!(
+            "starts with the magic of a sinscal binary log, but {} says it is {}",
+            spec.map_or("the caller", |s| s.source.as_str()),
+            format.key()
+        )));
+    }
+    let mut opts = opts.clone();
+    if let Some(r) = spec.and_then(|s| s.sample_rate_hz) {
+        opts.nominal_dt = Some(1.0 / r);
+    }
+    let samples: (LogSamples, LogReport) = match format {
         LogFormat::Binary => {
-            let r = BinLogReader::with_options(input, &name, opts)?;
+            let r = BinLogReader::with_options(input, &name, &opts)?;
             let report = r.report();
-            Ok((prefetch(r), report))
+            (prefetch(r), report)
         }
-        LogFormat::Csv => {
-            let r = ImuCsvReader::from_reader(input, &name, opts)?;
-            let report = r.report();
-            Ok((prefetch(r), report))
+        LogFormat::Csv => match spec.and_then(|s| s.columns.as_ref().map(|m| (s, m))) {
+            None => {
+                let r = ImuCsvReader::from_reader(input, &name, &opts)?;
+                let report = r.report();
+                (prefetch(r), report)
+            }
+            Some((spec, map)) => {
+                let rows = columns::MappedRows::new(input, &name, spec, map)?;
+                let summary = LogSummary::start(&name, LogFormat::Csv, stream::Place::Line, map.dt.is_some());
+                let check = spec::UnitCheck::for_map(&name, spec, map);
+                let s = stream::SampleStream::with_check(rows, summary, &opts, Some(check))?;
+                let report = s.report();
+                (prefetch(Checked { stream: s, csv: true }), report)
+            }
+        },
+        LogFormat::Psins => {
+            let dt = opts.nominal_dt.ok_or_else(|| {
+                LogError::Spec(Box::new(LogSpecError::NeedsRate {
+                    log: name.clone(),
+                    format: "PSINS float32",
+                }))
+            })?;
+            let rows = psins::PsinsRecords::new(input, &name, dt);
+            let summary = LogSummary::start(&name, LogFormat::Psins, stream::Place::Record, false);
+            let check = spec::UnitCheck::new(
+                &name,
+                spec.map_or("the PSINS layout", |s| s.source.as_str()),
+                "format (PSINS: dv in m/s)",
+                "format (PSINS: dtheta in rad)",
+            );
+            let s = stream::SampleStream::with_check(rows, summary, &opts, Some(check))?;
+            let report = s.report();
+            (prefetch(Checked { stream: s, csv: false }), report)
+        }
+    };
+    Ok(samples)
+}
+
+/// A checked stream over a row source, as an iterator, with the time-order
+/// and dt errors of a text log (`csv`) or of a record log.
+struct Checked<S: stream::RawSource> {
+    stream: stream::SampleStream<S>,
+    csv: bool,
+}
+
+impl<S: stream::RawSource> Iterator for Checked<S> {
+    type Item = Result<ImuSample, LogError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.csv {
+            self.stream.next_item(csv::non_increasing, csv::bad_dt)
+        } else {
+            self.stream.next_item(binary::non_increasing, binary::bad_dt)
         }
     }
 }
@@ -226,10 +329,12 @@ pub fn log_has_dt(path: &Path) -> Result<bool, LogError> {
     Ok(report.get().has_dt)
 }
 
-/// A log writer of either format, atomic (nothing appears before `commit`).
+/// A log writer of any format, atomic (nothing appears before `commit`).
 pub enum LogWriter {
     Csv(ImuCsvWriter),
     Binary(BinLogWriter),
+    Psins(PsinsWriter),
+    Mapped(MappedCsvWriter),
 }
 
 impl LogWriter {
@@ -239,13 +344,21 @@ impl LogWriter {
         Ok(match format {
             LogFormat::Csv => LogWriter::Csv(ImuCsvWriter::create(target)?),
             LogFormat::Binary => LogWriter::Binary(BinLogWriter::create(target, with_dt)?),
+            LogFormat::Psins => LogWriter::Psins(PsinsWriter::create(target)?),
         })
+    }
+
+    /// A CSV in the layout and units of a description's column map.
+    pub fn create_mapped(target: &Path, spec: &LogSpec) -> Result<Self, LogError> {
+        Ok(LogWriter::Mapped(MappedCsvWriter::create(target, spec)?))
     }
 
     pub fn write(&mut self, s: &ImuSample) -> std::io::Result<()> {
         match self {
             LogWriter::Csv(w) => w.write(s),
             LogWriter::Binary(w) => w.write(s),
+            LogWriter::Psins(w) => w.write(s),
+            LogWriter::Mapped(w) => w.write(s),
         }
     }
 
@@ -254,6 +367,8 @@ impl LogWriter {
         match self {
             LogWriter::Csv(w) => w.finish(),
             LogWriter::Binary(w) => w.finish(),
+            LogWriter::Psins(w) => w.finish(),
+            LogWriter::Mapped(w) => w.finish(),
         }
     }
 

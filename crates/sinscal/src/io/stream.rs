@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::Vector3;
 
+use super::spec::{SampleKind, UnitCheck};
 use crate::sample::{ImuSample, LogError, OutOfRange, RateTooLow, SampleBounds};
 
 /// Number of first time differences whose median is the nominal interval.
@@ -32,6 +33,11 @@ pub(crate) struct RawRecord {
 /// A source of parsed records (the CSV rows or the binary records).
 pub(crate) trait RawSource {
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError>;
+    /// What the six values of a record are: increments (Δθ, Δv), or mean
+    /// rates (ω̄, f̄), which the stream multiplies by each sample's dt.
+    fn kind(&self) -> SampleKind {
+        SampleKind::Increments
+    }
 }
 
 /// How the records of a format are named in messages.
@@ -168,6 +174,10 @@ pub struct LogOptions {
     /// The lowest acceptable sample rate (Hz) and why, checked on the
     /// nominal interval before any sample is handed out.
     pub min_rate: Option<(f64, String)>,
+    /// The log's description (format, column map, units); `None`: the
+    /// description beside the log (`<log>.toml`) when there is one, else
+    /// the format detected from the log.
+    pub spec: Option<super::spec::LogSpec>,
 }
 
 /// Checks and completes the records of a [`RawSource`] (see the module doc).
@@ -188,16 +198,25 @@ pub(crate) struct SampleStream<S: RawSource> {
     /// Samples handed out (copied into the report now and then).
     count: u64,
     done: bool,
+    /// The records are mean rates, to be multiplied by dt.
+    rates: bool,
 }
 
 /// Builds the error of a time that does not increase (format-specific).
 pub(crate) type NonIncreasing = fn(&str, u64, f64, f64) -> LogError;
 
 impl<S: RawSource> SampleStream<S> {
-    pub(crate) fn new(
+    pub(crate) fn new(source: S, summary: LogSummary, opts: &LogOptions) -> Result<Self, LogError> {
+        SampleStream::with_check(source, summary, opts, None)
+    }
+
+    /// As [`Self::new`], judging the units on the first second of the log
+    /// (see [`UnitCheck`]) before any sample is handed out.
+    pub(crate) fn with_check(
         mut source: S,
         summary: LogSummary,
         opts: &LogOptions,
+        check: Option<UnitCheck>,
     ) -> Result<Self, LogError> {
         let path = summary.path.clone();
         let mut ahead = VecDeque::new();
@@ -248,6 +267,27 @@ impl<S: RawSource> SampleStream<S> {
             }
         }
         let place = summary.place;
+        if let Some(check) = &check {
+            // Read ahead to the end of the first second.
+            while ahead_err.is_none() {
+                let span = match (ahead.front(), ahead.back()) {
+                    (Some(a), Some(b)) => b.t - a.t + nominal_dt,
+                    _ => 0.0,
+                };
+                if span >= super::spec::CHECK_WINDOW_S {
+                    break;
+                }
+                match source.next_raw() {
+                    Ok(Some(r)) => ahead.push_back(r),
+                    Ok(None) => break,
+                    Err(e) => ahead_err = Some(e),
+                }
+            }
+            check
+                .judge(ahead.iter(), nominal_dt, source.kind(), place)
+                .map_err(|e| LogError::Spec(Box::new(e)))?;
+        }
+        let rates = source.kind() == SampleKind::Rates;
         let report = LogReport::new(LogSummary {
             nominal_dt,
             interval_source,
@@ -267,6 +307,7 @@ impl<S: RawSource> SampleStream<S> {
             report,
             count: 0,
             done: false,
+            rates,
         })
     }
 
@@ -364,6 +405,11 @@ impl<S: RawSource> SampleStream<S> {
                 dtheta: Vector3::new(r.v[0], r.v[1], r.v[2]),
                 dv: Vector3::new(r.v[3], r.v[4], r.v[5]),
             };
+            if self.rates {
+                // Each rate sample is the mean over its interval.
+                s.dtheta *= dt;
+                s.dv *= dt;
+            }
             self.prev = Some(r);
             if let Some(b) = &self.bounds {
                 if let Some((quantity, value, limit, unit)) = b.violation(&s) {

@@ -1,0 +1,154 @@
+//! The IMU log layout of the MATLAB toolbox PSINS (its `binfile32`
+//! output): no header, records of 7 little-endian float32 —
+//! Δθ x, y, z (rad), Δv x, y, z (m/s), t (s), 28 bytes each. The toolbox's
+//! `imu = [wm, vm, t]` rows, with `t` the end of the sample interval.
+//!
+//! float32 carries 24 significant bits. The increments lose little (a
+//! relative 6e-8, far below any sensor noise), but a time stamp of 1000 s
+//! is rounded to 6e-5 s, so time differences cannot give the interval: the
+//! interval is the nominal one, which must be stated (the log
+//! description's `sample_rate_hz`, or the caller's nominal interval), and
+//! every record gets it as its dt. The time stamps still place the samples
+//! (operations, gaps) and must increase.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use super::atomic::{AtomicFile, Staged};
+use super::binary::BinLogProblem;
+use super::stream::{RawRecord, RawSource};
+use crate::sample::{ImuSample, LogError};
+
+/// Bytes per record.
+pub const RECORD_LEN: usize = 28;
+/// Field names of a record, in order.
+pub const FIELDS: [&str; 7] = [
+    "dtheta_x", "dtheta_y", "dtheta_z", "dv_x", "dv_y", "dv_z", "t",
+];
+
+const BLOCK_RECORDS: usize = 16384;
+
+/// The records of a PSINS float32 log.
+pub(crate) struct PsinsRecords<R: Read> {
+    pub(crate) path: String,
+    input: R,
+    buf: Vec<u8>,
+    start: usize,
+    end: usize,
+    eof: bool,
+    read: u64,
+    dt: f64,
+}
+
+impl<R: Read> PsinsRecords<R> {
+    /// `dt`: the nominal interval (s), given to every record.
+    pub(crate) fn new(input: R, path: &str, dt: f64) -> Self {
+        PsinsRecords {
+            path: path.to_string(),
+            input,
+            buf: vec![0; BLOCK_RECORDS * RECORD_LEN],
+            start: 0,
+            end: 0,
+            eof: false,
+            read: 0,
+            dt,
+        }
+    }
+
+    fn fill(&mut self) -> Result<(), LogError> {
+        if self.start > 0 {
+            self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.start = 0;
+        }
+        while !self.eof && self.end < self.buf.len() {
+            match self.input.read(&mut self.buf[self.end..]) {
+                Ok(0) => self.eof = true,
+                Ok(n) => self.end += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(err) => {
+                    return Err(LogError::Io {
+                        path: self.path.clone(),
+                        err,
+                    })
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<R: Read> RawSource for PsinsRecords<R> {
+    fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
+        if self.end - self.start < RECORD_LEN && !self.eof {
+            self.fill()?;
+        }
+        let got = self.end - self.start;
+        let record = self.read + 1;
+        if got == 0 {
+            return Ok(None);
+        }
+        if got < RECORD_LEN {
+            return Err(BinLogProblem::Truncated {
+                record,
+                offset: self.read * RECORD_LEN as u64,
+                bytes: got,
+                expected: RECORD_LEN,
+            }
+            .at(&self.path));
+        }
+        let b = &self.buf[self.start..self.start + RECORD_LEN];
+        let mut v = [0.0f64; 7];
+        for (i, x) in v.iter_mut().enumerate() {
+            let f = f32::from_le_bytes(b[4 * i..4 * i + 4].try_into().expect("4 bytes"));
+            if !f.is_finite() {
+                return Err(BinLogProblem::NotFinite {
+                    record,
+                    field: FIELDS[i],
+                    value: f as f64,
+                }
+                .at(&self.path));
+            }
+            *x = f as f64;
+        }
+        self.start += RECORD_LEN;
+        self.read += 1;
+        let mut inc = [0.0; 6];
+        inc.copy_from_slice(&v[..6]);
+        Ok(Some(RawRecord {
+            line: record,
+            t: v[6],
+            v: inc,
+            dt: Some(self.dt),
+        }))
+    }
+}
+
+/// Writes a PSINS float32 log (atomic: commit at the end). Each value is
+/// rounded to the nearest float32.
+pub struct PsinsWriter {
+    file: AtomicFile,
+}
+
+impl PsinsWriter {
+    pub fn create(target: &Path) -> std::io::Result<Self> {
+        Ok(PsinsWriter {
+            file: AtomicFile::create(target)?,
+        })
+    }
+
+    pub fn write(&mut self, s: &ImuSample) -> std::io::Result<()> {
+        let v = [
+            s.dtheta.x, s.dtheta.y, s.dtheta.z, s.dv.x, s.dv.y, s.dv.z, s.t,
+        ];
+        let mut b = [0u8; RECORD_LEN];
+        for (i, x) in v.iter().enumerate() {
+            b[4 * i..4 * i + 4].copy_from_slice(&(*x as f32).to_le_bytes());
+        }
+        self.file.write_all(&b)
+    }
+
+    pub fn finish(self) -> std::io::Result<Staged> {
+        self.file.finish()
+    }
+}
