@@ -20,6 +20,8 @@ pub struct NoiseArgs {
     /// static, uniformly sampled record.
     #[arg(long)]
     pub imu: PathBuf,
+    #[command(flatten)]
+    pub log: crate::LogArgs,
     /// Calibration plan: analyse only its alignments and rests, each segment
     /// on its own (gaps and turns are never bridged).
     #[arg(long)]
@@ -47,6 +49,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         ..NoiseOptions::default()
     };
     let source = args.imu.display().to_string();
+    crate::set_log_spec(&args.imu, &args.log)?;
     let segments = match &args.plan {
         Some(p) => {
             let plan = crate::timed_for_log(Plan::from_path(p)?, &args.imu)?;
@@ -57,7 +60,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         }
         None => None,
     };
-    let samples = sinscal::io::open_log(&args.imu, opts.nominal_dt)?;
+    let samples = crate::open_log_plain(&args.imu, opts.nominal_dt)?;
     let report = noise::analyse(samples, &source, segments.as_deref(), &opts)
         .with_context(|| format!("noise analysis of {source}"))?;
     for w in &report.warnings {
@@ -302,7 +305,7 @@ pub fn warn_prior(plan: &Plan, unit: &UnitSpec, imu: &Path) {
     if unit.arw <= 0.0 && unit.vrw <= 0.0 {
         return;
     }
-    let samples = match sinscal::io::open_log(imu, Some(1.0 / plan.sample_rate_hz)) {
+    let samples = match crate::open_log_plain(imu, Some(1.0 / plan.sample_rate_hz)) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("warning: noise-model check skipped: {e}");

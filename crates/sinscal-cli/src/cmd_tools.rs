@@ -1,14 +1,19 @@
-//! The `apply` and `convert` commands: compensate a log with the estimates
-//! of a calibration file, and convert logs between CSV and binary. Both
-//! stream (the log is never held in memory) and write atomically.
+//! The `apply`, `convert` and `export` commands: compensate a log with the
+//! estimates of a calibration file, convert logs between every format
+//! (native CSV and binary, PSINS float32, a CSV by a column map), and
+//! export a calibration in matrix form. Logs stream (never held in
+//! memory); every output is written atomically.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+use sinscal::calibration::export::CompensationExport;
 use sinscal::calibration::file::CalibrationFile;
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
-use sinscal::io::{open_log_with, LogFormat, LogOptions, LogWriter, Outputs};
+use sinscal::io::{open_log_with, LogFormat, LogOptions, LogSpec, LogWriter, Outputs};
+
+use crate::LogArgs;
 
 /// Arguments of `sinscal apply`.
 #[derive(clap::Args)]
@@ -16,10 +21,12 @@ pub struct ApplyArgs {
     /// Calibration file written by `sinscal calibrate` (calibration.json).
     #[arg(long)]
     pub calibration: PathBuf,
-    /// IMU log to compensate (CSV, or binary: by its magic or a .bin
-    /// name); `-` reads standard input.
+    /// IMU log to compensate (any format, see --format); `-` reads
+    /// standard input.
     #[arg(long)]
     pub imu: PathBuf,
+    #[command(flatten)]
+    pub log: LogArgs,
     /// Compensated log; binary when named .bin, CSV otherwise. Never an
     /// input; a symbolic link is written through.
     #[arg(long)]
@@ -51,12 +58,22 @@ pub const APPLY_MAX_PRIOR_SIGMAS: f64 = 10.0;
 /// Arguments of `sinscal convert`.
 #[derive(clap::Args)]
 pub struct ConvertArgs {
-    /// Input log (CSV, or binary: by its magic or a .bin name).
+    /// Input log (any format, see --format); `-` reads standard input.
     #[arg(long = "in")]
     pub input: PathBuf,
-    /// Output log: .csv or .bin.
+    #[command(flatten)]
+    pub log: LogArgs,
+    /// Output log.
     #[arg(long)]
     pub out: PathBuf,
+    /// Output format: csv, bin or psins; default: by the output's
+    /// extension (.csv, .bin, .psins).
+    #[arg(long, value_parser = crate::log_format)]
+    pub to: Option<LogFormat>,
+    /// Write a CSV in the layout and units of this log description's
+    /// column map (e.g. rates in deg/s and g, time in ms).
+    #[arg(long, conflicts_with = "to")]
+    pub out_spec: Option<PathBuf>,
     /// Nominal sample rate (Hz), as for `apply`.
     #[arg(long, value_parser = positive_rate)]
     pub sample_rate_hz: Option<f64>,
@@ -105,6 +122,7 @@ fn transcode(
     input: &Path,
     out: &Path,
     out_format: LogFormat,
+    out_spec: Option<&LogSpec>,
     rate: Option<f64>,
     inputs: &[(&Path, &'static str)],
     mut map: impl FnMut(&sinscal::io::ImuSample) -> sinscal::io::ImuSample,
@@ -113,6 +131,7 @@ fn transcode(
     let target = outputs.check(out)?;
     let opts = LogOptions {
         nominal_dt: rate.map(|r| 1.0 / r),
+        spec: crate::log_spec(),
         ..LogOptions::default()
     };
     let (samples, report) = open_log_with(input, &opts)?;
@@ -120,13 +139,19 @@ fn transcode(
         let r = report.get();
         (r.has_dt, r.format)
     };
-    if with_dt && out_format == LogFormat::Csv {
+    let mapped_dt = out_spec
+        .and_then(|s| s.columns.as_ref())
+        .is_some_and(|m| m.dt.is_some());
+    if with_dt && out_format == LogFormat::Csv && !mapped_dt {
         eprintln!(
             "warning: {} stores each sample's dt; the CSV output has no dt column, so readers derive dt from the time stamps",
             input.display()
         );
     }
-    let mut writer = LogWriter::create(&target, out_format, with_dt)?;
+    let mut writer = match out_spec {
+        Some(spec) => LogWriter::create_mapped(&target, spec)?,
+        None => LogWriter::create(&target, out_format, with_dt)?,
+    };
     let mut n = 0u64;
     for s in samples {
         let s = s?;
@@ -162,14 +187,20 @@ pub fn run_apply(args: ApplyArgs) -> Result<()> {
     let format = LogFormat::from_extension(&args.out).unwrap_or(LogFormat::Csv);
     let mut comp = Compensator::try_new(InstrumentErrors::new(p))
         .with_context(|| format!("{}: cannot compensate with it", args.calibration.display()))?;
-    let inputs = [
+    crate::set_log_spec(&args.imu, &args.log)?;
+    let spec_file = crate::spec_input(&args.imu, &args.log);
+    let mut inputs = vec![
         (args.imu.as_path(), "log"),
         (args.calibration.as_path(), "calibration file"),
     ];
+    if let Some((p, w)) = &spec_file {
+        inputs.push((p.as_path(), w));
+    }
     let (n, _) = transcode(
         &args.imu,
         &args.out,
         format,
+        None,
         args.sample_rate_hz,
         &inputs,
         |s| comp.apply(s),
@@ -184,30 +215,138 @@ pub fn run_apply(args: ApplyArgs) -> Result<()> {
     Ok(())
 }
 
-/// `sinscal convert`: CSV ↔ binary by the output's extension.
+/// `sinscal convert`: between every format, by `--to`, `--out-spec` or
+/// the output's extension.
 pub fn run_convert(args: ConvertArgs) -> Result<()> {
-    let Some(format) = LogFormat::from_extension(&args.out) else {
-        bail!(
-            "--out {}: expected a name ending in .csv or .bin (the output format)",
-            args.out.display()
-        );
+    let out_spec = match &args.out_spec {
+        Some(p) => {
+            let s = LogSpec::from_path(p)?;
+            if s.columns.is_none() {
+                bail!(
+                    "{}: has no column map (time, gyro, accel) to write the CSV by",
+                    p.display()
+                );
+            }
+            Some(s)
+        }
+        None => None,
     };
-    let inputs = [(args.input.as_path(), "log")];
+    let format = match (&out_spec, args.to, LogFormat::from_extension(&args.out)) {
+        (Some(_), _, _) => LogFormat::Csv,
+        (None, Some(f), _) => f,
+        (None, None, Some(f)) => f,
+        (None, None, None) => bail!(
+            "--out {}: expected a name ending in .csv, .bin or .psins (the output format), or --to",
+            args.out.display()
+        ),
+    };
+    crate::set_log_spec(&args.input, &args.log)?;
+    let spec_file = crate::spec_input(&args.input, &args.log);
+    let mut inputs = vec![(args.input.as_path(), "log")];
+    if let Some((p, w)) = &spec_file {
+        inputs.push((p.as_path(), w));
+    }
+    if let Some(p) = &args.out_spec {
+        inputs.push((p.as_path(), "log description"));
+    }
     let (n, from) = transcode(
         &args.input,
         &args.out,
         format,
+        out_spec.as_ref(),
         args.sample_rate_hz,
         &inputs,
         |s| *s,
     )
     .with_context(|| format!("converting {}", args.input.display()))?;
+    let to = match &out_spec {
+        Some(s) => format!("CSV by {}", s.source),
+        None => format.name().to_string(),
+    };
     println!(
-        "converted {n} samples: {} ({}) -> {} ({})",
+        "converted {n} samples: {} ({}) -> {} ({to})",
         args.input.display(),
         from.name(),
         args.out.display(),
-        format.name()
+    );
+    Ok(())
+}
+
+/// The formats of `sinscal export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    Json,
+    Yaml,
+    Psins,
+}
+
+/// Arguments of `sinscal export`.
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// Calibration file written by `sinscal calibrate` (calibration.json).
+    #[arg(long)]
+    pub calibration: PathBuf,
+    /// json or yaml (the matrix form, docs/formats.md), or psins (a text
+    /// file laid out like PSINS's calibration file). Default: by the
+    /// output's extension (.json, .yaml/.yml, .m).
+    #[arg(long, value_enum)]
+    pub format: Option<ExportFormat>,
+    /// Output file; never an input.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Export estimates beyond 10 times their prior σ (refused otherwise,
+    /// as by `apply`).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `sinscal export`: the compensation in matrix form.
+pub fn run_export(args: ExportArgs) -> Result<()> {
+    let ext = args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    let format = match (args.format, ext.as_deref()) {
+        (Some(f), _) => f,
+        (None, Some("json")) => ExportFormat::Json,
+        (None, Some("yaml" | "yml")) => ExportFormat::Yaml,
+        (None, Some("m")) => ExportFormat::Psins,
+        (None, _) => bail!(
+            "--out {}: expected a name ending in .json, .yaml, .yml or .m, or --format",
+            args.out.display()
+        ),
+    };
+    let mut outputs = Outputs::new(&[(args.calibration.as_path(), "calibration file")]);
+    outputs.check_planned(&args.out)?;
+    let file = CalibrationFile::read(&args.calibration)?;
+    let p = file.estimates();
+    let mut priors = vec![None; Param::ALL.len()];
+    for e in &file.parameters {
+        if let Some(q) = Param::from_name(&e.name) {
+            priors[q.index()] = e.prior_sigma.filter(|s| *s > 0.0);
+        }
+    }
+    if args.force {
+        if let Err(e) = check_plausible(&args.calibration, &p, &priors) {
+            eprintln!("warning: --force: {e:#}");
+        }
+    } else {
+        check_plausible(&args.calibration, &p, &priors)?;
+    }
+    let export = CompensationExport::from_estimates(&p, &args.calibration.display().to_string())
+        .with_context(|| format!("{}: cannot export it", args.calibration.display()))?;
+    let text = match format {
+        ExportFormat::Json => export.to_json() + "\n",
+        ExportFormat::Yaml => export.to_yaml(),
+        ExportFormat::Psins => export.to_psins_text(),
+    };
+    outputs.add(&args.out, text.as_bytes())?;
+    outputs.commit()?;
+    println!(
+        "exported {} -> {} ({format:?})",
+        args.calibration.display(),
+        args.out.display()
     );
     Ok(())
 }

@@ -74,9 +74,11 @@ enum Command {
         /// without operation times is segmented from the log.
         #[arg(long)]
         plan: Option<PathBuf>,
-        /// IMU log (CSV or binary); `-` reads standard input.
+        /// IMU log (CSV, binary or PSINS; see --format); `-` reads standard input.
         #[arg(long)]
         imu: PathBuf,
+        #[command(flatten)]
+        log: LogArgs,
         /// Prior: a preset (nav, mems) or a unit file with [prior] and [noise].
         #[arg(long, default_value = "nav")]
         prior: String,
@@ -138,9 +140,11 @@ enum Command {
         /// Plan file (TOML); the built-in default plan when absent.
         #[arg(long)]
         plan: Option<PathBuf>,
-        /// IMU log (CSV or binary); `-` reads standard input.
+        /// IMU log (CSV, binary or PSINS; see --format); `-` reads standard input.
         #[arg(long)]
         imu: PathBuf,
+        #[command(flatten)]
+        log: LogArgs,
         /// Alignment: self-align (gyrocompassing) or bench-heading.
         #[arg(long, default_value = "self-align")]
         alignment: AlignmentMode,
@@ -162,10 +166,17 @@ enum Command {
     ///
     /// Example: sinscal apply --calibration run1/calibration.json --imu run2/imu.csv --out run2/imu-comp.csv
     Apply(cmd_tools::ApplyArgs),
-    /// Convert an IMU log between CSV and binary (by the output's extension).
+    /// Convert an IMU log between CSV, binary, PSINS float32 and a CSV in a
+    /// bench's own layout (by --to, --out-spec or the output's extension).
     ///
     /// Example: sinscal convert --in run1/imu.csv --out run1/imu.bin
     Convert(cmd_tools::ConvertArgs),
+    /// Export a calibration for firmware and other tools: per sensor a 3×3
+    /// matrix M and bias b with corrected = M·(raw − b), the lever arms,
+    /// and the extended terms, as JSON, YAML or a PSINS-style text file.
+    ///
+    /// Example: sinscal export --calibration run1/calibration.json --format yaml --out run1/compensation.yaml
+    Export(cmd_tools::ExportArgs),
     /// Monte Carlo comparison of the telescopic filter with the original
     /// algorithm over a sweep of post-turn navigation times τ.
     ///
@@ -194,6 +205,66 @@ pub fn at_least<const N: usize>(text: &str) -> Result<usize, String> {
             "'{text}' is not a whole number: expected at least {N}"
         )),
     }
+}
+
+/// How a command's IMU log is read: its format and its description.
+#[derive(clap::Args, Clone, Default)]
+pub struct LogArgs {
+    /// Log format: csv, bin (sinscal binary) or psins (PSINS float32: 7
+    /// columns dθ, dv, t). Default: the log description's, else detected
+    /// (the binary magic, a .bin or .psins name, else CSV).
+    #[arg(long, value_parser = log_format)]
+    pub format: Option<sinscal::io::LogFormat>,
+    /// Log description (TOML: format, sample rate, CSV column map and
+    /// units; docs/formats.md). Default: <log>.toml beside the log, e.g.
+    /// imu.csv.toml, when it exists.
+    #[arg(long)]
+    pub log_spec: Option<PathBuf>,
+}
+
+/// A log format by name (for clap).
+pub fn log_format(text: &str) -> Result<sinscal::io::LogFormat, String> {
+    sinscal::io::LogFormat::from_name(text)
+        .ok_or_else(|| format!("'{text}' is not a log format: expected csv, bin or psins"))
+}
+
+static LOG_SPEC: Mutex<Option<sinscal::io::LogSpec>> = Mutex::new(None);
+
+/// Resolves and keeps this run's log description (from --log-spec, the
+/// file beside the log, --format); every log this run opens uses it.
+pub fn set_log_spec(imu: &Path, args: &LogArgs) -> Result<()> {
+    let spec = sinscal::io::LogSpec::resolve(imu, args.log_spec.as_deref(), args.format)?;
+    if let Some(s) = &spec {
+        if args.log_spec.is_none() && s.source != "the command line" {
+            eprintln!("note: {}: read with the log description {}", imu.display(), s.source);
+        }
+    }
+    *LOG_SPEC.lock().unwrap_or_else(|p| p.into_inner()) = spec;
+    Ok(())
+}
+
+/// This run's log description (see [`set_log_spec`]).
+pub fn log_spec() -> Option<sinscal::io::LogSpec> {
+    LOG_SPEC.lock().unwrap_or_else(|p| p.into_inner()).clone()
+}
+
+/// Opens a log with this run's description and a nominal interval, no
+/// bounds (for the commands that do not configure a plan's bounds).
+pub fn open_log_plain(path: &Path, nominal_dt: Option<f64>) -> Result<LogSamples, LogError> {
+    let opts = LogOptions {
+        nominal_dt,
+        spec: log_spec(),
+        ..LogOptions::default()
+    };
+    Ok(sinscal::io::open_log_with(path, &opts)?.0)
+}
+
+/// The log description file of a run, as an input no output may replace.
+pub fn spec_input(imu: &Path, args: &LogArgs) -> Option<(PathBuf, &'static str)> {
+    args.log_spec
+        .clone()
+        .or_else(|| sinscal::io::LogSpec::beside(imu))
+        .map(|p| (p, "log description"))
 }
 
 /// A positive, finite number of seconds (for clap).
@@ -237,6 +308,9 @@ fn configure_log(plan: &Plan, noise: Option<(f64, f64)>, reject_outliers: bool) 
     });
     let limit = plan.sample_rate_limit();
     let opts = LogOptions {
+        spec: log_spec(),
+        // A PSINS log's float32 times cannot give the interval: the plan's.
+        fallback_dt: Some(1.0 / plan.sample_rate_hz),
         nominal_dt: None,
         bounds: Some(SampleBounds::for_plan(
             plan,
@@ -259,7 +333,10 @@ fn configure_log(plan: &Plan, noise: Option<(f64, f64)>, reject_outliers: bool) 
 /// every command that reads a log opens it through here.
 pub fn open_imu(path: &Path) -> Result<LogSamples, LogError> {
     let mut guard = LOG_SETUP.lock().unwrap_or_else(|p| p.into_inner());
-    let opts = guard.as_ref().map(|s| s.opts.clone()).unwrap_or_default();
+    let mut opts = guard.as_ref().map(|s| s.opts.clone()).unwrap_or_default();
+    if opts.spec.is_none() {
+        opts.spec = log_spec();
+    }
     let (samples, report) = sinscal::io::open_log_with(path, &opts)?;
     if let Some(setup) = guard.as_mut() {
         let first = setup.last.is_none();
@@ -440,6 +517,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Navigate {
             plan,
             imu,
+            log,
             alignment,
             out,
             json,
@@ -447,6 +525,8 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let mut inputs = plan_input(&plan);
             inputs.push((imu.clone(), "log"));
+            inputs.extend(spec_input(&imu, &log));
+            set_log_spec(&imu, &log)?;
             let plan = load_plan(&plan)?;
             configure_log(&plan, None, reject_outliers)?;
             // Refuse a bad output before reading anything.
@@ -459,6 +539,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Calibrate {
             plan: plan_path,
             imu,
+            log,
             prior,
             out,
             no_gravity_measurement,
@@ -478,6 +559,8 @@ fn run(cli: Cli) -> Result<()> {
             }
             let mut inputs = plan_input(&plan_path);
             inputs.push((imu.clone(), "log"));
+            inputs.extend(spec_input(&imu, &log));
+            set_log_spec(&imu, &log)?;
             if Path::new(&prior).is_file() {
                 inputs.push((PathBuf::from(&prior), "unit file"));
             }
@@ -530,6 +613,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Apply(args) => cmd_tools::run_apply(args),
         Command::Convert(args) => cmd_tools::run_convert(args),
+        Command::Export(args) => cmd_tools::run_export(args),
         Command::Compare(args) => cmd_compare::run(args),
         Command::Design(args) => cmd_design::run(args),
         Command::Noise(args) => cmd_noise::run(args),

@@ -188,8 +188,8 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
         )));
     }
     let mut opts = opts.clone();
-    if let Some(r) = spec.and_then(|s| s.sample_rate_hz) {
-        opts.nominal_dt = Some(1.0 / r);
+    if opts.nominal_dt.is_none() {
+        opts.nominal_dt = spec.and_then(|s| s.sample_rate_hz).map(|r| 1.0 / r);
     }
     let samples: (LogSamples, LogReport) = match format {
         LogFormat::Binary => {
@@ -213,7 +213,7 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
             }
         },
         LogFormat::Psins => {
-            let dt = opts.nominal_dt.ok_or_else(|| {
+            let dt = opts.nominal_dt.or(opts.fallback_dt).ok_or_else(|| {
                 LogError::Spec(Box::new(LogSpecError::NeedsRate {
                     log: name.clone(),
                     format: "PSINS float32",

@@ -9,7 +9,9 @@
 //! interval is the nominal one, which must be stated (the log
 //! description's `sample_rate_hz`, or the caller's nominal interval), and
 //! every record gets it as its dt. The time stamps still place the samples
-//! (operations, gaps) and must increase.
+//! (operations, gaps) and must increase; a stamp within its float32
+//! rounding of a grid point k·dt is put back on that point (see
+//! [`on_grid`]).
 
 use std::io::{Read, Write};
 use std::path::Path;
@@ -117,10 +119,29 @@ impl<R: Read> RawSource for PsinsRecords<R> {
         inc.copy_from_slice(&v[..6]);
         Ok(Some(RawRecord {
             line: record,
-            t: v[6],
+            t: on_grid(v[6], self.dt),
             v: inc,
             dt: Some(self.dt),
         }))
+    }
+}
+
+/// A float32 time stamp `t` put back on the grid k·dt when it is within
+/// its own rounding (half a float32 ulp) of a grid point, as the toolbox's
+/// logs (t = k·ts) and the simulator's are; otherwise `t` unchanged. The
+/// result is never further from the true time than `t` itself.
+pub(crate) fn on_grid(t: f64, dt: f64) -> f64 {
+    let half_ulp = {
+        let f = t as f32;
+        let next = f32::from_bits(f.abs().to_bits() + 1);
+        (next as f64 - f.abs() as f64) / 2.0
+    };
+    let k = (t / dt).round();
+    let g = k * dt;
+    if (g - t).abs() <= half_ulp {
+        g
+    } else {
+        t
     }
 }
 

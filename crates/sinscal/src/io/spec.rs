@@ -228,7 +228,7 @@ pub(crate) fn unit_factor(unit: &str, dim: Dimension, g: f64) -> Result<f64, Str
         };
         match e {
             crate::units::UnitError::WrongDimension { found, .. } => format!(
-                "'{unit}' is a unit of {found}, expected one of {what}: {}",
+                "'{unit}' is a unit of {found}, expected a unit of {what}: {}",
                 known_units(dim)
             ),
             _ => format!(
@@ -588,7 +588,7 @@ impl UnitCheck {
         };
         let (accel_units, gyro_units): (&[&str], &[&str]) = match map.kind {
             SampleKind::Rates => (&["m/s^2", "g", "mg"], &["rad/s", "deg/s", "deg/h"]),
-            SampleKind::Increments => (&["m/s", "cm/s", "mm/s"], &["rad", "deg", "mrad"]),
+            SampleKind::Increments => (&["m/s", "cm/s", "mm/s"], &["rad", "deg", "mrad", "urad"]),
         };
         c.accel_alternatives = alt(&map.accel, ad, accel_units);
         c.gyro_alternatives = alt(&map.gyro, gd, gyro_units);

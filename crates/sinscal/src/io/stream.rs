@@ -178,6 +178,10 @@ pub struct LogOptions {
     /// description beside the log (`<log>.toml`) when there is one, else
     /// the format detected from the log.
     pub spec: Option<super::spec::LogSpec>,
+    /// The nominal interval (s) of a log whose time stamps cannot give it
+    /// (the PSINS float32 layout) when neither `nominal_dt` nor the
+    /// description's sample rate is given, e.g. the plan's.
+    pub fallback_dt: Option<f64>,
 }
 
 /// Checks and completes the records of a [`RawSource`] (see the module doc).
