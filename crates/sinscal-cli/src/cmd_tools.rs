@@ -236,7 +236,7 @@ pub fn run_convert(args: ConvertArgs) -> Result<()> {
         (None, Some(f), _) => f,
         (None, None, Some(f)) => f,
         (None, None, None) => bail!(
-            "--out {}: expected a name ending in .csv, .bin or .psins (the output format), or --to",
+            "--out {}: expected a name ending in .csv or .bin or .psins (the output format), or --to",
             args.out.display()
         ),
     };

@@ -236,7 +236,11 @@ pub fn set_log_spec(imu: &Path, args: &LogArgs) -> Result<()> {
     let spec = sinscal::io::LogSpec::resolve(imu, args.log_spec.as_deref(), args.format)?;
     if let Some(s) = &spec {
         if args.log_spec.is_none() && s.source != "the command line" {
-            eprintln!("note: {}: read with the log description {}", imu.display(), s.source);
+            eprintln!(
+                "note: {}: read with the log description {}",
+                imu.display(),
+                s.source
+            );
         }
     }
     *LOG_SPEC.lock().unwrap_or_else(|p| p.into_inner()) = spec;

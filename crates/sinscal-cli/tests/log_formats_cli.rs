@@ -24,13 +24,31 @@ fn every_format_navigates_alike_and_exports() {
     let plan = d.join("plan.toml");
     std::fs::write(&plan, short_plan("formats", 100.0)).unwrap();
     let run = d.join("run");
-    assert_ok(&sinscal(&["simulate", "--plan", s(&plan), "--unit", "nav", "--seed", "2", "--out", s(&run)]));
+    assert_ok(&sinscal(&[
+        "simulate",
+        "--plan",
+        s(&plan),
+        "--unit",
+        "nav",
+        "--seed",
+        "2",
+        "--out",
+        s(&run),
+    ]));
     let csv = run.join("imu.csv");
     let timed = run.join("plan.toml");
 
     // PSINS float32, named .dat so that only --format says what it is.
     let ps = d.join("imu.dat");
-    assert_ok(&sinscal(&["convert", "--in", s(&csv), "--out", s(&ps), "--to", "psins"]));
+    assert_ok(&sinscal(&[
+        "convert",
+        "--in",
+        s(&csv),
+        "--out",
+        s(&ps),
+        "--to",
+        "psins",
+    ]));
     assert_eq!(std::fs::metadata(&ps).unwrap().len() % 28, 0);
     // Rates in deg/s and g, time in ms, by a description.
     let spec = d.join("rates.toml");
@@ -40,16 +58,37 @@ fn every_format_navigates_alike_and_exports() {
     )
     .unwrap();
     let rates = d.join("rates.csv");
-    assert_ok(&sinscal(&["convert", "--in", s(&csv), "--out", s(&rates), "--out-spec", s(&spec)]));
-    assert!(std::fs::read_to_string(&rates).unwrap().starts_with("t_ms,wx,wy,wz,fx,fy,fz\n"));
+    assert_ok(&sinscal(&[
+        "convert",
+        "--in",
+        s(&csv),
+        "--out",
+        s(&rates),
+        "--out-spec",
+        s(&spec),
+    ]));
+    assert!(std::fs::read_to_string(&rates)
+        .unwrap()
+        .starts_with("t_ms,wx,wy,wz,fx,fy,fz\n"));
 
     let nav = |imu: &Path, extra: &[&str], out: &str| {
         let o = d.join(out);
-        let mut args = vec!["navigate", "--plan", s(&timed), "--imu", s(imu), "--out", s(&o)];
+        let mut args = vec![
+            "navigate",
+            "--plan",
+            s(&timed),
+            "--imu",
+            s(imu),
+            "--out",
+            s(&o),
+        ];
         args.extend_from_slice(extra);
         let r = sinscal(&args);
         assert_ok(&r);
-        (read_nav(&o), String::from_utf8_lossy(&r.stderr).into_owned())
+        (
+            read_nav(&o),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        )
     };
     let (a, _) = nav(&csv, &[], "a.csv");
     let (b, _) = nav(&ps, &["--format", "psins"], "b.csv");
@@ -73,12 +112,30 @@ fn every_format_navigates_alike_and_exports() {
     assert!(worst(&c) < 1e-9, "rates: {}", worst(&c));
 
     // A .dat log without --format is read as CSV and refused as such.
-    let r = sinscal(&["navigate", "--plan", s(&timed), "--imu", s(&ps), "--out", s(&d.join("x.csv"))]);
+    let r = sinscal(&[
+        "navigate",
+        "--plan",
+        s(&timed),
+        "--imu",
+        s(&ps),
+        "--out",
+        s(&d.join("x.csv")),
+    ]);
     assert!(!r.status.success());
 
     // Calibrate, then export in the three formats.
     let cal = d.join("cal");
-    assert_ok(&sinscal(&["calibrate", "--plan", s(&timed), "--imu", s(&ps), "--format", "psins", "--out", s(&cal)]));
+    assert_ok(&sinscal(&[
+        "calibrate",
+        "--plan",
+        s(&timed),
+        "--imu",
+        s(&ps),
+        "--format",
+        "psins",
+        "--out",
+        s(&cal),
+    ]));
     let cj = cal.join("calibration.json");
     for (name, fmt, needle) in [
         ("c.json", "json", "\"lever_arms_m\""),
@@ -86,10 +143,29 @@ fn every_format_navigates_alike_and_exports() {
         ("clbt.m", "psins", "Kg = ["),
     ] {
         let out = d.join(name);
-        assert_ok(&sinscal(&["export", "--calibration", s(&cj), "--format", fmt, "--out", s(&out)]));
-        assert!(std::fs::read_to_string(&out).unwrap().contains(needle), "{name}");
+        assert_ok(&sinscal(&[
+            "export",
+            "--calibration",
+            s(&cj),
+            "--format",
+            fmt,
+            "--out",
+            s(&out),
+        ]));
+        assert!(
+            std::fs::read_to_string(&out).unwrap().contains(needle),
+            "{name}"
+        );
     }
     // The calibration file is an input: never an export target.
-    let r = sinscal(&["export", "--calibration", s(&cj), "--format", "json", "--out", s(&cj)]);
+    let r = sinscal(&[
+        "export",
+        "--calibration",
+        s(&cj),
+        "--format",
+        "json",
+        "--out",
+        s(&cj),
+    ]);
     assert!(!r.status.success());
 }

@@ -115,7 +115,7 @@ pub enum LogError {
     #[error("{path}: cannot read: {err}")]
     Io { path: String, err: std::io::Error },
     #[error(
-        "{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt')"
+        "{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt'); a CSV in another layout needs a log description with its column map ({path}.toml)"
     )]
     Header {
         path: String,

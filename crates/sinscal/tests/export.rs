@@ -73,7 +73,12 @@ fn compensate_with(e: &CompensationExport, log: &[ImuSample]) -> Vec<ImuSample> 
         Vector3::from(e.gyro.bias_rad_s),
         Vector3::from(e.accel.bias_m_s2),
     );
-    let arms: Vec<Vector3<f64>> = e.accel.lever_arms_m.iter().map(|r| Vector3::from(*r)).collect();
+    let arms: Vec<Vector3<f64>> = e
+        .accel
+        .lever_arms_m
+        .iter()
+        .map(|r| Vector3::from(*r))
+        .collect();
     let mut prev: Option<Vector3<f64>> = None;
     log.iter()
         .map(|s| {
@@ -117,7 +122,7 @@ fn the_exported_matrices_reproduce_apply() {
     let reference = apply(&p, &log);
     // Compensating with the matrices, read back from JSON and from YAML.
     for (what, text) in [("json", e.to_json()), ("yaml", e.to_yaml())] {
-        let back = CompensationExport::from_str(&text, what).unwrap();
+        let back = CompensationExport::parse(&text, what).unwrap();
         assert_eq!(back, e, "{what} does not read back exactly");
         let got = compensate_with(&back, &log);
         let worst = worst_relative(&got, &reference);
@@ -166,7 +171,9 @@ fn the_psins_text_holds_the_same_compensation() {
     let text = e.to_psins_text();
     assert!(text.contains("Kg = [\r\n\t") && text.contains("]; \t% deg/h\r\n"));
     let b = psins_blocks(&text);
-    for k in ["Kg", "eb", "Ka", "db", "Ka2", "Kap", "rx", "ry", "rz", "tGA"] {
+    for k in [
+        "Kg", "eb", "Ka", "db", "Ka2", "Kap", "rx", "ry", "rz", "tGA",
+    ] {
         assert!(b.contains_key(k), "{k} missing");
     }
     let m3 = |k: &str| Matrix3::from_fn(|i, j| b[k][i][j]);
@@ -190,7 +197,8 @@ fn the_psins_text_holds_the_same_compensation() {
         let w = wm / s.dt;
         let dw = w - prev.unwrap_or(w);
         prev = Some(w);
-        let fl = Vector3::from_fn(|i, _| (dw.cross(&arms[i]) + w.cross(&w.cross(&arms[i])) * s.dt)[i]);
+        let fl =
+            Vector3::from_fn(|i, _| (dw.cross(&arms[i]) + w.cross(&w.cross(&arms[i])) * s.dt)[i]);
         let vm = ka * s.dv - db * s.dt - fl;
         worst_g = worst_g.max((wm - r.dtheta).amax() / r.dtheta.amax());
         // The stated difference: (M_a − I)·Δv_size, bounded by
@@ -198,7 +206,9 @@ fn the_psins_text_holds_the_same_compensation() {
         let allowed = 3.0 * ma_minus_i * fl.amax() + 1e-12 * r.dv.amax();
         excess = excess.max((vm - r.dv).amax() / allowed);
     }
-    println!("PSINS formula: gyro {worst_g:.2e} relative; accel difference / stated bound {excess:.3}");
+    println!(
+        "PSINS formula: gyro {worst_g:.2e} relative; accel difference / stated bound {excess:.3}"
+    );
     assert!(worst_g < 1e-12, "{worst_g:e}");
     assert!(excess <= 1.0, "{excess}");
 }
@@ -207,14 +217,31 @@ fn the_psins_text_holds_the_same_compensation() {
 fn an_export_that_is_not_one_is_refused() {
     let (_, p) = log_and_estimates();
     let e = CompensationExport::from_estimates(&p, "cal.json").unwrap();
-    let text = e.to_json().replace("sinscal-compensation", "something-else");
-    let err = CompensationExport::from_str(&text, "x.json").unwrap_err().to_string();
-    assert!(err.contains("x.json") && err.contains("field 'schema'"), "{err}");
+    let text = e
+        .to_json()
+        .replace("sinscal-compensation", "something-else");
+    let err = CompensationExport::parse(&text, "x.json")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("x.json") && err.contains("field 'schema'"),
+        "{err}"
+    );
     let mut bad = e.clone();
     bad.accel.lever_arms_m[1][1] = 0.01;
     let err = bad.to_estimates("y.yaml").unwrap_err().to_string();
-    assert!(err.contains("y.yaml") && err.contains("accel.lever_arms_m[1][1]"), "{err}");
-    let yaml = e.to_yaml().replace("schema_version: 1", "schema_version: 7");
-    let err = CompensationExport::from_str(&yaml, "z.yaml").unwrap_err().to_string();
-    assert!(err.contains("z.yaml") && err.contains("schema_version"), "{err}");
+    assert!(
+        err.contains("y.yaml") && err.contains("accel.lever_arms_m[1][1]"),
+        "{err}"
+    );
+    let yaml = e
+        .to_yaml()
+        .replace("schema_version: 1", "schema_version: 7");
+    let err = CompensationExport::parse(&yaml, "z.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("z.yaml") && err.contains("schema_version"),
+        "{err}"
+    );
 }

@@ -129,13 +129,24 @@ accel = { columns = ["ax", "ay", "az"], unit = "g" }
     let (bound_w, bound_f) = (0.5 * l_w * h * h, 0.5 * l_f * h * h);
     let (mut worst_w, mut worst_f) = (0.0f64, 0.0f64);
     for (g, e) in got.iter().zip(&exact) {
-        assert!((g.t - e.t).abs() < 1e-12 && (g.dt - e.dt).abs() < 1e-12, "{g:?} {e:?}");
+        assert!(
+            (g.t - e.t).abs() < 1e-12 && (g.dt - e.dt).abs() < 1e-12,
+            "{g:?} {e:?}"
+        );
         // Decimal and unit-conversion rounding: a few parts in 1e15.
         let round = |x: &Vector3<f64>| 1e-13 * x.amax() + 1e-18;
         let dw = (g.dtheta - e.dtheta).amax();
         let df = (g.dv - e.dv).amax();
-        assert!(dw <= bound_w + round(&e.dtheta), "t = {}: Δθ off by {dw:e} > {bound_w:e}", e.t);
-        assert!(df <= bound_f + round(&e.dv), "t = {}: Δv off by {df:e} > {bound_f:e}", e.t);
+        assert!(
+            dw <= bound_w + round(&e.dtheta),
+            "t = {}: Δθ off by {dw:e} > {bound_w:e}",
+            e.t
+        );
+        assert!(
+            df <= bound_f + round(&e.dv),
+            "t = {}: Δv off by {df:e} > {bound_f:e}",
+            e.t
+        );
         worst_w = worst_w.max(dw);
         worst_f = worst_f.max(df);
     }
@@ -251,7 +262,9 @@ fn check_table<C>(cases: &[C], name: impl Fn(&C) -> String, f: impl Fn(&C) -> Ve
     let mut failures = Vec::new();
     for c in cases {
         match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(c))) {
-            Ok(problems) => failures.extend(problems.into_iter().map(|p| format!("{}: {p}", name(c)))),
+            Ok(problems) => {
+                failures.extend(problems.into_iter().map(|p| format!("{}: {p}", name(c))))
+            }
             Err(_) => failures.push(format!("{}: PANICKED", name(c))),
         }
     }
@@ -294,7 +307,10 @@ accel = { columns = ["ax", "ay", "az"], unit = "g" }
 fn cases() -> Vec<Case> {
     let header = "t,wx,wy,wz,ax,ay,az";
     // Earth rate at 55.75° N, body = ENU: (0, Ω cos L, Ω sin L).
-    let (wn, wu) = (4.1e-3 * (55.75f64).to_radians().cos(), 4.1e-3 * (55.75f64).to_radians().sin());
+    let (wn, wu) = (
+        4.1e-3 * (55.75f64).to_radians().cos(),
+        4.1e-3 * (55.75f64).to_radians().sin(),
+    );
     let good_g = rest_log(header, 1.0, [0.0, wn, wu], [1e-4, -2e-4, 1.0002]);
     let in_m_s2 = rest_log(header, 1.0, [0.0, wn, wu], [1e-3, -2e-3, 9.8155]);
     let case = |what, spec: &str, log: &str, expect: Vec<&'static str>| Case {
@@ -405,7 +421,11 @@ fn the_valid_rest_log_is_accepted() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("imu.csv");
     let header = "t,wx,wy,wz,ax,ay,az";
-    std::fs::write(&log, rest_log(header, 1.0, [0.0, 2.3e-3, 3.4e-3], [1e-4, -2e-4, 1.0002])).unwrap();
+    std::fs::write(
+        &log,
+        rest_log(header, 1.0, [0.0, 2.3e-3, 3.4e-3], [1e-4, -2e-4, 1.0002]),
+    )
+    .unwrap();
     std::fs::write(dir.path().join("imu.csv.toml"), RATES).unwrap();
     let s = read_all(&log, &LogOptions::default()).unwrap();
     assert_eq!(s.len(), 600);
@@ -430,10 +450,10 @@ fn bad_descriptions_and_inconsistent_units_are_named() {
                 Err(msg) => {
                     println!("{}: {msg}", c.what);
                     c.expect
-                    .iter()
-                    .filter(|e| !msg.contains(*e))
-                    .map(|e| format!("message lacks {e:?}:\n    {msg}"))
-                    .collect()
+                        .iter()
+                        .filter(|e| !msg.contains(*e))
+                        .map(|e| format!("message lacks {e:?}:\n    {msg}"))
+                        .collect()
                 }
             }
         },

@@ -249,11 +249,14 @@ impl CompensationExport {
             set(q, c[k]);
         }
         let r = self.accel.lever_arms_m;
-        for i in 0..3 {
-            if r[i][i] != 0.0 {
+        for (i, row) in r.iter().enumerate() {
+            if row[i] != 0.0 {
                 return Err(field(
                     &format!("accel.lever_arms_m[{i}][{i}]"),
-                    format!("{} m: the model has no along-axis lever arm, expected 0", r[i][i]),
+                    format!(
+                        "{} m: the model has no along-axis lever arm, expected 0",
+                        r[i][i]
+                    ),
                 ));
             }
         }
@@ -284,7 +287,7 @@ impl CompensationExport {
 
     /// Reads an export in JSON or YAML (JSON is YAML, but its errors read
     /// better from the JSON parser); `path` names the file in errors.
-    pub fn from_str(text: &str, path: &str) -> Result<Self, ExportError> {
+    pub fn parse(text: &str, path: &str) -> Result<Self, ExportError> {
         let e: CompensationExport = if text.trim_start().starts_with('{') {
             serde_json::from_str(text).map_err(|e| ExportError::Syntax {
                 path: path.into(),
@@ -364,11 +367,18 @@ impl CompensationExport {
         block(
             &mut s,
             "Ka2",
-            &[k2.iter().map(|k| k / (ug / (PSINS_G0 * PSINS_G0))).collect()],
+            &[k2.iter()
+                .map(|k| k / (ug / (PSINS_G0 * PSINS_G0)))
+                .collect()],
             "ug/g^2",
         );
         let kap = x.accel_scale_asymmetry.unwrap_or([0.0; 3]);
-        block(&mut s, "Kap", &[kap.iter().map(|k| k / 1e-6).collect()], "ppm");
+        block(
+            &mut s,
+            "Kap",
+            &[kap.iter().map(|k| k / 1e-6).collect()],
+            "ppm",
+        );
         for (i, name) in ["rx", "ry", "rz"].iter().enumerate() {
             let r = self.accel.lever_arms_m[i];
             block(&mut s, name, &[r.iter().map(|v| v * 100.0).collect()], "cm");
@@ -381,7 +391,10 @@ impl CompensationExport {
         );
         if let Some(gs) = &x.gyro_g_sensitivity_rad_s_per_m_s2 {
             let per = dph / PSINS_G0;
-            let rows: Vec<Vec<f64>> = gs.iter().map(|r| r.iter().map(|v| v / per).collect()).collect();
+            let rows: Vec<Vec<f64>> = gs
+                .iter()
+                .map(|r| r.iter().map(|v| v / per).collect())
+                .collect();
             block(&mut s, "gSens", &rows, "deg/h/g");
         }
         s

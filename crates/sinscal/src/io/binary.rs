@@ -59,7 +59,7 @@ pub const FIELDS: [&str; 8] = [
 pub enum BinLogProblem {
     #[error("the file has {len} bytes, shorter than the {HEADER_LEN}-byte header")]
     ShortHeader { len: usize },
-    #[error("magic is {found:?}, expected \"SINSLOG1\": not a sinscal binary log")]
+    #[error("magic is {found:?}, expected \"SINSLOG1\": not a sinscal binary log (a PSINS float32 log, which has no header, needs its format stated)")]
     Magic { found: String },
     #[error("format version {found} is not supported (this reader reads version {VERSION})")]
     Version { found: u32 },

@@ -51,14 +51,20 @@ fn clean(cell: &[u8]) -> &[u8] {
 impl<R: Read> MappedRows<R> {
     /// Skips the preamble, reads the header (when there is one) and finds
     /// every mapped column.
-    pub(crate) fn new(input: R, log: &str, spec: &LogSpec, map: &ColumnMap) -> Result<Self, LogError> {
+    pub(crate) fn new(
+        input: R,
+        log: &str,
+        spec: &LogSpec,
+        map: &ColumnMap,
+    ) -> Result<Self, LogError> {
         let mut lines = Lines::new(input, log);
         for _ in 0..map.skip_lines {
             if let Line::End = lines.take_line(MAX_LINE)? {
                 return Err(LogError::Empty { path: log.into() });
             }
         }
-        let mut wanted: Vec<(String, &ColumnRef, f64)> = vec![("time.column".into(), &map.time.columns[0], map.time.factor)];
+        let mut wanted: Vec<(String, &ColumnRef, f64)> =
+            vec![("time.column".into(), &map.time.columns[0], map.time.factor)];
         for (name, m) in [("gyro", &map.gyro), ("accel", &map.accel)] {
             for (i, c) in m.columns.iter().enumerate() {
                 wanted.push((format!("{name}.columns[{i}]"), c, m.factor));
@@ -124,7 +130,7 @@ impl<R: Read> MappedRows<R> {
         let path = &self.lines.path;
         let line = self.lines.line;
         if cells.len() < self.width {
-            if std::str::from_utf8(raw).is_err() || raw.iter().any(|&c| c == 0) {
+            if std::str::from_utf8(raw).is_err() || raw.contains(&0) {
                 return Err(LogError::NotText {
                     path: path.clone(),
                     line,

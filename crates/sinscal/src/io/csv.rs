@@ -171,7 +171,6 @@ impl<R: Read> Lines<R> {
             what,
         }
     }
-
 }
 
 impl<R: Read> CsvRows<R> {
@@ -346,7 +345,10 @@ impl<R: Read> RawSource for CsvRows<R> {
                     return self.parse(a, b).map(Some);
                 }
                 Line::Unterminated(a, b) => {
-                    let last = self.lines.buf[a..b].rsplit(|&c| c == b',').next().unwrap_or(&[]);
+                    let last = self.lines.buf[a..b]
+                        .rsplit(|&c| c == b',')
+                        .next()
+                        .unwrap_or(&[]);
                     return Err(LogError::CutOff {
                         path: self.lines.path.clone(),
                         line: self.lines.line,

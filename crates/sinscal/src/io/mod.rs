@@ -25,8 +25,8 @@ pub mod stream;
 pub use self::atomic::{write_atomic, AtomicFile, Staged};
 use self::binary::{read_full, MAGIC};
 pub use self::binary::{BinLogReader, BinLogWriter};
-pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
 pub use self::columns::MappedCsvWriter;
+pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
 pub use self::output::{OutputError, Outputs};
 pub use self::psins::PsinsWriter;
 pub use self::spec::{LogSpec, LogSpecError, SampleKind};
@@ -205,11 +205,18 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
             }
             Some((spec, map)) => {
                 let rows = columns::MappedRows::new(input, &name, spec, map)?;
-                let summary = LogSummary::start(&name, LogFormat::Csv, stream::Place::Line, map.dt.is_some());
+                let summary =
+                    LogSummary::start(&name, LogFormat::Csv, stream::Place::Line, map.dt.is_some());
                 let check = spec::UnitCheck::for_map(&name, spec, map);
                 let s = stream::SampleStream::with_check(rows, summary, &opts, Some(check))?;
                 let report = s.report();
-                (prefetch(Checked { stream: s, csv: true }), report)
+                (
+                    prefetch(Checked {
+                        stream: s,
+                        csv: true,
+                    }),
+                    report,
+                )
             }
         },
         LogFormat::Psins => {
@@ -229,7 +236,13 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
             );
             let s = stream::SampleStream::with_check(rows, summary, &opts, Some(check))?;
             let report = s.report();
-            (prefetch(Checked { stream: s, csv: false }), report)
+            (
+                prefetch(Checked {
+                    stream: s,
+                    csv: false,
+                }),
+                report,
+            )
         }
     };
     Ok(samples)
@@ -248,7 +261,8 @@ impl<S: stream::RawSource> Iterator for Checked<S> {
         if self.csv {
             self.stream.next_item(csv::non_increasing, csv::bad_dt)
         } else {
-            self.stream.next_item(binary::non_increasing, binary::bad_dt)
+            self.stream
+                .next_item(binary::non_increasing, binary::bad_dt)
         }
     }
 }

@@ -123,7 +123,9 @@ pub enum LogSpecError {
         field: String,
         message: String,
     },
-    #[error("{log}: {column} (named by {spec}, field '{field}') is not a column of the log: {found}")]
+    #[error(
+        "{log}: {column} (named by {spec}, field '{field}') is not a column of the log: {found}"
+    )]
     MissingColumn {
         log: String,
         spec: String,
@@ -131,22 +133,27 @@ pub enum LogSpecError {
         column: String,
         found: String,
     },
-    #[error("{log}: {place}: {quantity} at rest reads {value:.6e} {unit}, expected {expected}: the units of {spec} look wrong (field '{field}'){hint}")]
-    Units {
-        log: String,
-        spec: String,
-        field: String,
-        place: String,
-        quantity: &'static str,
-        value: f64,
-        unit: &'static str,
-        expected: String,
-        hint: String,
-    },
+    #[error(transparent)]
+    Units(Box<UnitsMismatch>),
     #[error("{log}: a {format} log's time stamps cannot give the sample interval to the precision navigation needs (float32 time stamps): state the sample rate (sample_rate_hz in a log description, or the command's sample rate)")]
     NeedsRate { log: String, format: &'static str },
     #[error("{log}: {message}")]
     Format { log: String, message: String },
+}
+
+/// Units that do not fit a unit at rest (boxed in [`LogSpecError`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{log}: {place}: {quantity} at rest reads {value:.6e} {unit}, expected {expected}: the units of {spec} look wrong (field '{field}'){hint}")]
+pub struct UnitsMismatch {
+    pub log: String,
+    pub spec: String,
+    pub field: String,
+    pub place: String,
+    pub quantity: &'static str,
+    pub value: f64,
+    pub unit: &'static str,
+    pub expected: String,
+    pub hint: String,
 }
 
 #[derive(Deserialize)]
@@ -285,7 +292,9 @@ impl LogSpec {
         explicit: Option<&Path>,
         format: Option<LogFormat>,
     ) -> Result<Option<LogSpec>, LogSpecError> {
-        let file = explicit.map(Path::to_path_buf).or_else(|| LogSpec::beside(log));
+        let file = explicit
+            .map(Path::to_path_buf)
+            .or_else(|| LogSpec::beside(log));
         let mut spec = match file {
             Some(p) => Some(LogSpec::from_path(&p)?),
             None => None,
@@ -396,7 +405,10 @@ impl LogSpec {
             Some(d) => {
                 return Err(field(
                     "delimiter",
-                    format!("'{}' is not one ASCII character: expected e.g. \",\", \";\", \" \" or \"tab\"", d.escape_default()),
+                    format!(
+                    "'{}' is not one ASCII character: expected e.g. \",\", \";\", \" \" or \"tab\"",
+                    d.escape_default()
+                ),
                 ))
             }
         };
@@ -404,11 +416,15 @@ impl LogSpec {
         let (time, gyro, accel) = match (f.time, f.gyro, f.accel) {
             (Some(t), Some(g), Some(a)) => (t, g, a),
             (t, g, a) => {
-                let missing: Vec<&str> = [("time", t.is_none()), ("gyro", g.is_none()), ("accel", a.is_none())]
-                    .iter()
-                    .filter(|x| x.1)
-                    .map(|x| x.0)
-                    .collect();
+                let missing: Vec<&str> = [
+                    ("time", t.is_none()),
+                    ("gyro", g.is_none()),
+                    ("accel", a.is_none()),
+                ]
+                .iter()
+                .filter(|x| x.1)
+                .map(|x| x.0)
+                .collect();
                 return Err(field(
                     missing[0],
                     format!(
@@ -437,7 +453,10 @@ impl LogSpec {
         let time_unit = |name: &str, u: &Option<String>| -> Result<(String, f64), LogSpecError> {
             let u = u.clone().unwrap_or_else(|| "s".into());
             let f = time_factor(u.trim()).ok_or_else(|| {
-                field(name, format!("unknown time unit '{u}': expected s, ms, us (µs) or ns"))
+                field(
+                    name,
+                    format!("unknown time unit '{u}': expected s, ms, us (µs) or ns"),
+                )
             })?;
             Ok((u, f))
         };
@@ -510,7 +529,10 @@ impl LogSpec {
         }
         for (i, (fa, ca)) in all.iter().enumerate() {
             if let Some((fb, _)) = all[..i].iter().find(|(_, cb)| cb == ca) {
-                return Err(field(fa, format!("{ca} is also {fb}: expected distinct columns")));
+                return Err(field(
+                    fa,
+                    format!("{ca} is also {fb}: expected distinct columns"),
+                ));
             }
         }
         Ok(LogSpec {
@@ -645,7 +667,10 @@ impl UnitCheck {
         }
         let (w_mean, f_vec) = (sw / n as f64, sf / n as f64);
         let f_mean = f_vec.norm();
-        if !(f_mean > 0.0) || per_sample.iter().any(|f| (f - f_vec).norm() > 0.1 * f_mean) {
+        if f_mean.is_nan()
+            || f_mean <= 0.0
+            || per_sample.iter().any(|f| (f - f_vec).norm() > 0.1 * f_mean)
+        {
             return Ok(()); // not at rest: nothing to judge
         }
         let w_mean = w_mean.norm();
@@ -684,7 +709,7 @@ impl UnitCheck {
                     other.name()
                 ));
             }
-            return Err(LogSpecError::Units {
+            return Err(LogSpecError::Units(Box::new(UnitsMismatch {
                 log: self.log.clone(),
                 spec: self.spec.clone(),
                 field: self.accel_field.clone(),
@@ -694,7 +719,7 @@ impl UnitCheck {
                 unit: "m/s²",
                 expected: format!("1 g ± 10 % ({:.3} to {:.3} m/s²)", 0.9 * g, 1.1 * g),
                 hint: join(hints),
-            });
+            })));
         }
         if w_mean > MAX_REST_RATE {
             let hints: Vec<String> = self
@@ -703,7 +728,7 @@ impl UnitCheck {
                 .filter(|(_, k)| w_mean * k <= MAX_REST_RATE)
                 .map(|(what, k)| format!("with {what} it would read {:.4e} rad/s", w_mean * k))
                 .collect();
-            return Err(LogSpecError::Units {
+            return Err(LogSpecError::Units(Box::new(UnitsMismatch {
                 log: self.log.clone(),
                 spec: self.spec.clone(),
                 field: self.gyro_field.clone(),
@@ -715,7 +740,7 @@ impl UnitCheck {
                     "at most {MAX_REST_RATE} rad/s at rest (the Earth rate is 7.29e-5 rad/s)"
                 ),
                 hint: join(hints),
-            });
+            })));
         }
         Ok(())
     }
