@@ -20,7 +20,7 @@ const MAX_LINE: usize = 1 << 16;
 
 /// Index of each quantity's cell in a row (0-based), in record order:
 /// t, gyro x y z, accel x y z, then dt when mapped.
-pub(crate) struct MappedRows<R: Read> {
+pub struct MappedRows<R: Read> {
     lines: Lines<R>,
     delimiter: u8,
     cells: Vec<usize>,
@@ -217,6 +217,25 @@ fn missing(
 }
 
 impl<R: Read> RawSource for MappedRows<R> {
+    fn non_increasing(&self, line: u64, t: f64, prev: f64) -> LogError {
+        LogError::NonIncreasing {
+            path: self.lines.path.clone(),
+            line,
+            t,
+            prev,
+        }
+    }
+
+    fn bad_dt(&self, line: u64, d: f64) -> LogError {
+        LogError::Cell {
+            path: self.lines.path.clone(),
+            line,
+            column: self.names.last().cloned().unwrap_or_else(|| "dt".into()),
+            value: d.to_string(),
+            message: "is not positive: expected the sample interval".into(),
+        }
+    }
+
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
         loop {
             match self.lines.take_line(MAX_LINE)? {

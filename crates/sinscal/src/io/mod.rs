@@ -30,7 +30,7 @@ pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
 pub use self::output::{OutputError, Outputs};
 pub use self::psins::PsinsWriter;
 pub use self::spec::{LogSpec, LogSpecError, SampleKind};
-pub use self::stream::{LogOptions, LogReport, LogSummary};
+pub use self::stream::{LogOptions, LogReader, LogReport, LogSummary, RawSource};
 pub use crate::sample::{ImuSample, LogError, SampleBounds};
 
 /// The log formats: CSV (the native header, or any layout through a
@@ -136,6 +136,15 @@ fn open_input(path: &Path) -> Result<Box<dyn Read + Send>, LogError> {
     Ok(Box::new(f))
 }
 
+/// A log file opened for reading, with its name for messages.
+fn open_file(path: &Path) -> Result<(Box<dyn Read + Send>, String), LogError> {
+    let name = path.display().to_string();
+    match File::open(path) {
+        Ok(f) => Ok((Box::new(f), name)),
+        Err(err) => Err(LogError::Io { path: name, err }),
+    }
+}
+
 /// The name of a log in messages.
 fn display_name(path: &Path) -> String {
     if is_stdin(path) {
@@ -193,7 +202,7 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
     }
     let samples: (LogSamples, LogReport) = match format {
         LogFormat::Binary => {
-            let r = BinLogReader::with_options(input, &name, &opts)?;
+            let r = BinLogReader::from_reader(input, &name, &opts)?;
             let report = r.report();
             (prefetch(r), report)
         }
@@ -208,15 +217,9 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
                 let summary =
                     LogSummary::start(&name, LogFormat::Csv, stream::Place::Line, map.dt.is_some());
                 let check = spec::UnitCheck::for_map(&name, spec, map);
-                let s = stream::SampleStream::with_check(rows, summary, &opts, Some(check))?;
-                let report = s.report();
-                (
-                    prefetch(Checked {
-                        stream: s,
-                        csv: true,
-                    }),
-                    report,
-                )
+                let r = LogReader::with_check(rows, summary, &opts, Some(check))?;
+                let report = r.report();
+                (prefetch(r), report)
             }
         },
         LogFormat::Psins => {
@@ -234,37 +237,12 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
                 "format (PSINS: dv in m/s)",
                 "format (PSINS: dtheta in rad)",
             );
-            let s = stream::SampleStream::with_check(rows, summary, &opts, Some(check))?;
-            let report = s.report();
-            (
-                prefetch(Checked {
-                    stream: s,
-                    csv: false,
-                }),
-                report,
-            )
+            let r = LogReader::with_check(rows, summary, &opts, Some(check))?;
+            let report = r.report();
+            (prefetch(r), report)
         }
     };
     Ok(samples)
-}
-
-/// A checked stream over a row source, as an iterator, with the time-order
-/// and dt errors of a text log (`csv`) or of a record log.
-struct Checked<S: stream::RawSource> {
-    stream: stream::SampleStream<S>,
-    csv: bool,
-}
-
-impl<S: stream::RawSource> Iterator for Checked<S> {
-    type Item = Result<ImuSample, LogError>;
-    fn next(&mut self) -> Option<Self::Item> {
-        if self.csv {
-            self.stream.next_item(csv::non_increasing, csv::bad_dt)
-        } else {
-            self.stream
-                .next_item(binary::non_increasing, binary::bad_dt)
-        }
-    }
 }
 
 /// Opens a log of either format (see [`open_log_with`]); `nominal_dt` as
@@ -334,13 +312,6 @@ impl Iterator for Prefetched {
             }
         }
     }
-}
-
-/// Whether a log stores each sample's dt (a `dt` CSV column, or flag bit 0
-/// of a binary header). Reads only the start of the file.
-pub fn log_has_dt(path: &Path) -> Result<bool, LogError> {
-    let (_, report) = open_log_with(path, &LogOptions::default())?;
-    Ok(report.get().has_dt)
 }
 
 /// A log writer of any format, atomic (nothing appears before `commit`).

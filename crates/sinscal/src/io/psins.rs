@@ -31,7 +31,7 @@ pub const FIELDS: [&str; 7] = [
 const BLOCK_RECORDS: usize = 16384;
 
 /// The records of a PSINS float32 log.
-pub(crate) struct PsinsRecords<R: Read> {
+pub struct PsinsRecords<R: Read> {
     pub(crate) path: String,
     input: R,
     buf: Vec<u8>,
@@ -81,6 +81,14 @@ impl<R: Read> PsinsRecords<R> {
 }
 
 impl<R: Read> RawSource for PsinsRecords<R> {
+    fn non_increasing(&self, record: u64, t: f64, prev: f64) -> LogError {
+        BinLogProblem::NonIncreasing { record, t, prev }.at(&self.path)
+    }
+
+    fn bad_dt(&self, record: u64, value: f64) -> LogError {
+        BinLogProblem::BadDt { record, value }.at(&self.path)
+    }
+
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
         if self.end - self.start < RECORD_LEN && !self.eof {
             self.fill()?;
