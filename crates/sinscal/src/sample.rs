@@ -158,7 +158,7 @@ pub enum LogError {
     #[error("{path}: cannot read: {err}")]
     Io { path: String, err: std::io::Error },
     #[error(
-        "{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt')"
+        "{path}: line 1: header is '{found}', expected '{expected}' (optionally followed by ',dt'); a CSV in another layout needs a log description with its column map ({path}.toml)"
     )]
     Header {
         path: String,
@@ -205,6 +205,9 @@ pub enum LogError {
     OutOfRange(Box<OutOfRange>),
     #[error(transparent)]
     RateTooLow(Box<RateTooLow>),
+    /// A log description, or a log read through one (column map, units).
+    #[error(transparent)]
+    Spec(Box<crate::io::spec::LogSpecError>),
     #[error("{path}: standard input can be read only once, and a second pass over the log was asked for: save the log to a file")]
     Reread { path: String },
 }

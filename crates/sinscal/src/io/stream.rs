@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::Vector3;
 
+use super::spec::{SampleKind, UnitCheck};
 use crate::sample::{ImuSample, LogError, OutOfRange, RateTooLow, SampleBounds};
 
 /// Number of first time differences whose median is the nominal interval.
@@ -37,6 +38,11 @@ pub trait RawSource {
     fn non_increasing(&self, n: u64, t: f64, prev: f64) -> LogError;
     /// The error of a sample interval column that is not positive.
     fn bad_dt(&self, n: u64, dt: f64) -> LogError;
+    /// What the six values of a record are: increments (Δθ, Δv), or mean
+    /// rates (ω̄, f̄), which the stream multiplies by each sample's dt.
+    fn kind(&self) -> SampleKind {
+        SampleKind::Increments
+    }
 }
 
 /// Streaming reader of a log in the format of its record source `S`: the
@@ -48,8 +54,19 @@ pub struct LogReader<S: RawSource> {
 
 impl<S: RawSource> LogReader<S> {
     pub(crate) fn new(source: S, summary: LogSummary, opts: &LogOptions) -> Result<Self, LogError> {
+        LogReader::with_check(source, summary, opts, None)
+    }
+
+    /// As [`Self::new`], judging the units on the first second of the log
+    /// (see [`UnitCheck`]) before any sample is handed out.
+    pub(crate) fn with_check(
+        source: S,
+        summary: LogSummary,
+        opts: &LogOptions,
+        check: Option<UnitCheck>,
+    ) -> Result<Self, LogError> {
         Ok(LogReader {
-            stream: SampleStream::new(source, summary, opts)?,
+            stream: SampleStream::new(source, summary, opts, check)?,
         })
     }
 
@@ -212,6 +229,14 @@ pub struct LogOptions {
     /// The lowest acceptable sample rate (Hz) and why, checked on the
     /// nominal interval before any sample is handed out.
     pub min_rate: Option<(f64, String)>,
+    /// The log's description (format, column map, units); `None`: the
+    /// description beside the log (`<log>.toml`) when there is one, else
+    /// the format detected from the log.
+    pub spec: Option<super::spec::LogSpec>,
+    /// The nominal interval (s) of a log whose time stamps cannot give it
+    /// (the PSINS float32 layout) when neither `nominal_dt` nor the
+    /// description's sample rate is given, e.g. the plan's.
+    pub fallback_dt: Option<f64>,
 }
 
 impl LogOptions {
@@ -243,13 +268,16 @@ struct SampleStream<S: RawSource> {
     /// Samples handed out (copied into the report now and then).
     count: u64,
     done: bool,
+    /// The records are mean rates, to be multiplied by dt.
+    rates: bool,
 }
 
 impl<S: RawSource> SampleStream<S> {
-    pub(crate) fn new(
+    fn new(
         mut source: S,
         summary: LogSummary,
         opts: &LogOptions,
+        check: Option<UnitCheck>,
     ) -> Result<Self, LogError> {
         let path = summary.path.clone();
         let mut ahead = VecDeque::new();
@@ -300,6 +328,27 @@ impl<S: RawSource> SampleStream<S> {
             }
         }
         let place = summary.place;
+        if let Some(check) = &check {
+            // Read ahead to the end of the first second.
+            while ahead_err.is_none() {
+                let span = match (ahead.front(), ahead.back()) {
+                    (Some(a), Some(b)) => b.t - a.t + nominal_dt,
+                    _ => 0.0,
+                };
+                if span >= super::spec::CHECK_WINDOW_S {
+                    break;
+                }
+                match source.next_raw() {
+                    Ok(Some(r)) => ahead.push_back(r),
+                    Ok(None) => break,
+                    Err(e) => ahead_err = Some(e),
+                }
+            }
+            check
+                .judge(ahead.iter(), nominal_dt, source.kind(), place)
+                .map_err(|e| LogError::Spec(Box::new(e)))?;
+        }
+        let rates = source.kind() == SampleKind::Rates;
         let report = LogReport::new(LogSummary {
             nominal_dt,
             interval_source,
@@ -319,6 +368,7 @@ impl<S: RawSource> SampleStream<S> {
             report,
             count: 0,
             done: false,
+            rates,
         })
     }
 
@@ -400,6 +450,11 @@ impl<S: RawSource> SampleStream<S> {
                 dtheta: Vector3::new(r.v[0], r.v[1], r.v[2]),
                 dv: Vector3::new(r.v[3], r.v[4], r.v[5]),
             };
+            if self.rates {
+                // Each rate sample is the mean over its interval.
+                s.dtheta *= dt;
+                s.dv *= dt;
+            }
             self.prev = Some(r);
             if let Some(b) = &self.bounds {
                 if let Some((quantity, value, limit, unit)) = b.violation(&s) {
