@@ -142,6 +142,47 @@ fn the_exported_matrices_reproduce_apply() {
     assert!(worst < 1e-12, "{worst:e}");
 }
 
+/// A 46-term calibration: the extended terms travel as forward-model
+/// coefficients (they are not a matrix), read back exactly, and the
+/// re-imported parameters compensate like the originals (`apply` inverts
+/// the extended terms itself: time offset first, then fixed-point passes).
+#[test]
+fn the_extended_terms_read_back_and_compensate_like_apply() {
+    let (log, p27) = log_and_estimates();
+    let plan = Plan::default_plan();
+    let unit = UnitSpec::preset("mems-46").unwrap();
+    let mut p = sim::draw_truth(&plan, &unit, 9).params;
+    for i in 0..27 {
+        p[i] = p27[i];
+    }
+    let e = CompensationExport::from_estimates(&p, "cal.json").unwrap();
+    let x = &e.extended;
+    assert!(
+        x.accel_quadratic_s2_m.is_some()
+            && x.accel_scale_asymmetry.is_some()
+            && x.gyro_scale_asymmetry.is_some()
+            && x.gyro_g_sensitivity_rad_s_per_m_s2.is_some()
+            && x.time_offset_s.is_some(),
+        "every extended term is written: {x:?}"
+    );
+    let reference = apply(&p, &log);
+    for (what, text) in [("json", e.to_json()), ("yaml", e.to_yaml())] {
+        let back = CompensationExport::parse(&text, what).unwrap();
+        assert_eq!(back, e, "{what} does not read back exactly");
+        let q = back.to_estimates(what).unwrap();
+        // The extended coefficients are copied, not computed: exact.
+        for i in 27..p.len() {
+            assert_eq!(q[i], p[i], "{what}: parameter {i}");
+        }
+        let worst = worst_relative(&apply(&q, &log), &reference);
+        println!("{what}: re-imported 46 parameters vs apply: {worst:.2e} relative");
+        assert!(worst < 1e-12, "{what}: {worst:e}");
+    }
+    // A 27-term calibration writes no extended section.
+    let plain = CompensationExport::from_estimates(&p27, "cal.json").unwrap();
+    assert!(plain.extended.is_empty() && !plain.to_json().contains("extended"));
+}
+
 /// A minimal reader of the `Name = [ … ];` blocks of the PSINS text.
 fn psins_blocks(text: &str) -> std::collections::HashMap<String, Vec<Vec<f64>>> {
     let mut out = std::collections::HashMap::new();

@@ -74,7 +74,7 @@ fn navigate_with_tilt(plan: &Plan, phi0: Vector3<f64>) -> Vec<(f64, f64, f64)> {
         if s.t > t_nav + 1e-9 {
             nav.step(s);
             n += 1;
-            if n % 5 == 0 {
+            if n.is_multiple_of(5) {
                 out.push((s.t - t_nav, nav.v.x, nav.v.y));
             }
         }

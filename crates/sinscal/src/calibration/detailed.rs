@@ -70,7 +70,7 @@ impl<const C: usize> ModelSink<C> for SigmaRecorder<C> {
     fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
         self.filter.interval(op, m)?;
         self.count += 1;
-        if self.count % self.stride == 0 {
+        if self.count.is_multiple_of(self.stride) {
             let post = self.filter.posterior();
             self.history.t.push(self.offsets[self.op] + m.t_nav);
             for (i, s) in self.history.sigma.iter_mut().enumerate() {

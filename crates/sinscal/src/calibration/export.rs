@@ -89,6 +89,44 @@ impl ExtendedTerms {
     pub fn is_empty(&self) -> bool {
         *self == ExtendedTerms::default()
     }
+
+    /// The terms of `e` that are not zero (a term set without them, or an
+    /// estimate of exactly 0, writes nothing).
+    fn of(e: &InstrumentErrors) -> ExtendedTerms {
+        let v3 = |v: Vector3<f64>| (v != Vector3::zeros()).then(|| v.into());
+        let g = e.gyro_g_sensitivity();
+        let tau = e.time_offset();
+        ExtendedTerms {
+            accel_quadratic_s2_m: v3(e.accel_quadratic()),
+            accel_scale_asymmetry: v3(e.accel_asymmetry()),
+            gyro_scale_asymmetry: v3(e.gyro_asymmetry()),
+            gyro_g_sensitivity_rad_s_per_m_s2: (g != Matrix3::zeros()).then(|| rows(&g)),
+            time_offset_s: (tau != 0.0).then_some(tau),
+        }
+    }
+
+    /// Writes the present terms into `p` (SI, [`Param::EXTENDED`] order).
+    fn write_into(&self, p: &mut ParamVector) {
+        let mut put3 = |first: Param, v: &Option<[f64; 3]>| {
+            if let Some(v) = v {
+                for (k, x) in v.iter().enumerate() {
+                    p[first.index() + k] = *x;
+                }
+            }
+        };
+        put3(Param::K2x, &self.accel_quadratic_s2_m);
+        put3(Param::AsX, &self.accel_scale_asymmetry);
+        put3(Param::AsgX, &self.gyro_scale_asymmetry);
+        if let Some(g) = &self.gyro_g_sensitivity_rad_s_per_m_s2 {
+            let i = Param::GsXx.index();
+            for (k, x) in g.iter().flatten().enumerate() {
+                p[i + k] = *x;
+            }
+        }
+        if let Some(t) = self.time_offset_s {
+            p[Param::TauGa.index()] = t;
+        }
+    }
 }
 
 /// The whole export (JSON and YAML share these fields).
@@ -107,25 +145,8 @@ pub struct CompensationExport {
     pub extended: ExtendedTerms,
 }
 
-/// What is wrong with an export file.
-#[derive(Debug, thiserror::Error)]
-pub enum ExportError {
-    #[error("{path}: cannot read: {err}")]
-    Io { path: String, err: std::io::Error },
-    #[error("{path}: {message}")]
-    Syntax { path: String, message: String },
-    #[error("{path}: field '{field}': {message}")]
-    Field {
-        path: String,
-        field: String,
-        message: String,
-    },
-    #[error("{path}: {err}")]
-    Singular {
-        path: String,
-        err: SingularCompensation,
-    },
-}
+/// What is wrong with an export file: which file, and which field.
+pub type ExportError = crate::file_error::FileError;
 
 fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
     let mut r = [[0.0; 3]; 3];
@@ -175,7 +196,7 @@ impl CompensationExport {
                 bias_m_s2: e.accel_bias().into(),
                 lever_arms_m: lever,
             },
-            extended: ExtendedTerms::default(),
+            extended: ExtendedTerms::of(&e),
         })
     }
 
@@ -184,11 +205,7 @@ impl CompensationExport {
     /// zero (above the diagonal of Γ_a, the lever arms' diagonal) must be
     /// zero to rounding; `path` names the file in errors.
     pub fn to_estimates(&self, path: &str) -> Result<ParamVector, ExportError> {
-        let field = |f: &str, message: String| ExportError::Field {
-            path: path.into(),
-            field: f.into(),
-            message,
-        };
+        let field = |f: &str, message: String| ExportError::field(path, f, message);
         let mut p = ParamVector::zeros();
         let mut set = |q: Param, v: f64| p[q.index()] = v;
         let invert = |name: &str, m: &[[f64; 3]; 3]| -> Result<Matrix3<f64>, ExportError> {
@@ -270,8 +287,12 @@ impl CompensationExport {
         ] {
             set(q, v);
         }
+        self.extended.write_into(&mut p);
         if let Some((i, v)) = p.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(field(Param::ALL[i].name(), format!("{v} is not finite")));
+            return Err(field(
+                Param::EXTENDED[i].name(),
+                format!("{v} is not finite"),
+            ));
         }
         Ok(p)
     }
@@ -289,32 +310,26 @@ impl CompensationExport {
     /// better from the JSON parser); `path` names the file in errors.
     pub fn parse(text: &str, path: &str) -> Result<Self, ExportError> {
         let e: CompensationExport = if text.trim_start().starts_with('{') {
-            serde_json::from_str(text).map_err(|e| ExportError::Syntax {
-                path: path.into(),
-                message: e.to_string(),
-            })?
+            serde_json::from_str(text).map_err(|e| ExportError::syntax(path, e.to_string()))?
         } else {
-            serde_saphyr::from_str(text).map_err(|e| ExportError::Syntax {
-                path: path.into(),
-                message: e.to_string(),
-            })?
+            serde_saphyr::from_str(text).map_err(|e| ExportError::syntax(path, e.to_string()))?
         };
         if e.schema != EXPORT_SCHEMA {
-            return Err(ExportError::Field {
-                path: path.into(),
-                field: "schema".into(),
-                message: format!("'{}', expected '{EXPORT_SCHEMA}'", e.schema),
-            });
+            return Err(ExportError::field(
+                path,
+                "schema",
+                format!("'{}', expected '{EXPORT_SCHEMA}'", e.schema),
+            ));
         }
         if e.schema_version != EXPORT_SCHEMA_VERSION {
-            return Err(ExportError::Field {
-                path: path.into(),
-                field: "schema_version".into(),
-                message: format!(
+            return Err(ExportError::field(
+                path,
+                "schema_version",
+                format!(
                     "{}: this reader reads version {EXPORT_SCHEMA_VERSION}",
                     e.schema_version
                 ),
-            });
+            ));
         }
         Ok(e)
     }

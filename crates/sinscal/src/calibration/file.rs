@@ -330,7 +330,7 @@ impl InnovationEntry {
 
     /// Whether every test passed.
     pub fn passed(&self) -> bool {
-        self.overall.as_ref().map_or(true, |o| o.passed)
+        self.overall.as_ref().is_none_or(|o| o.passed)
             && self.per_operation.iter().all(|o| o.passed)
     }
 }

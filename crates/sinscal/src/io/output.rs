@@ -201,7 +201,7 @@ fn writer_alive(pid: u32, journal: &Path) -> bool {
         .ok()
         .and_then(|m| m.modified().ok())
         .and_then(|m| m.elapsed().ok())
-        .map_or(true, |age| age.as_secs() <= 86_400)
+        .is_none_or(|age| age.as_secs() <= 86_400)
 }
 
 /// Finishes a commit of a set that was killed between its renames (see the

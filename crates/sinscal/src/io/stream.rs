@@ -494,7 +494,7 @@ impl<S: RawSource> SampleStream<S> {
             }
             self.last_rates = Some((s.dtheta / dt, s.dv / dt));
             self.count += 1;
-            if self.count % 4096 == 0 {
+            if self.count.is_multiple_of(4096) {
                 let n = self.count;
                 self.report.with(|sum| sum.samples = n);
             }

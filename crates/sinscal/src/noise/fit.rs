@@ -526,7 +526,7 @@ fn nnls(tau: &[f64], s: &[f64], v: &DMatrix<f64>) -> Option<Solution> {
         if c.iter().any(|x| *x < 0.0) {
             continue;
         }
-        if best.as_ref().map_or(true, |b| chi2 < b.1) {
+        if best.as_ref().is_none_or(|b| chi2 < b.1) {
             best = Some((c, chi2, mask));
         }
     }

@@ -304,7 +304,7 @@ impl SegmentData {
 
     fn push(&mut self, s: &ImuSample, window_len: usize) {
         let v = [s.dtheta.x, s.dtheta.y, s.dtheta.z, s.dv.x, s.dv.y, s.dv.z];
-        if self.n % CHUNK == 0 {
+        if self.n.is_multiple_of(CHUNK) {
             for c in &mut self.chunks {
                 c.push(Vec::with_capacity(CHUNK));
             }
