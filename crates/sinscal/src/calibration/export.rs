@@ -21,7 +21,7 @@
 //! like the PSINS toolbox's calibration file (its `clbtfile.m`: `Kg`, `eb`,
 //! `Ka`, `db`, `Ka2`, `Kap`, `rx`, `ry`, `rz`, `tGA`, `gSens`).
 //!
-//! The extended error terms (SPEC §3b) are optional fields of
+//! The extended error terms (docs/model.md §2b) are optional fields of
 //! [`ExtendedTerms`]: a file without them is the 27-parameter model, a
 //! reader that does not know a field ignores it, so adding terms breaks no
 //! reader of the format.
@@ -61,7 +61,7 @@ pub struct AccelCompensation {
     pub lever_arms_m: [[f64; 3]; 3],
 }
 
-/// The extended error terms of SPEC §3b, each in the forward model
+/// The extended error terms of docs/model.md §2b, each in the forward model
 /// "measured = true + error" and SI, present when the calibration carries
 /// it. (Filled by the extended error model; a 27-parameter calibration
 /// leaves them all out.)
