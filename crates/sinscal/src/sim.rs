@@ -257,10 +257,8 @@ fn simulate_with<E>(
             let (v, a) = vib(tau);
             a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
         };
-        // Breakpoints of all turns, in time order; `next_break` is the first
-        // not before the current sample.
+        // Breakpoints of all turns, in time order.
         let breaks = motion.breakpoints();
-        let mut next_break = 0;
         let mut cuts: Vec<f64> = Vec::with_capacity(8);
         let mut w_prev = motion.kinematics(0.0).rate;
         // ∫ω, ∫f, ∫ω_iω_j and (extended) ∫f², ∫|f|, ∫|ω| over (a, b].
@@ -268,10 +266,10 @@ fn simulate_with<E>(
             // Cut points inside (a, b).
             cuts.clear();
             cuts.push(a);
-            while next_break < breaks.len() && breaks[next_break] <= a {
-                next_break += 1;
-            }
-            for &bp in breaks[next_break..].iter().take_while(|&&bp| bp < b) {
+            // A search, not a cursor: the time offset integrates an interval
+            // shifted back by τ after the unshifted one.
+            let first = breaks.partition_point(|&bp| bp <= a);
+            for &bp in breaks[first..].iter().take_while(|&&bp| bp < b) {
                 cuts.push(bp);
             }
             let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;

@@ -201,27 +201,39 @@ pub struct BinRecords<R: Read> {
 /// Records per block read.
 const BLOCK_RECORDS: usize = 16384;
 
-impl<R: Read> BinRecords<R> {
-    fn fill(&mut self) -> Result<(), LogError> {
-        if self.start > 0 {
-            self.buf.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        while !self.eof && self.end < self.buf.len() {
-            match self.input.read(&mut self.buf[self.end..]) {
-                Ok(0) => self.eof = true,
-                Ok(n) => self.end += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(err) => {
-                    return Err(LogError::Io {
-                        path: self.path.clone(),
-                        err,
-                    })
-                }
+/// Moves the unread bytes `buf[start..end]` to the front, then reads until
+/// `buf` is full or the input ends (`eof` set); a block reader's refill.
+pub(crate) fn refill<R: Read>(
+    input: &mut R,
+    buf: &mut [u8],
+    (start, end, eof): (&mut usize, &mut usize, &mut bool),
+    path: &str,
+) -> Result<(), LogError> {
+    if *start > 0 {
+        buf.copy_within(*start..*end, 0);
+        *end -= *start;
+        *start = 0;
+    }
+    while !*eof && *end < buf.len() {
+        match input.read(&mut buf[*end..]) {
+            Ok(0) => *eof = true,
+            Ok(n) => *end += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(err) => {
+                return Err(LogError::Io {
+                    path: path.to_string(),
+                    err,
+                })
             }
         }
-        Ok(())
+    }
+    Ok(())
+}
+
+impl<R: Read> BinRecords<R> {
+    fn fill(&mut self) -> Result<(), LogError> {
+        let at = (&mut self.start, &mut self.end, &mut self.eof);
+        super::binary::refill(&mut self.input, &mut self.buf, at, &self.path)
     }
 }
 

@@ -218,22 +218,12 @@ fn missing(
 
 impl<R: Read> RawSource for MappedRows<R> {
     fn non_increasing(&self, line: u64, t: f64, prev: f64) -> LogError {
-        LogError::NonIncreasing {
-            path: self.lines.path.clone(),
-            line,
-            t,
-            prev,
-        }
+        super::csv::non_increasing_at(&self.lines.path, line, t, prev)
     }
 
     fn bad_dt(&self, line: u64, d: f64) -> LogError {
-        LogError::Cell {
-            path: self.lines.path.clone(),
-            line,
-            column: self.names.last().cloned().unwrap_or_else(|| "dt".into()),
-            value: d.to_string(),
-            message: "is not positive: expected the sample interval".into(),
-        }
+        let column = self.names.last().map_or("dt", String::as_str);
+        super::csv::bad_dt_at(&self.lines.path, line, column, d, "the sample interval")
     }
 
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {

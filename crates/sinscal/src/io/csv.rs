@@ -332,24 +332,41 @@ fn trim(raw: &[u8]) -> &[u8] {
     &raw[a..b]
 }
 
+/// A time that does not increase, at a CSV line.
+pub(crate) fn non_increasing_at(path: &str, line: u64, t: f64, prev: f64) -> LogError {
+    LogError::NonIncreasing {
+        path: path.to_string(),
+        line,
+        t,
+        prev,
+    }
+}
+
+/// A sample interval column that is not positive, at a CSV line;
+/// `expected` says what the column holds.
+pub(crate) fn bad_dt_at(path: &str, line: u64, column: &str, d: f64, expected: &str) -> LogError {
+    LogError::Cell {
+        path: path.to_string(),
+        line,
+        column: column.to_string(),
+        value: d.to_string(),
+        message: format!("is not positive: expected {expected}"),
+    }
+}
+
 impl<R: Read> RawSource for CsvRows<R> {
     fn non_increasing(&self, line: u64, t: f64, prev: f64) -> LogError {
-        LogError::NonIncreasing {
-            path: self.lines.path.clone(),
-            line,
-            t,
-            prev,
-        }
+        non_increasing_at(&self.lines.path, line, t, prev)
     }
 
     fn bad_dt(&self, line: u64, d: f64) -> LogError {
-        LogError::Cell {
-            path: self.lines.path.clone(),
+        bad_dt_at(
+            &self.lines.path,
             line,
-            column: "dt".into(),
-            value: d.to_string(),
-            message: "is not positive: expected the sample interval in seconds".into(),
-        }
+            "dt",
+            d,
+            "the sample interval in seconds",
+        )
     }
 
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {

@@ -58,25 +58,8 @@ impl<R: Read> PsinsRecords<R> {
     }
 
     fn fill(&mut self) -> Result<(), LogError> {
-        if self.start > 0 {
-            self.buf.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        while !self.eof && self.end < self.buf.len() {
-            match self.input.read(&mut self.buf[self.end..]) {
-                Ok(0) => self.eof = true,
-                Ok(n) => self.end += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(err) => {
-                    return Err(LogError::Io {
-                        path: self.path.clone(),
-                        err,
-                    })
-                }
-            }
-        }
-        Ok(())
+        let at = (&mut self.start, &mut self.end, &mut self.eof);
+        super::binary::refill(&mut self.input, &mut self.buf, at, &self.path)
     }
 }
 

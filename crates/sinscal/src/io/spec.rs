@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::LogFormat;
+use crate::file_error::FileError;
 use crate::units::{parse_quantity, Dimension};
 
 /// Standard gravity (m/s²), the default value of 1 g in a log spec.
@@ -113,16 +114,9 @@ pub struct LogSpec {
 /// Every variant names the file(s) and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum LogSpecError {
-    #[error("{path}: cannot read the log description: {err}")]
-    Io { path: String, err: std::io::Error },
-    #[error("{path}: {message}")]
-    Syntax { path: String, message: String },
-    #[error("{path}: field '{field}': {message}")]
-    Field {
-        path: String,
-        field: String,
-        message: String,
-    },
+    /// The description itself: unreadable, not TOML, or a wrong field.
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error(
         "{log}: {column} (named by {spec}, field '{field}') is not a column of the log: {found}"
     )]
@@ -265,10 +259,7 @@ impl LogSpec {
     /// Reads and validates a log description.
     pub fn from_path(path: &Path) -> Result<LogSpec, LogSpecError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|err| LogSpecError::Io {
-            path: name.clone(),
-            err,
-        })?;
+        let text = crate::file_error::read_text(path)?;
         LogSpec::from_toml_str(&text, &name)
     }
 
@@ -303,15 +294,12 @@ impl LogSpec {
             match &mut spec {
                 Some(s) => match s.format {
                     Some(g) if g != f => {
-                        return Err(LogSpecError::Field {
-                            path: s.source.clone(),
-                            field: "format".into(),
-                            message: format!(
-                                "says {}, but the {} format was asked for",
-                                g.key(),
-                                f.key()
-                            ),
-                        })
+                        return Err(FileError::field(
+                            &s.source,
+                            "format",
+                            format!("says {}, but the {} format was asked for", g.key(), f.key()),
+                        )
+                        .into())
                     }
                     _ => s.format = Some(f),
                 },
@@ -323,14 +311,10 @@ impl LogSpec {
 
     /// Parses a log description; `path` is used in messages.
     pub fn from_toml_str(text: &str, path: &str) -> Result<LogSpec, LogSpecError> {
-        let f: SpecFile = toml::from_str(text).map_err(|e| LogSpecError::Syntax {
-            path: path.to_string(),
-            message: e.to_string().trim_end().replace('\n', " "),
-        })?;
-        let field = |field: &str, message: String| LogSpecError::Field {
-            path: path.to_string(),
-            field: field.to_string(),
-            message,
+        let f: SpecFile = toml::from_str(text)
+            .map_err(|e| FileError::syntax(path, e.to_string().trim_end().replace('\n', " ")))?;
+        let field = |field: &str, message: String| {
+            LogSpecError::from(FileError::field(path, field, message))
         };
         let format = match &f.format {
             None => None,
