@@ -79,6 +79,24 @@ pub struct ConvertArgs {
     pub sample_rate_hz: Option<f64>,
 }
 
+/// The estimates of a calibration file, checked by [`check_plausible`]
+/// (with `force`, a failed check is a warning).
+fn plausible_estimates(path: &Path, force: bool) -> Result<ParamVector> {
+    let file = CalibrationFile::read(path)?;
+    let p = file.estimates();
+    let mut priors = vec![None; Param::EXTENDED.len()];
+    for e in &file.parameters {
+        if let Some(q) = Param::from_name(&e.name) {
+            priors[q.index()] = e.prior_sigma.filter(|s| *s > 0.0);
+        }
+    }
+    match check_plausible(path, &p, &priors) {
+        Err(e) if force => eprintln!("warning: --force: {e:#}"),
+        r => r?,
+    }
+    Ok(p)
+}
+
 /// Refuses estimates beyond [`APPLY_MAX_PRIOR_SIGMAS`] prior σ (the file's
 /// `prior_sigma`, else the widest preset's, `mems`): a gyro bias written
 /// in °/h but labelled rad/s is 200 000 σ, a scale factor of −1 is 10 000 σ.
@@ -89,7 +107,7 @@ fn check_plausible(path: &Path, p: &ParamVector, priors: &[Option<f64>]) -> Resu
         .iter()
         .filter_map(|q| {
             let i = q.index();
-            let (sigma, whose) = match priors[i] {
+            let (sigma, whose) = match priors.get(i).copied().flatten() {
                 Some(s) => (s, "prior σ"),
                 None => (wide.prior_sigma[i], "mems prior σ"),
             };
@@ -171,21 +189,7 @@ fn transcode(
 /// inverting the error model (size effect and every extended term the file
 /// carries included) with the estimates.
 pub fn run_apply(args: ApplyArgs) -> Result<()> {
-    let file = CalibrationFile::read(&args.calibration)?;
-    let p = file.estimates();
-    let mut priors = vec![None; Param::EXTENDED.len()];
-    for e in &file.parameters {
-        if let Some(q) = Param::from_name(&e.name) {
-            priors[q.index()] = e.prior_sigma.filter(|s| *s > 0.0);
-        }
-    }
-    if args.force {
-        if let Err(e) = check_plausible(&args.calibration, &p, &priors) {
-            eprintln!("warning: --force: {e:#}");
-        }
-    } else {
-        check_plausible(&args.calibration, &p, &priors)?;
-    }
+    let p = plausible_estimates(&args.calibration, args.force)?;
     let format = LogFormat::from_extension(&args.out).unwrap_or(LogFormat::Csv);
     let mut comp = Compensator::try_new(InstrumentErrors::new(p))
         .with_context(|| format!("{}: cannot compensate with it", args.calibration.display()))?;
@@ -321,21 +325,7 @@ pub fn run_export(args: ExportArgs) -> Result<()> {
     };
     let mut outputs = Outputs::new(&[(args.calibration.as_path(), "calibration file")]);
     outputs.check_planned(&args.out)?;
-    let file = CalibrationFile::read(&args.calibration)?;
-    let p = file.estimates();
-    let mut priors = vec![None; Param::ALL.len()];
-    for e in &file.parameters {
-        if let Some(q) = Param::from_name(&e.name) {
-            priors[q.index()] = e.prior_sigma.filter(|s| *s > 0.0);
-        }
-    }
-    if args.force {
-        if let Err(e) = check_plausible(&args.calibration, &p, &priors) {
-            eprintln!("warning: --force: {e:#}");
-        }
-    } else {
-        check_plausible(&args.calibration, &p, &priors)?;
-    }
+    let p = plausible_estimates(&args.calibration, args.force)?;
     let export = CompensationExport::from_estimates(&p, &args.calibration.display().to_string())
         .with_context(|| format!("{}: cannot export it", args.calibration.display()))?;
     let text = match format {
