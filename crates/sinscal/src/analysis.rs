@@ -39,6 +39,7 @@ use crate::filter::{
     FilterError, FilterSetup, Posterior, ScaledInterval, StoredModel, TelescopicFilter,
 };
 use crate::imu::{ParamVector, TermSet, UnitSpec};
+use crate::io::ImuSample;
 use crate::nav::{run_plan, Alignment, NavObserver, NavOptions, NavRecord, StepView};
 use crate::plan::Plan;
 use crate::sim;
@@ -126,6 +127,9 @@ struct AlignmentTime<'a, O: NavObserver> {
 
 impl<O: NavObserver> NavObserver for AlignmentTime<'_, O> {
     type Error = O::Error;
+    fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), O::Error> {
+        self.inner.on_alignment_sample(op, s)
+    }
     fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), O::Error> {
         let mut a = *a;
         if let Some(&t) = self.align_s.get(op) {
