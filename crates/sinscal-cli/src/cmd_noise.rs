@@ -332,26 +332,6 @@ fn plot_group(r: &NoiseReport, kind: SensorKind) -> Result<String> {
     Ok(svg)
 }
 
-/// The calibration's noise check: ARW/VRW from the alignments against the
-/// prior; prints a warning per sensor that disagrees. Never fails the
-/// calibration: a check that cannot run says why and is skipped. Reads the
-/// log a second time (the telescopic calibration runs the check on its own
-/// pass instead: [`noise_check`], [`print_noise_check`]).
-pub fn warn_prior(plan: &Plan, unit: &UnitSpec, imu: &Path) {
-    if noise_check(plan, unit, imu).is_none() {
-        return;
-    }
-    let samples = match crate::open_log_plain(imu, Some(1.0 / plan.sample_rate_hz)) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("warning: noise-model check skipped: {e}");
-            return;
-        }
-    };
-    let checks = noise::check_white_noise(plan, unit, samples, &imu.display().to_string());
-    print_noise_check(checks, imu);
-}
-
 /// The noise check to run beside a calibration of `imu`, or None when the
 /// unit has no white noise to check.
 pub fn noise_check(plan: &Plan, unit: &UnitSpec, imu: &Path) -> Option<noise::WhiteNoiseCheck> {

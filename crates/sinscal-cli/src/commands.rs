@@ -212,8 +212,18 @@ pub fn analyze(
 pub fn calibrate_original(job: &CalibrateJob) -> Result<()> {
     let imu = job.imu;
     let reader = crate::open_imu(imu)?;
-    let r = sinscal::baseline::calibrate_original(job.plan, job.unit, job.opts, reader)
-        .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
+    // The noise-model check watches the same pass (a pipe is checked too).
+    let mut check = crate::cmd_noise::noise_check(job.plan, job.unit, imu);
+    let r = match check.as_mut() {
+        Some(c) => {
+            sinscal::baseline::calibrate_original_observed(job.plan, job.unit, job.opts, reader, c)
+        }
+        None => sinscal::baseline::calibrate_original(job.plan, job.unit, job.opts, reader),
+    }
+    .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
+    if let Some(c) = check {
+        crate::cmd_noise::print_noise_check(c.finish(), imu);
+    }
     let doc = CalibrationFile::from_original(job.plan, job.unit, &r, &imu.display().to_string());
     let Some(path) = write_calibration(&doc, job.out, job.as_json)? else {
         return Ok(());

@@ -595,13 +595,7 @@ fn run(cli: Cli) -> Result<()> {
             match algorithm {
                 // The noise check runs on the calibration's own pass.
                 Algorithm::Telescopic => commands::calibrate(&job, strict)?,
-                Algorithm::Original => {
-                    // A second pass over the log: not for a pipe.
-                    if !is_stream(&imu) {
-                        cmd_noise::warn_prior(&plan, &unit, &imu);
-                    }
-                    commands::calibrate_original(&job)?
-                }
+                Algorithm::Original => commands::calibrate_original(&job)?,
             }
             print_log_summary();
             Ok(())

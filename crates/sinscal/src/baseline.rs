@@ -53,7 +53,9 @@ use crate::earth::{Site, WGS84_OMEGA};
 use crate::errmodel::{operation_start, sensitivities, ModelNoise, NC, TURN_MARGIN_S};
 use crate::imu::{AlignmentMode, Param, ParamVector, RateProducts, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
-use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
+use crate::nav::{
+    run_plan, Alignment, FanOut, NavError, NavObserver, NavOptions, NavRecord, NoObserver, StepView,
+};
 use crate::plan::Plan;
 
 /// Slope equations per operation (V_E and V_N).
@@ -872,9 +874,29 @@ pub fn calibrate_original<I>(
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
+    calibrate_original_observed(plan, unit, opts, samples, &mut NoObserver)
+}
+
+/// [`calibrate_original`] with a second observer on the same pass over the
+/// log (the CLI's noise-model check), so the log is read once.
+pub fn calibrate_original_observed<I, E>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    samples: I,
+    also: &mut E,
+) -> Result<OriginalResult, BaselineError>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    E: NavObserver<Error = NavError>,
+{
     check_base_terms(unit)?;
     check_prior(unit)?;
     let mut observer = SlopeObserver::whole(plan, unit, opts.alignment);
+    let mut fan = FanOut {
+        first: &mut observer,
+        second: also,
+    };
     run_plan(
         plan,
         samples,
@@ -882,7 +904,7 @@ where
             mode: opts.alignment,
             check_units: true,
         },
-        &mut observer,
+        &mut fan,
     )?;
     let operations = observer.finish()?;
     let selection = select_identifiable(&operations, &unit.prior_sigma, DEFAULT_MAX_CONDITION);

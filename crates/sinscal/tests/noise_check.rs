@@ -2,8 +2,10 @@
 //! ([`noise::WhiteNoiseCheck`] watching the navigation) gives the same
 //! result as the check that reads the log by itself
 //! ([`noise::check_white_noise`]): same samples, same segments, so the
-//! results must be equal, not merely close.
+//! results must be equal, not merely close. The original algorithm's pass
+//! carries the same check.
 
+use sinscal::baseline::calibrate_original_observed;
 use sinscal::calibration::{calibrate_observed, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::ImuSample;
@@ -39,6 +41,18 @@ fn both_ways(unit: &UnitSpec, prior: &UnitSpec, mode: AlignmentMode) {
     )
     .expect("calibrates");
     let watched = check.finish().expect("the same alignments");
+    // The original algorithm's pass carries the same check.
+    let mut check = WhiteNoiseCheck::new(&plan, prior, "log");
+    calibrate_original_observed(
+        &plan,
+        prior,
+        &opts,
+        samples.iter().copied().map(Ok),
+        &mut check,
+    )
+    .expect("the original algorithm runs");
+    let original = check.finish().expect("the same alignments");
+    assert_eq!(read, original);
     // Six sensors, and the check can fail: a prior ten times off is caught.
     assert_eq!(read.len(), 6);
     assert_eq!(read, watched);
