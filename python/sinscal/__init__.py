@@ -2,9 +2,12 @@
 
 The library's API from Python: plans and units, the simulator, the
 telescopic Kalman filter calibration, covariance analysis, strapdown
-navigation and log compensation. Numbers are SI (rad, m/s, s, m/s^2,
-dimensionless scale factors); files keep the library's own formats, and
-``Calibration.to_dict()`` is the structure of ``calibration.json``.
+navigation, log compensation and the calibration's export. Numbers are SI
+(rad, m/s, s, m/s^2, dimensionless scale factors); files keep the
+library's own formats, and ``Calibration.to_dict()`` is the structure of
+``calibration.json``. A unit's model has 27, 31 or 46 parameters (its
+term set: the presets ``nav-31``, ``mems-46``, ... or a unit file's
+``terms``); everything that lists parameters follows the unit's set.
 
     >>> import sinscal
     >>> sim = sinscal.simulate(plan=None, unit="nav", seed=7)   # doctest: +SKIP
@@ -36,6 +39,10 @@ __all__ = [
     "SinscalError",
     "PARAMETERS",
     "NAMES",
+    "EXTENDED_PARAMETERS",
+    "TERM_SETS",
+    "LOG_FORMATS",
+    "parameters",
     "LOG_COLUMNS",
     "Log",
     "Simulation",
@@ -50,15 +57,33 @@ __all__ = [
     "navigate",
     "apply",
     "noise",
+    "export",
+    "design",
 ]
 
-#: The 27 parameters in the library's order: (name, SI unit).
-PARAMETERS: List[Tuple[str, str]] = [tuple(p) for p in _core.parameters()]
-#: The 27 parameter names in the library's order.
+#: The numbers of parameters a unit's model may have (its term set).
+TERM_SETS = (27, 31, 46)
+#: The 27 parameters of the base model in the library's order: (name, SI unit).
+PARAMETERS: List[Tuple[str, str]] = [tuple(p) for p in _core.parameters(27)]
+#: The 27 parameter names of the base model in the library's order.
 NAMES: List[str] = [n for n, _ in PARAMETERS]
+#: All 46 parameters (the 27, then the extended terms): (name, SI unit).
+EXTENDED_PARAMETERS: List[Tuple[str, str]] = [tuple(p) for p in _core.parameters(46)]
+#: The log formats of ``format=`` (as the command line's ``--format``).
+LOG_FORMATS = ("csv", "bin", "psins")
 #: The IMU log's columns (``dt`` may follow).
 LOG_COLUMNS = ("t", "dtheta_x", "dtheta_y", "dtheta_z", "dv_x", "dv_y", "dv_z")
 NAV_COLUMNS = ("t", "op", "v_e", "v_n", "x_e", "x_n", "q0", "q1", "q2", "q3")
+
+
+def parameters(terms: Union[int, "Unit"] = 27) -> List[Tuple[str, str]]:
+    """The parameters of a term set in the library's order: (name, SI
+    unit). ``terms``: 27, 31 or 46, or a :class:`Unit` (its set)."""
+    if isinstance(terms, Unit):
+        terms = terms.terms
+    if isinstance(terms, bool) or not isinstance(terms, (int, np.integer)):
+        raise ValueError(f"argument 'terms': expected 27, 31, 46 or a Unit, got {terms!r}")
+    return [tuple(p) for p in _core.parameters(int(terms))]
 
 
 def _pandas():
@@ -91,8 +116,10 @@ def load_plan(source: Union[str, "os.PathLike[str]", Plan, None] = None) -> Plan
 
 
 def load_unit(source: Union[str, "os.PathLike[str]", Unit] = "nav") -> Unit:
-    """A unit or prior: a preset name (``nav``, ``mems``, ``ideal``), the path
-    of a unit file, or a unit file's TOML text (a newline in it)."""
+    """A unit or prior: a preset name (``nav``, ``mems``, ``ideal``, and
+    with the extended terms ``nav-31``, ``nav-46``, ``mems-31``,
+    ``mems-46``), the path of a unit file (its ``terms`` select the
+    extended groups), or a unit file's TOML text (a newline in it)."""
     if isinstance(source, Unit):
         return source
     if isinstance(source, str) and "\n" in source and not os.path.exists(source):
@@ -147,7 +174,7 @@ class Simulation(Log):
         super().__init__(*arrays)
         #: truth.json as a dict (the structure ``sinscal simulate`` writes).
         self.truth_file: Dict[str, Any] = json.loads(truth_json)
-        #: The 27 true parameter values by name (SI).
+        #: The true parameter values by name (SI): the unit's 27, 31 or 46.
         self.truth: Dict[str, float] = {p["name"]: p["value"] for p in self.truth_file["parameters"]}
         self.plan = plan
         self.seed = seed
@@ -196,10 +223,40 @@ def _imu(imu: Any, arg: str = "imu"):
     )
 
 
-def read_log(path: Union[str, "os.PathLike[str]"]) -> Log:
-    """Reads an IMU log (CSV or binary, by its content) into arrays; ``dt``
-    is each sample's interval as the library derives it."""
-    return Log(*_core.read_log(os.fspath(path)))
+def _log_args(imu: Any, format: Optional[str], log_spec: Any) -> Tuple[Optional[str], Optional[str]]:
+    """``format`` and ``log_spec`` as the Rust side takes them."""
+    if format is not None and not isinstance(format, str):
+        raise ValueError(f"argument 'format': expected one of {', '.join(LOG_FORMATS)}, got {type(format).__name__}")
+    if log_spec is not None and not _is_path(log_spec):
+        raise ValueError(
+            f"argument 'log_spec': expected the path of a log description (TOML), got {type(log_spec).__name__}"
+        )
+    return format, None if log_spec is None else os.fspath(log_spec)
+
+
+def _rate(sample_rate_hz: Optional[float]) -> Optional[float]:
+    return None if sample_rate_hz is None else float(sample_rate_hz)
+
+
+def read_log(
+    path: Union[str, "os.PathLike[str]"],
+    *,
+    format: Optional[str] = None,
+    log_spec: Union[None, str, "os.PathLike[str]"] = None,
+    sample_rate_hz: Optional[float] = None,
+) -> Log:
+    """Reads an IMU log into arrays, as ``sinscal convert`` reads it; ``dt``
+    is each sample's interval as the library derives it.
+
+    ``format``: ``"csv"``, ``"bin"`` (sinscal binary) or ``"psins"`` (PSINS
+    float32); default: the log description's, else detected (the binary
+    magic, a .bin or .psins name, else CSV). ``log_spec``: a log
+    description (TOML: format, sample rate, CSV column map and units;
+    default ``<log>.toml`` beside the log when it exists).
+    ``sample_rate_hz``: the nominal rate (a PSINS log needs it, from here or
+    its description)."""
+    fmt, spec = _log_args(path, format, log_spec)
+    return Log(*_core.read_log(os.fspath(path), _rate(sample_rate_hz), fmt, spec))
 
 
 def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: bool = False):
@@ -210,7 +267,8 @@ def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: b
     gives the same numbers as ``sinscal simulate --seed``).
 
     Returns a :class:`Simulation` (t, dtheta, dv, dt arrays, ``truth`` dict of
-    the 27 values in SI, ``truth_file``, the timed ``plan``), or with
+    the unit's 27, 31 or 46 values in SI, ``truth_file``, the timed
+    ``plan``), or with
     ``dataframe=True`` its DataFrame (truth and plan in ``df.attrs``).
     """
     arrays, truth, timed = _core.simulate(load_plan(plan), load_unit(unit), int(seed))
@@ -240,7 +298,10 @@ class Calibration:
             [np.nan if p.get("sigma") is None else p["sigma"] for p in params], dtype=np.float64
         )
         corr = data.get("correlation")
-        #: 27 x 27 correlation of the parameters (None for the original algorithm).
+        #: Number of parameters (the prior's term set: 27, 31 or 46).
+        self.terms: int = len(params)
+        #: n x n correlation of the parameters (n = ``terms``; None for the
+        #: original algorithm).
         self.correlation = None if corr is None else np.array(corr, dtype=np.float64)
         self.iterations: Optional[int] = data.get("iterations")
         #: {"unit", "estimate", "sigma", "prior_sigma"} of δg, when measured.
@@ -252,7 +313,8 @@ class Calibration:
         #: "worst": [{"op", "t_nav" (s), "measurement", "normalized"}], "test":
         #: the χ² test at 1 % significance, per operation and overall}.
         self.innovation: Optional[Dict[str, Any]] = innovation
-        #: (t (M,) s, σ (M, 27) SI) when asked for with ``history_stride``.
+        #: (t (M,) s, σ (M, n) SI, columns as ``names``) when asked for with
+        #: ``history_stride``.
         self.sigma_history: Optional[Tuple[np.ndarray, np.ndarray]] = history
 
     def to_dict(self) -> Dict[str, Any]:
@@ -264,9 +326,14 @@ class Calibration:
         return _core.parse_calibration(json.dumps(self._data))
 
     def write(self, path: Union[str, "os.PathLike[str]"]) -> None:
-        """Writes calibration.json (readable by ``sinscal apply``)."""
-        with open(path, "w", encoding="utf-8") as f:
-            f.write(self.to_json())
+        """Writes calibration.json (readable by ``sinscal apply``),
+        atomically: the file appears whole or not at all."""
+        _write_atomic(path, self.to_json())
+
+    def export(self, format: str = "json") -> str:
+        """The compensation in matrix form (as ``sinscal export``): see
+        :func:`export`."""
+        return export(self, format)
 
     def to_dataframe(self):
         """One row per parameter: unit, estimate, sigma, prior_sigma,
@@ -288,6 +355,26 @@ class Calibration:
         return f"Calibration({len(self.names)} parameters, iterations={self.iterations})"
 
 
+def _write_atomic(path: Union[str, "os.PathLike[str]"], text: str) -> None:
+    """Writes ``text`` to a temporary file beside ``path``, then renames it
+    over ``path`` (never a half-written file)."""
+    import tempfile
+
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
 def read_calibration(path: Union[str, "os.PathLike[str]"]) -> Calibration:
     """Reads and validates a calibration.json."""
     return Calibration(json.loads(_core.read_calibration(os.fspath(path))))
@@ -302,19 +389,24 @@ def calibrate(
     gravity_measurement: bool = True,
     alignment: Optional[str] = None,
     history_stride: Optional[int] = None,
+    format: Optional[str] = None,
+    log_spec: Union[None, str, "os.PathLike[str]"] = None,
 ) -> Calibration:
-    """Calibrates the 27 parameters with the telescopic Kalman filter, as
-    ``sinscal calibrate`` does.
+    """Calibrates the prior's parameters (27, 31 or 46, as its term set)
+    with the telescopic Kalman filter, as ``sinscal calibrate`` does.
 
     ``plan``: Plan, path, TOML text or None (default plan); without operation
-    times they are found in the log. ``imu``: a log path (CSV or binary), a
-    :class:`Log`/:class:`Simulation`, a tuple ``(t, dtheta, dv[, dt])`` of
-    float64 arrays (s, rad, m/s; dtheta and dv of shape (N, 3)), a dict with
-    those keys, or a DataFrame with the log's columns. ``prior``: a Unit,
-    preset or unit file. ``iterate``: compensate and recalibrate up to this
-    many times. ``alignment``: ``"self-align"`` or ``"bench-heading"``
-    (default: the prior's). ``history_stride``: also record σ every that
-    many output intervals (one pass only) in ``sigma_history``.
+    times they are found in the log. ``imu``: a log path (any format, read
+    as the command line reads it), a :class:`Log`/:class:`Simulation`, a
+    tuple ``(t, dtheta, dv[, dt])`` of float64 arrays (s, rad, m/s; dtheta
+    and dv of shape (N, 3)), a dict with those keys, or a DataFrame with
+    the log's columns. ``prior``: a Unit, preset or unit file.
+    ``iterate``: compensate and recalibrate up to this many times.
+    ``alignment``: ``"self-align"`` or ``"bench-heading"`` (default: the
+    prior's). ``history_stride``: also record σ every that many output
+    intervals (one pass only) in ``sigma_history``. ``format``,
+    ``log_spec``: how a log file is read (see :func:`read_log`; a PSINS
+    log without a rate takes the plan's).
     """
     if isinstance(iterate, bool) or int(iterate) < 1:
         raise ValueError(f"argument 'iterate': expected a positive integer, got {iterate!r}")
@@ -328,6 +420,7 @@ def calibrate(
         bool(gravity_measurement),
         alignment,
         None if history_stride is None else int(history_stride),
+        *_log_args(imu, format, log_spec),
     )
     return Calibration(json.loads(text), history, json.loads(innovation))
 
@@ -381,13 +474,24 @@ def design(
     return {"plan": load_plan(text), "design": json.loads(doc)}
 
 
-def navigate(plan: Any = None, imu: Any = None, alignment: str = "self-align", *, dataframe: bool = False):
+def navigate(
+    plan: Any = None,
+    imu: Any = None,
+    alignment: str = "self-align",
+    *,
+    dataframe: bool = False,
+    format: Optional[str] = None,
+    log_spec: Union[None, str, "os.PathLike[str]"] = None,
+):
     """Aligns and navigates every operation of the log: the output records
     (at the plan's output rate) as a dict of arrays ``t`` (s), ``op`` (from
     1), ``v_e``, ``v_n`` (m/s), ``x_e``, ``x_n`` (m), ``q`` (N, 4) attitude
     quaternion q_b^n, scalar first — or, with ``dataframe=True``, the
-    DataFrame of ``sinscal navigate``'s CSV columns."""
-    t, op, v_e, v_n, x_e, x_n, q = _core.navigate(load_plan(plan), _imu(imu), alignment)
+    DataFrame of ``sinscal navigate``'s CSV columns. ``format``,
+    ``log_spec``: how a log file is read (see :func:`read_log`)."""
+    t, op, v_e, v_n, x_e, x_n, q = _core.navigate(
+        load_plan(plan), _imu(imu), alignment, *_log_args(imu, format, log_spec)
+    )
     if dataframe:
         pd = _pandas()
         cols = {"t": t, "op": op, "v_e": v_e, "v_n": v_n, "x_e": x_e, "x_n": x_n}
@@ -397,10 +501,9 @@ def navigate(plan: Any = None, imu: Any = None, alignment: str = "self-align", *
     return {"t": t, "op": op, "v_e": v_e, "v_n": v_n, "x_e": x_e, "x_n": x_n, "q": q}
 
 
-def apply(calibration: Any, imu: Any) -> Log:
-    """The log an error-free unit would have written (as ``sinscal apply``):
-    ``calibration`` is a :class:`Calibration`, its dict, or a calibration.json
-    path; ``imu`` as for :func:`calibrate`."""
+def _calibration_text(calibration: Any) -> Tuple[str, str]:
+    """(calibration.json text, name for messages) of a Calibration, its
+    dict or a path."""
     if isinstance(calibration, Calibration):
         text, name = json.dumps(calibration.to_dict()), "<Calibration>"
     elif isinstance(calibration, dict):
@@ -411,10 +514,66 @@ def apply(calibration: Any, imu: Any) -> Log:
         raise ValueError(
             f"argument 'calibration': expected a Calibration, a dict or a path, got {type(calibration).__name__}"
         )
-    return Log(*_core.apply(text, _imu(imu), name))
+    return text, name
 
 
-def noise(imu: Any, plan: Any = None, *, per_octave: int = 1) -> Dict[str, Any]:
+def apply(
+    calibration: Any,
+    imu: Any,
+    *,
+    format: Optional[str] = None,
+    log_spec: Union[None, str, "os.PathLike[str]"] = None,
+    sample_rate_hz: Optional[float] = None,
+) -> Log:
+    """The log an error-free unit would have written (as ``sinscal apply``;
+    every term the calibration carries, 27, 31 or 46, is inverted):
+    ``calibration`` is a :class:`Calibration`, its dict, or a calibration.json
+    path; ``imu`` as for :func:`calibrate`; ``format``, ``log_spec``,
+    ``sample_rate_hz``: how a log file is read (see :func:`read_log`)."""
+    text, name = _calibration_text(calibration)
+    return Log(*_core.apply(text, _imu(imu), name, _rate(sample_rate_hz), *_log_args(imu, format, log_spec)))
+
+
+#: Export formats by file extension, as ``sinscal export`` chooses them.
+_EXPORT_EXTENSIONS = {".json": "json", ".yaml": "yaml", ".yml": "yaml", ".m": "psins"}
+
+
+def export(
+    calibration: Any,
+    format: Optional[str] = None,
+    path: Union[None, str, "os.PathLike[str]"] = None,
+) -> str:
+    """The compensation of a calibration in matrix form, as ``sinscal
+    export`` writes it: ``format`` ``"json"`` or ``"yaml"`` (gyro and
+    accelerometer matrices and biases, lever arms, the extended terms;
+    docs/formats.md) or ``"psins"`` (a text file laid out like PSINS's
+    calibration file). ``calibration``: a :class:`Calibration`, its dict or
+    a calibration.json path. With ``path`` the text is also written there
+    (atomically), the format by its extension (.json, .yaml/.yml, .m) when
+    not given; without either, JSON. Returns the text."""
+    if format is None and path is not None:
+        ext = os.path.splitext(os.fspath(path))[1].lower()
+        format = _EXPORT_EXTENSIONS.get(ext)
+        if format is None:
+            raise ValueError(
+                f"argument 'path': {os.fspath(path)}: expected a name ending in .json, .yaml, .yml or .m, or a format"
+            )
+    text, name = _calibration_text(calibration)
+    out = _core.export(text, "json" if format is None else str(format), name)
+    if path is not None:
+        _write_atomic(path, out)
+    return out
+
+
+def noise(
+    imu: Any,
+    plan: Any = None,
+    *,
+    per_octave: int = 1,
+    sample_rate_hz: Optional[float] = None,
+    format: Optional[str] = None,
+    log_spec: Union[None, str, "os.PathLike[str]"] = None,
+) -> Dict[str, Any]:
     """Noise identification (as ``sinscal noise``): the overlapping Allan
     deviation of the six sensors with 95 % χ² intervals and the fit of the
     noise terms (quantization, white = ARW/VRW, bias instability, random
@@ -425,10 +584,20 @@ def noise(imu: Any, plan: Any = None, *, per_octave: int = 1) -> Dict[str, Any]:
     σ: rad/s or m/s^2), "tau" (s), "adev", "adev_lo", "adev_hi", "edf" (numpy
     arrays), "fit": {"terms": {key: {"value", "sigma", "fitted", "unit"}},
     "chi2", "dof", "tau_min", "tau_max"} or None}], "warnings",
-    "unit_fragment" (a unit file's [noise] TOML)}."""
+    "unit_fragment" (a unit file's [noise] TOML)}. ``sample_rate_hz``
+    (without ``plan``), ``format``, ``log_spec``: how a log file is read
+    (see :func:`read_log`)."""
     if isinstance(per_octave, bool) or int(per_octave) < 1:
         raise ValueError(f"argument 'per_octave': expected a positive integer, got {per_octave!r}")
-    doc = json.loads(_core.noise(_imu(imu), None if plan is None else load_plan(plan), int(per_octave)))
+    doc = json.loads(
+        _core.noise(
+            _imu(imu),
+            None if plan is None else load_plan(plan),
+            int(per_octave),
+            _rate(sample_rate_hz),
+            *_log_args(imu, format, log_spec),
+        )
+    )
     for s in doc["sensors"]:
         for k in ("tau", "adev", "adev_lo", "adev_hi", "edf"):
             s[k] = np.asarray(s[k], dtype=np.float64)

@@ -13,9 +13,15 @@ import numpy.typing as npt
 __version__: str
 #: "sinscal <version>", as written into every output file.
 TOOL: str
-#: The 27 parameters in the library's order: (name, SI unit).
+#: 27, 31, 46: the numbers of parameters a unit's model may have.
+TERM_SETS: Tuple[int, ...]
+#: The 27 parameters of the base model in the library's order: (name, SI unit).
 PARAMETERS: List[Tuple[str, str]]
 NAMES: List[str]
+#: All 46 parameters (the 27, then the extended terms): (name, SI unit).
+EXTENDED_PARAMETERS: List[Tuple[str, str]]
+#: "csv", "bin", "psins": the values of ``format=``.
+LOG_FORMATS: Tuple[str, ...]
 #: t, dtheta_x, dtheta_y, dtheta_z, dv_x, dv_y, dv_z (a dt column may follow).
 LOG_COLUMNS: Tuple[str, ...]
 NAV_COLUMNS: Tuple[str, ...]
@@ -51,6 +57,18 @@ class Plan:
     @property
     def operations(self) -> List[str]:
         """Operation names, in order."""
+    @property
+    def reference_on_axes(self) -> bool:
+        """Whether the unit's reference point lies on every turn axis."""
+    @property
+    def end_s(self) -> float:
+        """End of the last operation (s)."""
+    @property
+    def steps(self) -> List[List[Dict[str, Any]]]:
+        """Per operation, its steps (a turn, then a rest): {"frame": "enu" |
+        "body", "axis" [x, y, z], "enu_axis" [E, N, U], "angle_deg",
+        "duration_s" (s), "rest_s" (s), "shape": "trapezoid" |
+        "raised-cosine"}."""
     def to_toml(self) -> str:
         """The plan as TOML (as ``sinscal simulate`` writes plan.toml)."""
 
@@ -58,7 +76,8 @@ class Unit:
     """A unit's statistical description: prior σ, noise, alignment (SI)."""
     @staticmethod
     def load(arg: str) -> Unit:
-        """A preset name (nav, mems, ideal) or a unit file path."""
+        """A preset name (nav, mems, ideal, nav-31, nav-46, mems-31,
+        mems-46) or a unit file path."""
     @staticmethod
     def from_toml(text: str, name: str = "<string>") -> Unit: ...
     @staticmethod
@@ -67,7 +86,17 @@ class Unit:
     def name(self) -> str: ...
     @property
     def prior_sigma(self) -> Dict[str, float]:
-        """Prior σ of the 27 parameters by name (SI)."""
+        """Prior σ of the unit's parameters (27, 31 or 46) by name (SI)."""
+    @property
+    def terms(self) -> int:
+        """The number of parameters of the unit's model: 27, 31 or 46."""
+    @property
+    def parameters(self) -> List[str]:
+        """The unit's parameter names, in the library's order."""
+    @property
+    def extended_groups(self) -> List[str]:
+        """The extended groups beyond the 27 (unit-file ``terms`` keys: k2,
+        tau_ga, as, asg, gs)."""
     @property
     def vrw(self) -> float:
         """Velocity random walk (m/s/sqrt(s))."""
@@ -78,26 +107,7 @@ class Unit:
     def alignment(self) -> str:
         """"self-align" or "bench-heading"."""
     @property
-    def design(
-    unit: Any = "nav",
-    bench: Optional[str] = None,
-    budget_s: Optional[float] = None,
-    *,
-    objective: str = "worst",
-    exclude: Sequence[str] = (),
-    seed: int = 1,
-    restarts: int = 1,
-    max_vs_default: float = 1.08,
-) -> Dict[str, Any]:
-    """The plan that determines the parameters best within ``budget_s``
-    seconds of bench time (default: the default plan's duration).
-    ``bench``: TOML path or text (today's bench when None); ``objective``:
-    "worst", "d-optimal" or "weighted" over σ/prior; ``exclude``: group keys
-    left out (e.g. ["s_a"]). Returns {"plan": Plan, "design": design.json
-    dict, SI}."""
-    ...
-
-def noise(self) -> bool:
+    def noise(self) -> bool:
         """Whether the simulator adds sensor noise and vibration."""
 
 PlanLike = Union[Plan, PathLike, None]
@@ -117,6 +127,9 @@ def load_plan(source: PlanLike = None) -> Plan:
 def load_unit(source: UnitLike = "nav") -> Unit:
     """A Unit, a preset name, a unit file path, or unit TOML text."""
 
+def parameters(terms: Union[int, Unit] = 27) -> List[Tuple[str, str]]:
+    """(name, SI unit) of a term set (27, 31, 46, or a Unit's)."""
+
 class Log:
     """IMU samples over (t - dt, t], body axes."""
     #: End of each sample interval (s), shape (N,).
@@ -134,7 +147,7 @@ class Log:
 
 class Simulation(Log):
     """A simulated run: log, truth, timed plan."""
-    #: The 27 true parameter values by name (SI).
+    #: The true parameter values by name (SI): the unit's 27, 31 or 46.
     truth: Dict[str, float]
     #: truth.json as a dict.
     truth_file: Dict[str, Any]
@@ -142,8 +155,18 @@ class Simulation(Log):
     plan: Plan
     seed: int
 
-def read_log(path: PathLike) -> Log:
-    """Reads a CSV or binary IMU log; raises SinscalError naming file and line."""
+def read_log(
+    path: PathLike,
+    *,
+    format: Optional[str] = None,
+    log_spec: Optional[PathLike] = None,
+    sample_rate_hz: Optional[float] = None,
+) -> Log:
+    """Reads an IMU log (as ``sinscal convert``): ``format`` "csv", "bin" or
+    "psins" (default: the description's, else detected); ``log_spec`` a log
+    description TOML (default ``<log>.toml`` beside the log);
+    ``sample_rate_hz`` the nominal rate (Hz). Raises SinscalError naming
+    file, line and field."""
 
 def simulate(plan: PlanLike = None, unit: UnitLike = "nav", seed: int = 0, *, dataframe: bool = False) -> Any:
     """Simulates the plan with a unit whose errors are drawn from its prior
@@ -153,6 +176,8 @@ def simulate(plan: PlanLike = None, unit: UnitLike = "nav", seed: int = 0, *, da
 class Calibration:
     """calibration.json with numpy views; SI, library order."""
     names: List[str]
+    #: Number of parameters: 27, 31 or 46 (the prior's term set).
+    terms: int
     units: Dict[str, str]
     #: Estimates by name (SI).
     estimates: Dict[str, float]
@@ -162,7 +187,7 @@ class Calibration:
     prior_sigma: Dict[str, Optional[float]]
     estimate_array: F64
     sigma_array: F64
-    #: 27 x 27 correlation matrix (dimensionless).
+    #: n x n correlation matrix, n = terms (dimensionless).
     correlation: Optional[F64]
     iterations: Optional[int]
     #: δg (m/s^2): {"unit", "estimate", "sigma", "prior_sigma"}.
@@ -172,7 +197,7 @@ class Calibration:
     #: Innovation statistics of the last pass: per-operation NIS (dimensionless),
     #: worst normalized innovations, χ² test at 1 % (None when read from a file).
     innovation: Optional[Any]
-    #: (t (M,) s from the first operation's start, σ (M, 27) SI).
+    #: (t (M,) s from the first operation's start, σ (M, n) SI, columns as names).
     sigma_history: Optional[Tuple[F64, F64]]
     def to_dict(self) -> Dict[str, Any]:
         """calibration.json's structure (a deep copy)."""
@@ -180,6 +205,8 @@ class Calibration:
     def write(self, path: PathLike) -> None: ...
     def to_dataframe(self) -> Any:
         """Index: names; columns unit, estimate, sigma, prior_sigma, estimated."""
+    def export(self, format: str = "json") -> str:
+        """The compensation in matrix form (see :func:`export`)."""
 
 def read_calibration(path: PathLike) -> Calibration: ...
 
@@ -192,12 +219,17 @@ def calibrate(
     gravity_measurement: bool = True,
     alignment: Optional[str] = None,
     history_stride: Optional[int] = None,
+    format: Optional[str] = None,
+    log_spec: Optional[PathLike] = None,
 ) -> Calibration:
     """The telescopic Kalman filter calibration (as ``sinscal calibrate``).
     Arrays: t (N,) s, dtheta (N, 3) rad, dv (N, 3) m/s, dt (N,) s, float64;
     without dt each interval is the time since the previous sample, as the
     file readers derive it. Bad arrays raise ValueError naming the argument
-    and row; library errors raise SinscalError. Releases the GIL."""
+    and row; library errors raise SinscalError. A log file is read as
+    ``sinscal calibrate`` reads it (``format``, ``log_spec`` as for
+    read_log). Estimates the prior's 27, 31 or 46 parameters. Releases the
+    GIL."""
 
 def analyze(
     plan: PlanLike = None,
@@ -209,14 +241,65 @@ def analyze(
     """Covariance analysis per post-turn time tau (s): [{"tau", "parameters":
     [{"name", "unit", "prior_sigma", "posterior_sigma"}], "weakest"}]."""
 
-def navigate(plan: PlanLike = None, imu: ImuLike = None, alignment: str = "self-align", *, dataframe: bool = False) -> Any:
+def navigate(
+    plan: PlanLike = None,
+    imu: ImuLike = None,
+    alignment: str = "self-align",
+    *,
+    dataframe: bool = False,
+    format: Optional[str] = None,
+    log_spec: Optional[PathLike] = None,
+) -> Any:
     """Navigation outputs: {"t" s, "op" (from 1), "v_e", "v_n" m/s, "x_e",
     "x_n" m, "q" (N, 4) q_b^n scalar first}, or a DataFrame (NAV_COLUMNS)."""
 
-def apply(calibration: Union[Calibration, Dict[str, Any], PathLike], imu: ImuLike) -> Log:
+def apply(
+    calibration: Union[Calibration, Dict[str, Any], PathLike],
+    imu: ImuLike,
+    *,
+    format: Optional[str] = None,
+    log_spec: Optional[PathLike] = None,
+    sample_rate_hz: Optional[float] = None,
+) -> Log:
     """The log compensated with the calibration's estimates (as ``sinscal apply``)."""
 
-def noise(imu: ImuLike, plan: PlanLike = None, *, per_octave: int = 1) -> Dict[str, Any]:
+def export(
+    calibration: Union[Calibration, Dict[str, Any], PathLike],
+    format: Optional[str] = None,
+    path: Optional[PathLike] = None,
+) -> str:
+    """The compensation in matrix form as ``sinscal export`` writes it:
+    "json", "yaml" or "psins" (default: by ``path``'s extension .json,
+    .yaml/.yml, .m, else JSON); written atomically to ``path`` when given."""
+
+def noise(
+    imu: ImuLike,
+    plan: PlanLike = None,
+    *,
+    per_octave: int = 1,
+    sample_rate_hz: Optional[float] = None,
+    format: Optional[str] = None,
+    log_spec: Optional[PathLike] = None,
+) -> Dict[str, Any]:
     """Allan deviation (rad/s, m/s^2 against tau in s) of the six sensors
     with 95 % intervals and the fitted noise terms (as ``sinscal noise``);
     with ``plan``, the rest segments of a calibration log."""
+
+def design(
+    unit: Any = "nav",
+    bench: Optional[str] = None,
+    budget_s: Optional[float] = None,
+    *,
+    objective: str = "worst",
+    exclude: Sequence[str] = (),
+    seed: int = 1,
+    restarts: int = 1,
+    max_vs_default: float = 1.08,
+) -> Dict[str, Any]:
+    """The plan that determines the parameters best within ``budget_s``
+    seconds of bench time (default: the default plan's duration).
+    ``bench``: TOML path or text (today's bench when None); ``objective``:
+    "worst", "d-optimal" or "weighted" over σ/prior; ``exclude``: group keys
+    left out (e.g. ["s_a"]). Returns {"plan": Plan, "design": design.json
+    dict, SI}."""
+    ...

@@ -4,7 +4,7 @@
 //! Python side sees exactly what `calibration.json` holds. The argument
 //! coercion (paths, DataFrames, defaults) lives in `sinscal/__init__.py`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
@@ -15,10 +15,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use sinscal::calibration::detailed::calibrate_detailed;
+use sinscal::calibration::export::CompensationExport;
 use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions};
-use sinscal::imu::{AlignmentMode, Compensator, InstrumentErrors, Param, UnitSpec, N_PARAMS};
-use sinscal::io::{open_log, ImuSample, LogError};
+use sinscal::imu::{AlignmentMode, Compensator, InstrumentErrors, TermSet, UnitSpec};
+use sinscal::io::{
+    open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec, SampleBounds,
+};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::sim::truth_file::TruthFile;
@@ -115,6 +118,54 @@ impl PyPlan {
             .collect()
     }
 
+    /// Whether the unit's reference point lies on every turn axis (the
+    /// velocity is then measured during turns too).
+    #[getter]
+    fn reference_on_axes(&self) -> bool {
+        self.inner.reference_on_axes
+    }
+
+    /// End of the last operation (s; with times found in a log or given,
+    /// the plan's absolute timeline).
+    #[getter]
+    fn end_s(&self) -> f64 {
+        self.inner.end()
+    }
+
+    /// The steps of each operation (a turn, then a rest), one list per
+    /// operation: `{"frame": "enu" | "body", "axis": [x, y, z],
+    /// "enu_axis": [E, N, U], "angle_deg", "duration_s", "rest_s",
+    /// "shape": "trapezoid" | "raised-cosine"}`.
+    #[getter]
+    fn steps<'py>(&self, py: Python<'py>) -> PyResult<Vec<Vec<Bound<'py, PyDict>>>> {
+        use sinscal::bench::{Shape, TurnAxis};
+        let mut out = Vec::with_capacity(self.inner.operations.len());
+        for op in &self.inner.operations {
+            let mut steps = Vec::with_capacity(op.steps.len());
+            for st in &op.steps {
+                let d = PyDict::new(py);
+                let (frame, axis) = match &st.axis {
+                    TurnAxis::Enu(a) => ("enu", a),
+                    TurnAxis::Body(a) => ("body", a),
+                };
+                d.set_item("frame", frame)?;
+                d.set_item("axis", axis.as_slice().to_vec())?;
+                d.set_item("enu_axis", st.enu_axis.as_slice().to_vec())?;
+                d.set_item("angle_deg", st.profile.angle.to_degrees())?;
+                d.set_item("duration_s", st.profile.duration())?;
+                d.set_item("rest_s", st.rest_s)?;
+                let shape = match st.profile.shape {
+                    Shape::Trapezoid => "trapezoid",
+                    Shape::RaisedCosine => "raised-cosine",
+                };
+                d.set_item("shape", shape)?;
+                steps.push(d);
+            }
+            out.push(steps);
+        }
+        Ok(out)
+    }
+
     /// The plan as a TOML file (as `sinscal simulate` writes plan.toml).
     fn to_toml(&self) -> String {
         self.inner.to_toml()
@@ -144,7 +195,8 @@ struct PyUnit {
 
 #[pymethods]
 impl PyUnit {
-    /// A preset name (`nav`, `mems`, `ideal`) or the path of a unit file.
+    /// A preset name (`nav`, `mems`, `ideal`, `nav-31`, `nav-46`,
+    /// `mems-31`, `mems-46`) or the path of a unit file.
     #[staticmethod]
     fn load(arg: &str) -> PyResult<Self> {
         UnitSpec::load(arg)
@@ -172,14 +224,39 @@ impl PyUnit {
         self.inner.name.clone()
     }
 
-    /// Prior σ of each of the 27 parameters by name (SI).
+    /// Prior σ of each of the unit's parameters by name (SI; 27, 31 or 46
+    /// entries, as its term set).
     #[getter]
     fn prior_sigma<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for p in Param::ALL {
+        for p in self.inner.terms.params() {
             d.set_item(p.name(), self.inner.prior_sigma[p.index()])?;
         }
         Ok(d)
+    }
+
+    /// The number of parameters of the unit's model: 27, 31 or 46.
+    #[getter]
+    fn terms(&self) -> usize {
+        self.inner.terms.n_params()
+    }
+
+    /// The unit's parameter names, in the library's order.
+    #[getter]
+    fn parameters(&self) -> Vec<&'static str> {
+        self.inner.terms.params().iter().map(|p| p.name()).collect()
+    }
+
+    /// The extended groups the model adds to the 27 (unit-file `terms`
+    /// keys: `k2`, `tau_ga`, `as`, `asg`, `gs`).
+    #[getter]
+    fn extended_groups(&self) -> Vec<&'static str> {
+        self.inner
+            .terms
+            .extended_groups()
+            .iter()
+            .map(|g| g.key())
+            .collect()
     }
 
     /// Velocity random walk (m/s/√s).
@@ -206,25 +283,72 @@ impl PyUnit {
 
     fn __repr__(&self) -> String {
         format!(
-            "Unit(name={:?}, alignment={:?})",
+            "Unit(name={:?}, terms={}, alignment={:?})",
             self.inner.name,
+            self.inner.terms.n_params(),
             self.inner.alignment.name()
         )
     }
 }
 
-/// Where the samples come from: a log file, or numpy arrays read in place.
+/// Where the samples come from: a log file with its description (format,
+/// column map; `None`: detected as the library detects it), or numpy
+/// arrays read in place.
 enum Source<'a> {
-    Path(PathBuf),
+    Path(PathBuf, Option<LogSpec>),
     Arrays(Arrays<'a>),
 }
 
 impl Source<'_> {
     fn name(&self) -> String {
         match self {
-            Source::Path(p) => p.display().to_string(),
+            Source::Path(p, _) => p.display().to_string(),
             Source::Arrays(_) => "<arrays>".into(),
         }
+    }
+}
+
+/// Opens a log file with `opts` and the call's log description.
+fn open_path(path: &Path, spec: &Option<LogSpec>, opts: &LogOptions) -> Result<LogSamples, LogError> {
+    let mut opts = opts.clone();
+    opts.spec.clone_from(spec);
+    Ok(open_log_with(path, &opts)?.0)
+}
+
+/// How a log file is read, as the command line's `--format` and
+/// `--log-spec`: a format name (`csv`, `bin`, `psins`) and the path of a
+/// log description; without either, the description beside the log
+/// (`<log>.toml`) or the detected format.
+#[derive(Default)]
+struct LogArgs {
+    format: Option<String>,
+    log_spec: Option<PathBuf>,
+}
+
+impl LogArgs {
+    fn new(format: Option<String>, log_spec: Option<PathBuf>) -> Self {
+        LogArgs { format, log_spec }
+    }
+
+    fn given(&self) -> Option<&'static str> {
+        match (&self.format, &self.log_spec) {
+            (Some(_), _) => Some("format"),
+            (None, Some(_)) => Some("log_spec"),
+            (None, None) => None,
+        }
+    }
+
+    /// The description of the log at `path` (as the library resolves it).
+    fn resolve(&self, path: &Path) -> PyResult<Option<LogSpec>> {
+        let format = match &self.format {
+            None => None,
+            Some(f) => Some(LogFormat::from_name(f).ok_or_else(|| {
+                value_err(format!(
+                    "argument 'format': '{f}' is not a log format: expected csv, bin or psins"
+                ))
+            })?),
+        };
+        LogSpec::resolve(path, self.log_spec.as_deref(), format).map_err(|e| lib_err(&e))
     }
 }
 
@@ -379,10 +503,15 @@ enum Imu<'py> {
 }
 
 impl Imu<'_> {
-    /// The samples' source, validated (a ValueError naming argument and row).
-    fn source(&self) -> PyResult<Source<'_>> {
+    /// The samples' source, validated (a ValueError naming argument and
+    /// row); a file's log description resolved.
+    fn source(&self, log: &LogArgs) -> PyResult<Source<'_>> {
         match self {
-            Imu::Path(p) => Ok(Source::Path(p.clone())),
+            Imu::Path(p) => Ok(Source::Path(p.clone(), log.resolve(p)?)),
+            Imu::Arrays { .. } if log.given().is_some() => Err(value_err(format!(
+                "argument '{}': describes a log file; the samples are arrays",
+                log.given().unwrap_or("format")
+            ))),
             Imu::Arrays { t, dt, dtheta, dv } => {
                 let t = t.slice();
                 let nominal = if t.len() >= 2 && t[1] > t[0] {
@@ -536,13 +665,13 @@ fn fail(e: Failure) -> PyErr {
 }
 
 /// The plan with absolute times: as given when it has them, else found in
-/// the samples (as the command line does).
-fn timed(plan: &Plan, src: &Source) -> Result<Plan, Failure> {
+/// the samples (as the command line does), a file read with `opts`.
+fn timed(plan: &Plan, src: &Source, opts: &LogOptions) -> Result<Plan, Failure> {
     if plan.has_times() {
         return Ok(plan.clone());
     }
     let seg = match src {
-        Source::Path(p) => sinscal::segment::segment(plan, open_log(p, None)?)?,
+        Source::Path(p, spec) => sinscal::segment::segment(plan, open_path(p, spec, opts)?)?,
         Source::Arrays(a) => sinscal::segment::segment(plan, a.samples())?,
     };
     Ok(seg.plan)
@@ -563,6 +692,42 @@ fn options(
             .map_err(|e| value_err(format!("argument 'alignment': {e}")))?;
     }
     Ok(opts)
+}
+
+/// How the command line reads the log of a run of `plan`: the plan's
+/// sample-rate limit, its interval for a log whose time stamps cannot give
+/// one (PSINS), and the sensor range its turns imply for `unit` (default:
+/// the noisier preset's, as the command line's `navigate`).
+fn plan_log_options(plan: &Plan, unit: Option<&UnitSpec>) -> LogOptions {
+    let mems;
+    let unit = match unit {
+        Some(u) => u,
+        None => {
+            mems = UnitSpec::preset("mems").expect("a built-in preset");
+            &mems
+        }
+    };
+    let dt = 1.0 / plan.sample_rate_hz;
+    let limit = plan.sample_rate_limit();
+    LogOptions {
+        nominal_dt: None,
+        bounds: Some(SampleBounds::for_unit(plan, unit, dt)),
+        reject_outliers: false,
+        min_rate: (limit.refuse_below_hz > 0.0).then_some((limit.refuse_below_hz, limit.why)),
+        spec: None,
+        fallback_dt: Some(dt),
+    }
+}
+
+/// The nominal interval of a `sample_rate_hz` argument (positive, Hz).
+fn rate_dt(sample_rate_hz: Option<f64>) -> PyResult<Option<f64>> {
+    match sample_rate_hz {
+        None => Ok(None),
+        Some(r) if r.is_finite() && r > 0.0 => Ok(Some(1.0 / r)),
+        Some(r) => Err(value_err(format!(
+            "argument 'sample_rate_hz': {r} is not a rate: expected a positive number of Hz"
+        ))),
+    }
 }
 
 fn vec3_array<'py>(py: Python<'py>, v: Vec<f64>, n: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -629,11 +794,13 @@ fn simulate<'py>(
 type History<'py> = Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)>;
 
 /// Calibrates: (calibration.json text, innovation statistics JSON, σ
-/// history (t, σ (M, 27)) or None).
+/// history (t, σ (M, n) with n the unit's parameters) or None). A log file
+/// is read as `sinscal calibrate` reads it (format, description, the
+/// plan's rate limit, interval and sensor bounds).
 // The Python keyword arguments, one by one.
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (plan, prior, imu, iterate = 1, gravity_measurement = true, alignment = None, history_stride = None))]
+#[pyo3(signature = (plan, prior, imu, iterate = 1, gravity_measurement = true, alignment = None, history_stride = None, format = None, log_spec = None))]
 fn calibrate<'py>(
     py: Python<'py>,
     plan: &PyPlan,
@@ -643,9 +810,13 @@ fn calibrate<'py>(
     gravity_measurement: bool,
     alignment: Option<&str>,
     history_stride: Option<usize>,
+    format: Option<String>,
+    log_spec: Option<PathBuf>,
 ) -> PyResult<(String, String, History<'py>)> {
     let imu = imu_arg(imu)?;
-    let src = imu.source()?;
+    let src = imu.source(&LogArgs::new(format, log_spec))?;
+    plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
+    let log_opts = plan_log_options(&plan.inner, Some(&prior.inner));
     let unit = prior.inner.clone();
     let opts = options(&unit, iterate, gravity_measurement, alignment)?;
     if history_stride.is_some() && opts.max_iterations > 1 {
@@ -656,19 +827,20 @@ fn calibrate<'py>(
     let plan = plan.inner.clone();
     let (json, innovation, history) = py
         .allow_threads(move || -> Result<_, Failure> {
-            let plan = timed(&plan, &src)?;
+            let plan = timed(&plan, &src, &log_opts)?;
             let name = src.name();
             let (result, history) = match (&src, history_stride) {
-                (Source::Path(p), None) => (
-                    run_calibration(&plan, &unit, &opts, || open_log(p, None))?,
+                (Source::Path(p, spec), None) => (
+                    run_calibration(&plan, &unit, &opts, || open_path(p, spec, &log_opts))?,
                     None,
                 ),
                 (Source::Arrays(a), None) => (
                     run_calibration(&plan, &unit, &opts, || Ok(a.samples()))?,
                     None,
                 ),
-                (Source::Path(p), Some(k)) => {
-                    let d = calibrate_detailed(&plan, &unit, &opts, open_log(p, None)?, k)?;
+                (Source::Path(p, spec), Some(k)) => {
+                    let samples = open_path(p, spec, &log_opts)?;
+                    let d = calibrate_detailed(&plan, &unit, &opts, samples, k)?;
                     (d.result, Some(d.sigma_history))
                 }
                 (Source::Arrays(a), Some(k)) => {
@@ -683,8 +855,8 @@ fn calibrate<'py>(
     let history = match history {
         None => None,
         Some(h) => {
-            let m = h.t.len();
-            let mut flat = Vec::with_capacity(m * N_PARAMS);
+            let (m, n) = (h.t.len(), h.sigma.len());
+            let mut flat = Vec::with_capacity(m * n);
             for i in 0..m {
                 for p in &h.sigma {
                     flat.push(p[i]);
@@ -692,7 +864,7 @@ fn calibrate<'py>(
             }
             Some((
                 PyArray1::from_vec(py, h.t),
-                PyArray1::from_vec(py, flat).reshape([m, N_PARAMS])?,
+                PyArray1::from_vec(py, flat).reshape([m, n])?,
             ))
         }
     };
@@ -742,9 +914,14 @@ fn analyze(
             None => vec![None],
             Some(t) => t.into_iter().map(Some).collect(),
         };
+        // Every τ is checked (size, sample rate) before any is run, and
+        // all are analysed over one nominal run (as the command line).
+        for t in taus.iter().flatten() {
+            plan.with_nav_time(*t)?.check_sample_rate()?;
+        }
+        plan.check_sample_rate()?;
         let mut runs = Vec::new();
-        for t in taus {
-            let a = sinscal::analysis::analyze(&plan, &unit, &opts, t)?;
+        for a in sinscal::analysis::analyze_sweep(&plan, &unit, &opts, &taus)? {
             runs.push(serde_json::json!({
                 "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
                 "parameters": a.rows.iter().map(|r| serde_json::json!({
@@ -827,29 +1004,35 @@ type NavArrays<'py> = (
 /// Strapdown navigation of every operation: the output records
 /// (t, op from 1, v_e, v_n, x_e, x_n, quaternion (N, 4) scalar first).
 #[pyfunction]
-#[pyo3(signature = (plan, imu, alignment = "self-align"))]
+#[pyo3(signature = (plan, imu, alignment = "self-align", format = None, log_spec = None))]
 fn navigate<'py>(
     py: Python<'py>,
     plan: &PyPlan,
     imu: &Bound<'py, PyAny>,
     alignment: &str,
+    format: Option<String>,
+    log_spec: Option<PathBuf>,
 ) -> PyResult<NavArrays<'py>> {
     let imu = imu_arg(imu)?;
-    let src = imu.source()?;
+    let src = imu.source(&LogArgs::new(format, log_spec))?;
+    plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
+    let log_opts = plan_log_options(&plan.inner, None);
     let mode = alignment
         .parse::<AlignmentMode>()
         .map_err(|e| value_err(format!("argument 'alignment': {e}")))?;
     let plan = plan.inner.clone();
     let records = py
         .allow_threads(move || -> Result<_, Failure> {
-            let plan = timed(&plan, &src)?;
+            let plan = timed(&plan, &src, &log_opts)?;
             let mut sink = RecordCollector::default();
             let opts = NavOptions {
                 mode,
                 check_units: true,
             };
             match &src {
-                Source::Path(p) => run_plan(&plan, open_log(p, None)?, opts, &mut sink)?,
+                Source::Path(p, spec) => {
+                    run_plan(&plan, open_path(p, spec, &log_opts)?, opts, &mut sink)?
+                }
                 Source::Arrays(a) => run_plan(&plan, a.samples(), opts, &mut sink)?,
             }
             Ok(sink.records)
@@ -879,14 +1062,18 @@ fn navigate<'py>(
 
 /// Noise identification (Allan deviation and noise-term fit) of a static
 /// log, or of the rest segments of `plan` when given (as `sinscal noise`):
-/// the report as JSON text.
+/// the report as JSON text. `sample_rate_hz` (without a plan) as the
+/// command line's `--sample-rate-hz`.
 #[pyfunction]
-#[pyo3(signature = (imu, plan = None, per_octave = 1))]
+#[pyo3(signature = (imu, plan = None, per_octave = 1, sample_rate_hz = None, format = None, log_spec = None))]
 fn noise(
     py: Python<'_>,
     imu: &Bound<'_, PyAny>,
     plan: Option<&PyPlan>,
     per_octave: usize,
+    sample_rate_hz: Option<f64>,
+    format: Option<String>,
+    log_spec: Option<PathBuf>,
 ) -> PyResult<String> {
     use sinscal::noise::{self as nz, NoiseOptions, SensorKind, Term};
     if per_octave == 0 {
@@ -894,34 +1081,35 @@ fn noise(
             "argument 'per_octave': expected a positive integer".into(),
         ));
     }
+    let nominal_dt = rate_dt(sample_rate_hz)?;
     let imu = imu_arg(imu)?;
-    let src = imu.source()?;
+    let src = imu.source(&LogArgs::new(format, log_spec))?;
     let plan = plan.map(|p| p.inner.clone());
     py.allow_threads(move || -> Result<String, Failure> {
         let mut opts = NoiseOptions {
             per_octave,
+            nominal_dt,
             ..NoiseOptions::default()
         };
         let name = src.name();
         let mut src = src;
         let segments = match &plan {
             Some(p) => {
-                let plan = timed(p, &src)?;
-                opts.nominal_dt = Some(1.0 / plan.sample_rate_hz);
-                // Half a second at each end: turn starts and stops (as the CLI).
-                opts.margin_s = 0.5;
+                let plan = timed(p, &src, &LogOptions::default())?;
+                let (segs, o) = nz::plan_rests(&plan, per_octave);
+                opts = o;
                 if let Source::Arrays(a) = &mut src {
                     if a.dt.is_none() {
                         a.nominal = 1.0 / plan.sample_rate_hz;
                     }
                 }
-                Some(nz::rest_segments(&plan, false))
+                Some(segs)
             }
             None => None,
         };
         let report = match &src {
-            Source::Path(p) => nz::analyse(
-                open_log(p, opts.nominal_dt)?,
+            Source::Path(p, spec) => nz::analyse(
+                open_path(p, spec, &LogOptions::with_nominal_dt(opts.nominal_dt))?,
                 &name,
                 segments.as_deref(),
                 &opts,
@@ -986,24 +1174,35 @@ fn parse_calibration(text: &str, name: &str) -> PyResult<String> {
         .map_err(|e| lib_err(&e))
 }
 
+/// The error of a calibration that cannot be inverted, naming its file.
+fn singular(name: &str, e: sinscal::imu::SingularCompensation) -> PyErr {
+    SinscalError::new_err(format!("{name}: cannot compensate with it: {e}"))
+}
+
 /// Compensates the log with a calibration (as `sinscal apply`):
-/// (t, dtheta, dv, dt) of the error-free unit.
+/// (t, dtheta, dv, dt) of the error-free unit. A log file is read as the
+/// command line reads it (`sample_rate_hz`, `format`, `log_spec`).
 #[pyfunction]
-#[pyo3(signature = (calibration_json, imu, name = "<calibration>"))]
+#[pyo3(signature = (calibration_json, imu, name = "<calibration>", sample_rate_hz = None, format = None, log_spec = None))]
 fn apply<'py>(
     py: Python<'py>,
     calibration_json: &str,
     imu: &Bound<'py, PyAny>,
     name: &str,
+    sample_rate_hz: Option<f64>,
+    format: Option<String>,
+    log_spec: Option<PathBuf>,
 ) -> PyResult<SimArrays<'py>> {
     let cal = CalibrationFile::from_json_str(calibration_json, name).map_err(|e| lib_err(&e))?;
+    let mut comp =
+        Compensator::try_new(InstrumentErrors::new(cal.estimates())).map_err(|e| singular(name, e))?;
+    let opts = LogOptions::with_nominal_dt(rate_dt(sample_rate_hz)?);
     let imu = imu_arg(imu)?;
-    let src = imu.source()?;
+    let src = imu.source(&LogArgs::new(format, log_spec))?;
     let out = py
         .allow_threads(move || -> Result<Vec<ImuSample>, Failure> {
-            let mut comp = Compensator::new(InstrumentErrors::new(cal.estimates()));
             match src {
-                Source::Path(p) => open_log(&p, None)?
+                Source::Path(p, spec) => open_path(&p, &spec, &opts)?
                     .map(|s| s.map(|s| comp.apply(&s)).map_err(Failure::from))
                     .collect(),
                 Source::Arrays(a) => Ok((0..a.len()).map(|i| comp.apply(&a.sample(i))).collect()),
@@ -1013,21 +1212,67 @@ fn apply<'py>(
     sample_arrays(py, &out)
 }
 
-/// Reads a log file (CSV or binary) into arrays (t, dtheta, dv, dt).
+/// Reads a log file of any format into arrays (t, dtheta, dv, dt), as
+/// `sinscal convert` reads it (`sample_rate_hz`, `format`, `log_spec`).
 #[pyfunction]
-fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<SimArrays<'py>> {
+#[pyo3(signature = (path, sample_rate_hz = None, format = None, log_spec = None))]
+fn read_log<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    sample_rate_hz: Option<f64>,
+    format: Option<String>,
+    log_spec: Option<PathBuf>,
+) -> PyResult<SimArrays<'py>> {
+    let opts = LogOptions::with_nominal_dt(rate_dt(sample_rate_hz)?);
+    let spec = LogArgs::new(format, log_spec).resolve(&path)?;
     let s = py
         .allow_threads(move || -> Result<Vec<ImuSample>, Failure> {
-            Ok(open_log(&path, None)?.collect::<Result<_, _>>()?)
+            Ok(open_path(&path, &spec, &opts)?.collect::<Result<_, _>>()?)
         })
         .map_err(fail)?;
     sample_arrays(py, &s)
 }
 
-/// The 27 parameter names in the library's order, with their units (SI).
+/// The compensation of a calibration in matrix form (as `sinscal
+/// export`): the text of the file in `format` (`json`, `yaml`, `psins`).
 #[pyfunction]
-fn parameters() -> Vec<(&'static str, &'static str)> {
-    Param::ALL.iter().map(|p| (p.name(), p.unit())).collect()
+#[pyo3(signature = (calibration_json, format = "json", name = "<calibration>"))]
+fn export(calibration_json: &str, format: &str, name: &str) -> PyResult<String> {
+    let cal = CalibrationFile::from_json_str(calibration_json, name).map_err(|e| lib_err(&e))?;
+    let e = CompensationExport::from_estimates(&cal.estimates(), name)
+        .map_err(|e| SinscalError::new_err(format!("{name}: cannot export it: {e}")))?;
+    match format {
+        "json" => Ok(e.to_json() + "\n"),
+        "yaml" => Ok(e.to_yaml()),
+        "psins" => Ok(e.to_psins_text()),
+        other => Err(value_err(format!(
+            "argument 'format': '{other}' is not an export format: expected json, yaml or psins"
+        ))),
+    }
+}
+
+/// The term set of `n` parameters (27, 31, 46).
+fn term_set(n: usize) -> PyResult<TermSet> {
+    TermSet::ALL
+        .into_iter()
+        .find(|t| t.n_params() == n)
+        .ok_or_else(|| {
+            value_err(format!(
+                "argument 'terms': {n} is not a term set: expected 27, 31 or 46"
+            ))
+        })
+}
+
+/// The parameter names of a term set (27, 31 or 46) in the library's
+/// order, with their units (SI).
+#[pyfunction]
+#[pyo3(signature = (terms = 27))]
+fn parameters(terms: usize) -> PyResult<Vec<(&'static str, &'static str)>> {
+    Ok(term_set(terms)?
+        .params()
+        .iter()
+        .map(|p| (p.name(), p.unit()))
+        .collect())
 }
 
 #[pymodule]
@@ -1048,5 +1293,6 @@ fn _sinscal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(apply, m)?)?;
     m.add_function(wrap_pyfunction!(read_log, m)?)?;
     m.add_function(wrap_pyfunction!(parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(export, m)?)?;
     Ok(())
 }

@@ -79,3 +79,13 @@ def cli_run(cli, short_plan_path, tmp_path_factory):
     cli("simulate", "--plan", short_plan_path, "--unit", "nav", "--seed", SEED, "--out", d)
     cli("calibrate", "--plan", d / "plan.toml", "--imu", d / "imu.csv", "--prior", "nav", "--out", d)
     return d
+
+
+@pytest.fixture(scope="session")
+def cli_run31(cli, short_plan_path, tmp_path_factory):
+    """The same run with the 31-parameter model (nav-31: the 27, the
+    accelerometer quadratic terms and the time offset)."""
+    d = tmp_path_factory.mktemp("run31")
+    cli("simulate", "--plan", short_plan_path, "--unit", "nav-31", "--seed", SEED, "--out", d)
+    cli("calibrate", "--plan", d / "plan.toml", "--imu", d / "imu.csv", "--prior", "nav-31", "--out", d)
+    return d
