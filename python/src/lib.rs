@@ -309,7 +309,11 @@ impl Source<'_> {
 }
 
 /// Opens a log file with `opts` and the call's log description.
-fn open_path(path: &Path, spec: &Option<LogSpec>, opts: &LogOptions) -> Result<LogSamples, LogError> {
+fn open_path(
+    path: &Path,
+    spec: &Option<LogSpec>,
+    opts: &LogOptions,
+) -> Result<LogSamples, LogError> {
     let mut opts = opts.clone();
     opts.spec.clone_from(spec);
     Ok(open_log_with(path, &opts)?.0)
@@ -1194,8 +1198,8 @@ fn apply<'py>(
     log_spec: Option<PathBuf>,
 ) -> PyResult<SimArrays<'py>> {
     let cal = CalibrationFile::from_json_str(calibration_json, name).map_err(|e| lib_err(&e))?;
-    let mut comp =
-        Compensator::try_new(InstrumentErrors::new(cal.estimates())).map_err(|e| singular(name, e))?;
+    let mut comp = Compensator::try_new(InstrumentErrors::new(cal.estimates()))
+        .map_err(|e| singular(name, e))?;
     let opts = LogOptions::with_nominal_dt(rate_dt(sample_rate_hz)?);
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;

@@ -88,12 +88,17 @@ def test_log_description_calibrates_as_cli(cli, cli_run, logs, tmp_path):
     shutil.copy(logs / "bench.toml", beside / "bench.csv.toml")
     again = sinscal.calibrate(cli_run / "plan.toml", beside / "bench.csv", "nav")
     assert again.estimates == cal.estimates and again.sigma == cal.sigma
-    # Read back, rates × dt are the increments (to rounding of the decimal
-    # rates in deg/s and g: a few ulp of the values).
+    # Read back, rates × dt are the increments. The reader's dt is a
+    # difference of time stamps in ms, so it carries their rounding: up to
+    # an ulp of the last time, eps·t_max, against dt; 4x for the rounding
+    # of the rates and units on top.
     log = sinscal.read_log(logs / "bench.csv", log_spec=logs / "bench.toml")
     csv = sinscal.read_log(cli_run / "imu.csv")
-    assert np.allclose(log.dtheta, csv.dtheta, rtol=1e-12, atol=1e-18)
-    assert np.allclose(log.dv, csv.dv, rtol=1e-12, atol=1e-18)
+    rtol = 4 * np.finfo(np.float64).eps * csv.t[-1] / np.min(csv.dt)
+    assert rtol < 1e-11
+    assert np.allclose(log.dtheta, csv.dtheta, rtol=rtol, atol=0)
+    assert np.allclose(log.dv, csv.dv, rtol=rtol, atol=0)
+    assert np.allclose(log.dt, csv.dt, rtol=rtol, atol=0)
 
 
 def test_navigate_and_apply_read_formats_as_cli(cli, cli_run, logs, tmp_path):
@@ -143,12 +148,13 @@ def test_export_matches_cli(cli, request, tmp_path, fmt, name, run):
     d = request.getfixturevalue(run)
     cal = d / "calibration.json"
     cli("export", "--calibration", cal, "--out", tmp_path / name)
-    want = (tmp_path / name).read_text()
+    # Bytes, not read_text(): the PSINS text has CRLF line ends.
+    want = (tmp_path / name).read_bytes().decode()
     assert sinscal.export(str(cal), fmt) == want
     out = tmp_path / "py" / name
     out.parent.mkdir()
     assert sinscal.export(str(cal), path=out) == want
-    assert out.read_text() == want
+    assert out.read_bytes().decode() == want
     if run == "cli_run31" and fmt != "psins":
         assert "k2" in want.lower() or "quadratic" in want.lower()
 
@@ -162,8 +168,11 @@ def test_export_errors(cli_run, tmp_path):
         sinscal.export(cal, path=tmp_path / "x.txt")
     d = cal.to_dict()
     for p in d["parameters"]:
+        # Row x of the gyros' I + diag(s) + Γ zero: singular.
         if p["name"] == "s_gx":
-            p["estimate"] = -1.0  # I + diag(s) + Γ singular
+            p["estimate"] = -1.0
+        if p["name"] in ("gamma_g_xy", "gamma_g_xz"):
+            p["estimate"] = 0.0
     with pytest.raises(sinscal.SinscalError, match=r"cannot export it.*gyro.*singular"):
         sinscal.export(d, "json")
     with pytest.raises(sinscal.SinscalError, match=r"cannot compensate with it.*singular"):
