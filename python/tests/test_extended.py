@@ -162,6 +162,6 @@ def test_noise_free_recovery_of_31_parameters_on_the_default_plan():
         assert abs(err) < 4 * predicted[n], (n, err, predicted[n])
         assert abs(cal.sigma[n] / predicted[n] - 1) < 0.05, (n, cal.sigma[n], predicted[n])
     # The extended terms are determined well beyond their prior (the
-    # default plan's turns and tilts excite them): at least 3x.
+    # default plan's turns and tilts excite them): at least 5x.
     for n in ("k2_x", "k2_y", "k2_z", "tau_ga"):
-        assert predicted[n] < cal.prior_sigma[n] / 3, (n, predicted[n], cal.prior_sigma[n])
+        assert predicted[n] < cal.prior_sigma[n] / 5, (n, predicted[n], cal.prior_sigma[n])
