@@ -73,3 +73,79 @@ def test_calibrate_multiposition_matches_cli_and_truth(cli_run19):
     for p in truth["parameters"]:
         n = p["name"]
         assert abs(cal.estimates[n] - p["value"]) < 5 * cal.sigma[n], n
+
+
+# The general form in small: an Euler attitude, a body-axis turn, a
+# smooth (raised-cosine) turn about a body vector, then a bench-axis turn.
+GENERAL_PLAN = """name = "general"
+
+[bench]
+sample_rate_hz = 100.0
+output_rate_hz = 10.0
+gap_s = 5.0
+vibration_sigma_m_s = 1e-4
+
+[defaults]
+align_s = 30.0
+nav_s = 10.0
+rate_deg_s = 30.0
+accel_deg_s2 = 100.0
+
+[[operation]]
+attitude = { pitch_deg = 10.0, roll_deg = 0.0, yaw_deg = 30.0 }
+[[operation.step]]
+turn = { axis = "+z", angle_deg = 90.0, duration_s = 9.0 }
+rest_s = 5.0
+[[operation.step]]
+turn = { axis = [0.0, 0.6, 0.8], frame = "body", angle_deg = -90.0, profile = "smooth" }
+rest_s = 5.0
+[[operation.step]]
+turn = { axis = "N", angle_deg = 45.0 }
+rest_s = 10.0
+"""
+
+
+def test_general_plan_steps():
+    p = sinscal.load_plan(GENERAL_PLAN)
+    s = p.steps[0]
+    assert [x["frame"] for x in s] == ["body", "body", "enu"]
+    assert [x["shape"] for x in s] == ["trapezoid", "raised-cosine", "trapezoid"]
+    assert [x["angle_deg"] for x in s] == pytest.approx([90.0, -90.0, 45.0], abs=1e-12)
+    assert s[1]["axis"] == pytest.approx([0.0, 0.6, 0.8], abs=1e-12)
+    assert s[2]["enu_axis"] == pytest.approx([0.0, 1.0, 0.0], abs=1e-12)
+    assert s[0]["duration_s"] == pytest.approx(9.0, abs=1e-12)
+    # A misspelt profile: the library's message names the field.
+    with pytest.raises(sinscal.SinscalError, match=r"<string>.*profile"):
+        sinscal.load_plan(GENERAL_PLAN.replace('"smooth"', '"smoothed"'))
+
+
+def test_error_free_unit_navigates_the_general_plan_at_rest():
+    """The ideal unit without noise through body-axis, smooth and bench
+    turns: what velocity error remains is the strapdown algorithm's
+    discretization residual, which falls as h² (halving the sample
+    interval quarters it: the ratio within 3.5..4.5), and at the default
+    plan's 400 Hz it is below the library's 1e-5 m/s invariant for an
+    error-free run."""
+
+    def worst(rate):
+        text = GENERAL_PLAN.replace("sample_rate_hz = 100.0", f"sample_rate_hz = {rate}")
+        sim = sinscal.simulate(text, "ideal", 0)
+        nav = sinscal.navigate(sim.plan, sim)
+        return max(np.max(np.abs(nav["v_e"])), np.max(np.abs(nav["v_n"])))
+
+    e100, e200, e400 = worst(100.0), worst(200.0), worst(400.0)
+    assert 3.5 < e100 / e200 < 4.5 and 3.5 < e200 / e400 < 4.5, (e100, e200, e400)
+    assert e400 < 1e-5, e400
+
+
+def test_general_plan_calibrates_as_cli(cli, tmp_path):
+    plan = tmp_path / "general.toml"
+    plan.write_text(GENERAL_PLAN)
+    cli("simulate", "--plan", plan, "--unit", "nav-46", "--seed", 8, "--out", tmp_path)
+    cli("calibrate", "--plan", tmp_path / "plan.toml", "--imu", tmp_path / "imu.csv", "--prior", "nav-46", "--out", tmp_path)
+    cli_doc = json.loads((tmp_path / "calibration.json").read_text())
+    sim = sinscal.simulate(plan, "nav-46", 8)
+    cal = sinscal.calibrate(sim.plan, (sim.t, sim.dtheta, sim.dv), "nav-46")
+    doc = cal.to_dict()
+    doc["log"] = cli_doc["log"]
+    assert doc == cli_doc and cal.terms == 46
