@@ -223,7 +223,7 @@ def _imu(imu: Any, arg: str = "imu"):
     )
 
 
-def _log_args(imu: Any, format: Optional[str], log_spec: Any) -> Tuple[Optional[str], Optional[str]]:
+def _log_args(format: Optional[str], log_spec: Any) -> Tuple[Optional[str], Optional[str]]:
     """``format`` and ``log_spec`` as the Rust side takes them."""
     if format is not None and not isinstance(format, str):
         raise ValueError(f"argument 'format': expected one of {', '.join(LOG_FORMATS)}, got {type(format).__name__}")
@@ -255,7 +255,7 @@ def read_log(
     default ``<log>.toml`` beside the log when it exists).
     ``sample_rate_hz``: the nominal rate (a PSINS log needs it, from here or
     its description)."""
-    fmt, spec = _log_args(path, format, log_spec)
+    fmt, spec = _log_args(format, log_spec)
     return Log(*_core.read_log(os.fspath(path), _rate(sample_rate_hz), fmt, spec))
 
 
@@ -420,7 +420,7 @@ def calibrate(
         bool(gravity_measurement),
         alignment,
         None if history_stride is None else int(history_stride),
-        *_log_args(imu, format, log_spec),
+        *_log_args(format, log_spec),
     )
     return Calibration(json.loads(text), history, json.loads(innovation))
 
@@ -490,7 +490,7 @@ def navigate(
     DataFrame of ``sinscal navigate``'s CSV columns. ``format``,
     ``log_spec``: how a log file is read (see :func:`read_log`)."""
     t, op, v_e, v_n, x_e, x_n, q = _core.navigate(
-        load_plan(plan), _imu(imu), alignment, *_log_args(imu, format, log_spec)
+        load_plan(plan), _imu(imu), alignment, *_log_args(format, log_spec)
     )
     if dataframe:
         pd = _pandas()
@@ -531,7 +531,7 @@ def apply(
     path; ``imu`` as for :func:`calibrate`; ``format``, ``log_spec``,
     ``sample_rate_hz``: how a log file is read (see :func:`read_log`)."""
     text, name = _calibration_text(calibration)
-    return Log(*_core.apply(text, _imu(imu), name, _rate(sample_rate_hz), *_log_args(imu, format, log_spec)))
+    return Log(*_core.apply(text, _imu(imu), name, _rate(sample_rate_hz), *_log_args(format, log_spec)))
 
 
 #: Export formats by file extension, as ``sinscal export`` chooses them.
@@ -595,7 +595,7 @@ def noise(
             None if plan is None else load_plan(plan),
             int(per_octave),
             _rate(sample_rate_hz),
-            *_log_args(imu, format, log_spec),
+            *_log_args(format, log_spec),
         )
     )
     for s in doc["sensors"]:
