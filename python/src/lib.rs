@@ -293,9 +293,9 @@ impl PyUnit {
 
 /// Where the samples come from: a log file with its description (format,
 /// column map; `None`: detected as the library detects it), or numpy
-/// arrays read in place.
+/// arrays read in place. (The description is boxed: it is large.)
 enum Source<'a> {
-    Path(PathBuf, Option<LogSpec>),
+    Path(PathBuf, Box<Option<LogSpec>>),
     Arrays(Arrays<'a>),
 }
 
@@ -511,7 +511,7 @@ impl Imu<'_> {
     /// row); a file's log description resolved.
     fn source(&self, log: &LogArgs) -> PyResult<Source<'_>> {
         match self {
-            Imu::Path(p) => Ok(Source::Path(p.clone(), log.resolve(p)?)),
+            Imu::Path(p) => Ok(Source::Path(p.clone(), Box::new(log.resolve(p)?))),
             Imu::Arrays { .. } if log.given().is_some() => Err(value_err(format!(
                 "argument '{}': describes a log file; the samples are arrays",
                 log.given().unwrap_or("format")
