@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import warnings
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -517,6 +518,18 @@ def _calibration_text(calibration: Any) -> Tuple[str, str]:
     return text, name
 
 
+def _check_plausible(text: str, name: str, force: bool) -> None:
+    """As ``sinscal apply``/``export``: estimates no working unit gives are
+    refused, or with ``force`` a warning."""
+    why = _core.implausible(text, name)
+    if why is None:
+        return
+    if force:
+        warnings.warn(f"force=True: {why}", stacklevel=3)
+    else:
+        raise SinscalError(f"{why}; check the file, or pass force=True to use it anyway")
+
+
 def apply(
     calibration: Any,
     imu: Any,
@@ -524,13 +537,17 @@ def apply(
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
     sample_rate_hz: Optional[float] = None,
+    force: bool = False,
 ) -> Log:
     """The log an error-free unit would have written (as ``sinscal apply``;
     every term the calibration carries, 27, 31 or 46, is inverted):
     ``calibration`` is a :class:`Calibration`, its dict, or a calibration.json
     path; ``imu`` as for :func:`calibrate`; ``format``, ``log_spec``,
-    ``sample_rate_hz``: how a log file is read (see :func:`read_log`)."""
+    ``sample_rate_hz``: how a log file is read (see :func:`read_log`).
+    Estimates beyond 10 prior σ raise :class:`SinscalError` (a wrong unit or
+    a failed calibration), or with ``force=True`` a warning."""
     text, name = _calibration_text(calibration)
+    _check_plausible(text, name, force)
     return Log(*_core.apply(text, _imu(imu), name, _rate(sample_rate_hz), *_log_args(format, log_spec)))
 
 
@@ -542,6 +559,8 @@ def export(
     calibration: Any,
     format: Optional[str] = None,
     path: Union[None, str, "os.PathLike[str]"] = None,
+    *,
+    force: bool = False,
 ) -> str:
     """The compensation of a calibration in matrix form, as ``sinscal
     export`` writes it: ``format`` ``"json"`` or ``"yaml"`` (gyro and
@@ -550,7 +569,8 @@ def export(
     calibration file). ``calibration``: a :class:`Calibration`, its dict or
     a calibration.json path. With ``path`` the text is also written there
     (atomically), the format by its extension (.json, .yaml/.yml, .m) when
-    not given; without either, JSON. Returns the text."""
+    not given; without either, JSON. Returns the text. Estimates beyond 10
+    prior σ raise :class:`SinscalError`, or with ``force=True`` a warning."""
     if format is None and path is not None:
         ext = os.path.splitext(os.fspath(path))[1].lower()
         format = _EXPORT_EXTENSIONS.get(ext)
@@ -559,6 +579,7 @@ def export(
                 f"argument 'path': {os.fspath(path)}: expected a name ending in .json, .yaml, .yml or .m, or a format"
             )
     text, name = _calibration_text(calibration)
+    _check_plausible(text, name, force)
     out = _core.export(text, "json" if format is None else str(format), name)
     if path is not None:
         _write_atomic(path, out)

@@ -260,15 +260,20 @@ def apply(
     format: Optional[str] = None,
     log_spec: Optional[PathLike] = None,
     sample_rate_hz: Optional[float] = None,
+    force: bool = False,
 ) -> Log:
-    """The log compensated with the calibration's estimates (as ``sinscal apply``)."""
+    """The log compensated with the calibration's estimates (as ``sinscal apply``);
+    estimates beyond 10 prior σ raise SinscalError unless ``force``."""
 
 def export(
     calibration: Union[Calibration, Dict[str, Any], PathLike],
     format: Optional[str] = None,
     path: Optional[PathLike] = None,
+    *,
+    force: bool = False,
 ) -> str:
-    """The compensation in matrix form as ``sinscal export`` writes it:
+    """The compensation in matrix form as ``sinscal export`` writes it
+    (estimates beyond 10 prior σ raise SinscalError unless ``force``):
     "json", "yaml" or "psins" (default: by ``path``'s extension .json,
     .yaml/.yml, .m, else JSON); written atomically to ``path`` when given."""
 

@@ -1237,6 +1237,16 @@ fn read_log<'py>(
     sample_arrays(py, &s)
 }
 
+/// Why a calibration's estimates are implausible (beyond
+/// `MAX_PLAUSIBLE_PRIOR_SIGMAS` prior σ, as `sinscal apply` and `export`
+/// refuse them), or None.
+#[pyfunction]
+#[pyo3(signature = (calibration_json, name = "<calibration>"))]
+fn implausible(calibration_json: &str, name: &str) -> PyResult<Option<String>> {
+    let cal = CalibrationFile::from_json_str(calibration_json, name).map_err(|e| lib_err(&e))?;
+    Ok(cal.plausible_estimates(name).err().map(|e| e.to_string()))
+}
+
 /// The compensation of a calibration in matrix form (as `sinscal
 /// export`): the text of the file in `format` (`json`, `yaml`, `psins`).
 #[pyfunction]
@@ -1284,6 +1294,7 @@ fn _sinscal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("TOOL", sinscal::TOOL)?;
     m.add("SinscalError", m.py().get_type::<SinscalError>())?;
+    m.add_function(wrap_pyfunction!(implausible, m)?)?;
     m.add_class::<PyPlan>()?;
     m.add_class::<PyUnit>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

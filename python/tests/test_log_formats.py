@@ -173,10 +173,17 @@ def test_export_errors(cli_run, tmp_path):
             p["estimate"] = -1.0
         if p["name"] in ("gamma_g_xy", "gamma_g_xz"):
             p["estimate"] = 0.0
-    with pytest.raises(sinscal.SinscalError, match=r"cannot export it.*gyro.*singular"):
-        sinscal.export(d, "json")
-    with pytest.raises(sinscal.SinscalError, match=r"cannot compensate with it.*singular"):
-        sinscal.apply(d, cli_run / "imu.csv")
+    # A scale factor of −1 is 10 000 prior σ: refused as the command line
+    # refuses it, unless forced; forced, the singular matrix is the error.
+    for call in (lambda **k: sinscal.export(d, "json", **k), lambda **k: sinscal.apply(d, cli_run / "imu.csv", **k)):
+        with pytest.raises(sinscal.SinscalError, match=r"beyond 10 prior σ.*s_gx = -1e0 .* times its prior σ.*force=True"):
+            call()
+    with pytest.warns(UserWarning, match=r"force=True: .*s_gx"):
+        with pytest.raises(sinscal.SinscalError, match=r"cannot export it.*gyro.*singular"):
+            sinscal.export(d, "json", force=True)
+    with pytest.warns(UserWarning, match=r"force=True: .*s_gx"):
+        with pytest.raises(sinscal.SinscalError, match=r"cannot compensate with it.*singular"):
+            sinscal.apply(d, cli_run / "imu.csv", force=True)
 
 
 def test_noise_of_a_psins_log_matches_cli(cli, cli_run, logs):

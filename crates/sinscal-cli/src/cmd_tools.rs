@@ -10,7 +10,7 @@ use anyhow::{bail, Context, Result};
 
 use sinscal::calibration::export::CompensationExport;
 use sinscal::calibration::file::CalibrationFile;
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
+use sinscal::imu::{Compensator, InstrumentErrors, ParamVector};
 use sinscal::io::{open_log_with, LogFormat, LogOptions, LogSpec, LogWriter, Outputs};
 
 use crate::LogArgs;
@@ -52,9 +52,6 @@ fn positive_rate(text: &str) -> Result<f64, String> {
     }
 }
 
-/// How many prior σ an estimate may be from zero before `apply` refuses it.
-pub const APPLY_MAX_PRIOR_SIGMAS: f64 = 10.0;
-
 /// Arguments of `sinscal convert`.
 #[derive(clap::Args)]
 pub struct ConvertArgs {
@@ -79,59 +76,19 @@ pub struct ConvertArgs {
     pub sample_rate_hz: Option<f64>,
 }
 
-/// The estimates of a calibration file, checked by [`check_plausible`]
-/// (with `force`, a failed check is a warning).
+/// The estimates of a calibration file, checked by
+/// [`CalibrationFile::plausible_estimates`] (with `force`, a failed check is
+/// a warning).
 fn plausible_estimates(path: &Path, force: bool) -> Result<ParamVector> {
     let file = CalibrationFile::read(path)?;
-    let p = file.estimates();
-    let mut priors = vec![None; Param::EXTENDED.len()];
-    for e in &file.parameters {
-        if let Some(q) = Param::from_name(&e.name) {
-            priors[q.index()] = e.prior_sigma.filter(|s| *s > 0.0);
+    match file.plausible_estimates(&path.display().to_string()) {
+        Ok(p) => Ok(p),
+        Err(e) if force => {
+            eprintln!("warning: --force: {e}; check the file, or pass --force to use it anyway");
+            Ok(e.estimates)
         }
+        Err(e) => bail!("{e}; check the file, or pass --force to use it anyway"),
     }
-    match check_plausible(path, &p, &priors) {
-        Err(e) if force => eprintln!("warning: --force: {e:#}"),
-        r => r?,
-    }
-    Ok(p)
-}
-
-/// Refuses estimates beyond [`APPLY_MAX_PRIOR_SIGMAS`] prior σ (the file's
-/// `prior_sigma`, else the widest preset's, `mems`): a gyro bias written
-/// in °/h but labelled rad/s is 200 000 σ, a scale factor of −1 is 10 000 σ.
-fn check_plausible(path: &Path, p: &ParamVector, priors: &[Option<f64>]) -> Result<()> {
-    // With every extended term, so that none of them has a zero σ.
-    let wide = UnitSpec::preset("mems-46").expect("built-in preset");
-    let bad: Vec<String> = Param::EXTENDED
-        .iter()
-        .filter_map(|q| {
-            let i = q.index();
-            let (sigma, whose) = match priors.get(i).copied().flatten() {
-                Some(s) => (s, "prior σ"),
-                None => (wide.prior_sigma[i], "mems prior σ"),
-            };
-            let ratio = p[i].abs() / sigma;
-            (ratio > APPLY_MAX_PRIOR_SIGMAS).then(|| {
-                format!(
-                    "{} = {:e} {} is {ratio:.0} times its {whose} of {:e}",
-                    q.name(),
-                    p[i],
-                    q.unit(),
-                    sigma
-                )
-            })
-        })
-        .collect();
-    if !bad.is_empty() {
-        bail!(
-            "{}: {} estimate(s) beyond {APPLY_MAX_PRIOR_SIGMAS} prior σ, which no calibration of a working unit gives (a wrong unit, or a failed calibration): {}; check the file, or pass --force to use it anyway",
-            path.display(),
-            bad.len(),
-            bad.join("; ")
-        );
-    }
-    Ok(())
 }
 
 /// Streams `input` through `map` into `out` (format by extension), the

@@ -654,6 +654,71 @@ impl CalibrationFile {
     pub fn parameter(&self, p: Param) -> Option<&ParameterEstimate> {
         self.parameters.iter().find(|e| e.name == p.name())
     }
+
+    /// The estimates ([`CalibrationFile::estimates`]) if none is beyond
+    /// [`MAX_PLAUSIBLE_PRIOR_SIGMAS`] prior σ (the file's `prior_sigma`, else
+    /// the widest preset's, `mems-46`): a gyro bias written in °/h but
+    /// labelled rad/s is 200 000 σ, a scale factor of −1 is 10 000 σ. What
+    /// `apply` and `export` check before they use a file; `name` is the file
+    /// in the message.
+    pub fn plausible_estimates(&self, name: &str) -> Result<ParamVector, ImplausibleEstimates> {
+        let p = self.estimates();
+        // With every extended term, so that none of them has a zero σ.
+        let wide = UnitSpec::preset("mems-46").expect("built-in preset");
+        let bad: Vec<String> = Param::EXTENDED
+            .iter()
+            .filter_map(|q| {
+                let i = q.index();
+                let own = self
+                    .parameter(*q)
+                    .and_then(|e| e.prior_sigma)
+                    .filter(|s| *s > 0.0);
+                let (sigma, whose) = match own {
+                    Some(s) => (s, "prior σ"),
+                    None => (wide.prior_sigma[i], "mems prior σ"),
+                };
+                let ratio = p[i].abs() / sigma;
+                (ratio > MAX_PLAUSIBLE_PRIOR_SIGMAS).then(|| {
+                    format!(
+                        "{} = {:e} {} is {ratio:.0} times its {whose} of {:e}",
+                        q.name(),
+                        p[i],
+                        q.unit(),
+                        sigma
+                    )
+                })
+            })
+            .collect();
+        if bad.is_empty() {
+            Ok(p)
+        } else {
+            Err(ImplausibleEstimates {
+                file: name.to_string(),
+                estimates: p,
+                reasons: bad,
+            })
+        }
+    }
+}
+
+/// How many prior σ an estimate may be from zero before `apply` and
+/// `export` refuse the file.
+pub const MAX_PLAUSIBLE_PRIOR_SIGMAS: f64 = 10.0;
+
+/// A calibration file with estimates no calibration of a working unit gives
+/// ([`CalibrationFile::plausible_estimates`]).
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(
+    "{file}: {} estimate(s) beyond {MAX_PLAUSIBLE_PRIOR_SIGMAS} prior σ, which no calibration of a working unit gives (a wrong unit, or a failed calibration): {}",
+    reasons.len(),
+    reasons.join("; ")
+)]
+pub struct ImplausibleEstimates {
+    pub file: String,
+    /// The estimates, for a caller that uses them anyway (`--force`).
+    pub estimates: ParamVector,
+    /// One line per estimate beyond the bound.
+    pub reasons: Vec<String>,
 }
 
 /// The parameter name of an error path `parameters[i]…`, if it has one.
