@@ -19,11 +19,13 @@
 //!   σ is the rate noise over Ω·cosL (operations that fail are left out
 //!   of the other operations' b̂_g, worst first, until none fails); n_k bounds the angle random walk of
 //!   the alignment (ARW²/T), the scale factors and misalignments times Ω,
-//!   the levelling error times Ω and the bench heading σ, all from the
-//!   unit's prior. For a MEMS unit (10 °/h gyros, 0.3 °/√h, 300 s, 14
+//!   the levelling error times Ω, the bench heading σ and, with the
+//!   extended terms, the gyro g-sensitivity times g and the asymmetry times
+//!   Ω, all from the unit's prior. For a MEMS unit (10 °/h gyros, 0.3 °/√h, 300 s, 14
 //!   operations) σ_δ ≈ 7°, so a 90° slip is ~12σ; with one operation the
 //!   prior alone leaves σ_δ ≈ 70° and the heading is not checked
-//!   ([`HEADING_CHECK_LIMIT_DEG`]).
+//!   ([`HEADING_CHECK_LIMIT_DEG`]); nor is it for `mems-46`, whose
+//!   10 °/h/g g-sensitivity alone is ~70° of heading at 55.75° latitude.
 //!
 //! An operation fails when |angle| > 5σ + tolerance (a false alarm below
 //! ~1e-6 per operation for Gaussian errors).
@@ -104,6 +106,13 @@ pub fn check(plan: &Plan, unit: &UnitSpec, alignments: &[Alignment]) -> Vec<Orie
     let gyro_gamma = (0..6)
         .map(|j| unit.prior_sigma[Param::GammaGXy.index() + j])
         .fold(0.0, f64::max);
+    // Extended terms at rest: the g-sensitivity G·f (|f| = g, a different
+    // rate in each orientation, so not part of the common b_g) and the
+    // asymmetry asg·|ω| (|ω| ≤ Ω); zero for a unit without them.
+    let gs = (0..9)
+        .map(|j| unit.prior_sigma[Param::GsXx.index() + j])
+        .fold(0.0, f64::max);
+    let asg = max3(Param::AsgX);
     let tol = MOUNTING_TOLERANCE_DEG.to_radians();
     let up_bound = SIGMA_MULTIPLE * tilt + tol;
     // Per-operation rate noise variance (rad²/s²), isotropic bound.
@@ -114,6 +123,8 @@ pub fn check(plan: &Plan, unit: &UnitSpec, alignments: &[Alignment]) -> Vec<Orie
                 + WGS84_OMEGA.powi(2)
                     * (max3(Param::SGx).powi(2) + 2.0 * gyro_gamma.powi(2) + tilt * tilt)
                 + (unit.bench_heading_sigma * wc).powi(2)
+                + (gs * g).powi(2)
+                + (asg * WGS84_OMEGA).powi(2)
         })
         .collect();
     let ys: Vec<Vector3<f64>> = alignments

@@ -245,16 +245,26 @@ fn simulate_with<E>(
                 )
             })
             .collect();
-        // Base velocity (ENU) and acceleration at time τ from the op start.
-        let vib = |tau: f64| -> (Vector3<f64>, Vector3<f64>) {
-            // τ ≥ 0: the cast is the floor, without a call to libm's floor.
-            let m = ((tau / knot_dt) as usize).min(n_knots - 2);
-            let u = tau / knot_dt - m as f64;
+        // The base vibration is linear between white knots of σ_vib. The
+        // knots lie on the accelerometer's clock, the instants j·knot_dt − τ
+        // it samples the output velocity at, so that the navigator's output
+        // velocity carries exactly the white noise of σ_vib that the filter
+        // models (docs/model.md §3); with knots at j·knot_dt an offset τ
+        // would make it the mixture (1 − u)·e_j + u·e_{j+1}, u = τ/knot_dt,
+        // whose variance is low by 2u (3% at τ = 1.5 ms).
+        let next_knot = |t: f64| (((t + tau) / knot_dt).floor() + 1.0) * knot_dt - tau;
+        // Base velocity (ENU) and acceleration at time t from the op start.
+        let vib = |t: f64| -> (Vector3<f64>, Vector3<f64>) {
+            let s = t + tau;
+            // s ≥ −|τ|: the cast is the floor (0 just below 0, where the
+            // first piece extends), without a call to libm's floor.
+            let m = ((s / knot_dt) as usize).min(n_knots - 2);
+            let u = s / knot_dt - m as f64;
             let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
             (v, (knots[m + 1] - knots[m]) / knot_dt)
         };
-        let specific_force_n = |tau: f64| -> Vector3<f64> {
-            let (v, a) = vib(tau);
+        let specific_force_n = |t: f64| -> Vector3<f64> {
+            let (v, a) = vib(t);
             a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
         };
         // Breakpoints of all turns, in time order.
@@ -272,7 +282,7 @@ fn simulate_with<E>(
             for &bp in breaks[first..].iter().take_while(|&&bp| bp < b) {
                 cuts.push(bp);
             }
-            let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
+            let knot = next_knot(a);
             if knot > a + 1e-12 && knot < b - 1e-12 {
                 cuts.push(knot);
             }
@@ -337,7 +347,7 @@ fn simulate_with<E>(
             let (gi, w_end) = match phase.as_ref().filter(|p| p.covers(a, b)) {
                 Some(rest) => {
                     // f^n is linear on each side of a knot inside: midpoints.
-                    let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
+                    let knot = next_knot(a);
                     let int_f_n = if knot > a + 1e-12 && knot < b - 1e-12 {
                         specific_force_n(0.5 * (a + knot)) * (knot - a)
                             + specific_force_n(0.5 * (knot + b)) * (b - knot)
