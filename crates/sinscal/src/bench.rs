@@ -194,6 +194,20 @@ impl TurnProfile {
         2.0 * self.t_accel + self.t_coast
     }
 
+    /// ∫θ̇² dt over the turn (rad²/s): ω_c²·(T_c + 2κ·T_a), where a ramp
+    /// contributes κ·ω_c²·T_a: κ = 1/3 for the linear ramp of a trapezoid,
+    /// κ = 1/3 + 5/(8π²) for a raised cosine (∫₀^T c²(t − sin(kt)/k)² dt
+    /// with c = ω_c/T, k = 2π/T, using ∫₀^T t·sin(kt) dt = −T/k).
+    pub fn rate_squared_integral(&self) -> f64 {
+        let kappa = match self.shape {
+            Shape::Trapezoid => 1.0 / 3.0,
+            Shape::RaisedCosine => {
+                1.0 / 3.0 + 5.0 / (8.0 * std::f64::consts::PI * std::f64::consts::PI)
+            }
+        };
+        self.coast_rate.powi(2) * (self.t_coast + 2.0 * kappa * self.t_accel)
+    }
+
     /// Times (from turn start) where θ̈ (trapezoid) or its derivative
     /// (raised cosine) jumps.
     pub fn breakpoints(&self) -> [f64; 4] {

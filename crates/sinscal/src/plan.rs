@@ -952,6 +952,27 @@ pub const ACCEL_PHASE_SAMPLES: (f64, f64) = (2.0, 4.0);
 /// The velocity noise below which the reference is not lowered (m/s).
 pub const RATE_NOISE_FLOOR_M_S: f64 = 1e-5;
 
+/// The sample rate r = 1/h at which k2·h² + k3·h³ equals `target` (both
+/// terms ≥ 0, decreasing in r: bisection between 0 and a rate at which
+/// each term alone is at most half of it).
+fn residual_rate(k2: f64, k3: f64, target: f64) -> f64 {
+    let f = |r: f64| k2 / (r * r) + k3 / (r * r * r);
+    let mut hi = (2.0 * k2 / target).sqrt() + (2.0 * k3 / target).cbrt();
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let mut lo = 0.0;
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
 impl Plan {
     /// The lowest sample rates at which the plan's turns are resolved.
     ///
@@ -976,6 +997,22 @@ impl Plan {
     ///    is 40.7 Hz and 87.8 Hz (set by the 135° turns, the longest); at
     ///    10 Hz δV reaches ~1e-3 m/s and the
     ///    estimates move by several σ.
+    ///
+    ///    **(1b) The second-order rotation term.** The two-sample update
+    ///    keeps ½Δθ×Δv and the sculling term, which together are ∫α×f to
+    ///    O(h⁴), but not ½∫α×(α×f), which in a steady turn at rate ω is
+    ///    (h³/6)·ω×(ω×f) per sample, the same in the navigation frame at
+    ///    every sample: over the turn a velocity error
+    ///    δV₂(h) = (h²/6)·g·|a_U|·|a_H|·∫θ̇² dt,
+    ///    with a_U and a_H the vertical and horizontal parts of the turn axis
+    ///    in ENU (ω×(ω×g) has the horizontal part (ω·g)·ω_H). It vanishes for
+    ///    the bench's vertical and horizontal axes (for a horizontal axis
+    ///    it is vertical, outside the navigated channels), so the default
+    ///    plan's limits are those above; a body-axis turn from a tilted
+    ///    attitude has it (a −z turn from pitch 30°, roll −20°: 2.2e-5 m/s at
+    ///    100 Hz, tests/smooth_turn.rs, where the formula matches the
+    ///    navigator to 0.1% for trapezoid and raised cosine alike). The
+    ///    limit takes δV = δV₂ + δV(h) above.
     /// 2. **The turn's resolution.** The acceleration phase ω/α, during
     ///    which the size effect (ρ, driven by ω̇) acts, must span at least
     ///    2 samples (refused below), 4 to pass without a warning.
@@ -997,8 +1034,11 @@ impl Plan {
                 let g_perp = self.gravity * horizontal.max(0.05);
                 let w = p.coast_rate;
                 let k3 = g_perp * w.powi(3) * p.duration();
-                // δV(h) = k3·h³ = fraction·σ  ⇒  rate = (k3 / (fraction·σ))^(1/3).
-                let sculling = |fraction: f64| (k3 / (fraction * sigma)).cbrt();
+                // The second-order rotation term (1b above): horizontal for
+                // an axis with both a vertical and a horizontal part.
+                let k2 = self.gravity * axis.z.abs() * horizontal * p.rate_squared_integral() / 6.0;
+                // δV(h) = k2·h² + k3·h³ = fraction·σ, solved for the rate 1/h.
+                let sculling = |fraction: f64| residual_rate(k2, k3, fraction * sigma);
                 let resolve = |samples: f64| samples / p.t_accel;
                 let refuse = sculling(RATE_REFUSE_FRACTION).max(resolve(ACCEL_PHASE_SAMPLES.0));
                 let warn = sculling(RATE_WARN_FRACTION).max(resolve(ACCEL_PHASE_SAMPLES.1));

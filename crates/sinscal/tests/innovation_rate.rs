@@ -10,8 +10,8 @@
 //! long before it shows in the count of failures.
 
 use rayon::prelude::*;
-use sinscal::calibration::{calibrate_once_with_innovations, CalibrationOptions};
 use sinscal::calibration::file::INNOVATION_SIGNIFICANCE;
+use sinscal::calibration::{calibrate_once_with_innovations, CalibrationOptions};
 use sinscal::imu::{Param, UnitSpec};
 use sinscal::plan::Plan;
 use sinscal::sim;
@@ -84,7 +84,9 @@ fn clean_data_innovation_test_rate_27_31_46() {
         let (mean, std, _, op_failed, _) = rate(preset, seeds.clone(), alpha);
         let (lo, hi) = ((7.53 / (n - 1.0)).sqrt(), (51.2 / (n - 1.0)).sqrt());
         if mean.abs() > 3.29 / n.sqrt() || std < lo || std > hi || op_failed >= 12 {
-            bad.push(format!("{preset}: z mean {mean:+.3} std {std:.3}, {op_failed} operations failed"));
+            bad.push(format!(
+                "{preset}: z mean {mean:+.3} std {std:.3}, {op_failed} operations failed"
+            ));
         }
     }
     assert!(bad.is_empty(), "{bad:?}");
@@ -157,7 +159,11 @@ fn the_vibration_is_white_at_the_accelerometer_sampling_instants() {
         let d: Vec<f64> = v.iter().map(|x| x - mean).collect();
         let var = d.iter().map(|x| x * x).sum::<f64>() / (n - 1.0);
         let lag1 = d.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (n - 1.0) / var;
-        eprintln!("axis {axis}: {} outputs, variance / σ_vib² {:.4}, lag-1 correlation {lag1:+.4}", v.len(), var / sigma2);
+        eprintln!(
+            "axis {axis}: {} outputs, variance / σ_vib² {:.4}, lag-1 correlation {lag1:+.4}",
+            v.len(),
+            var / sigma2
+        );
         ratio.push(var / sigma2);
         rho.push(lag1);
     }

@@ -29,8 +29,10 @@ fn plan19() -> Plan {
 
 /// A short plan of body-axis turns with the smoothed profile, two
 /// operations, the second with an Euler-angle initial attitude. 200 Hz: at
-/// 100 Hz the navigator's error at the end of the tilted −z turn (a step in
-/// θ̈ within a sample) is 2.2e-5 m/s, falling as h² (5.4e-6 at 200 Hz).
+/// 100 Hz the navigator's error at the end of the tilted −z turn is
+/// 2.2e-5 m/s, falling as h² (5.4e-6 at 200 Hz): the second-order rotation
+/// term of the two-sample update, which `Plan::sample_rate_limit` bounds
+/// (tests/smooth_turn.rs).
 const BODY_TURNS: &str = r#"
 name = "body-turns"
 reference_on_axes = true
