@@ -189,6 +189,14 @@ fn print_tables(r: &NoiseReport) {
         1.0 / r.tau0,
         r.segments.len()
     );
+    if r.segments.len() > 1 {
+        for g in &r.segments {
+            println!(
+                "  {}: {:.2} … {:.2} s, {} samples",
+                g.name, g.start, g.end, g.samples
+            );
+        }
+    }
     for s in &r.sensors {
         println!("{} (Allan deviation in {}):", s.name, s.kind.rate_unit());
         let Some(fit) = &s.fit else {
