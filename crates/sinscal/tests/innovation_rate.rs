@@ -70,11 +70,21 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> (f64, f64, usi
 /// cargo test --release -p sinscal --test innovation_rate -- --ignored --nocapture
 ///
 /// Bounds: with N = 24 the mean of z is N(0, 1/N), |mean| < 3.29/√N at
-/// 99.9%; (N−1)s² ~ χ²(23), whose 0.05% and 99.95% quantiles are 7.53 and
-/// 51.2; per-operation failures are binomial(14N, α) at α = 0.01 (expected
-/// 3.4, P(X ≥ 12) < 0.001).
+/// 99.9%; (N−1)s² ~ χ²(23), whose 0.05% and 99.95% quantiles are 6.92 and
+/// 52.0 (regularized incomplete gamma function); per-operation failures are
+/// binomial(14N, α) at α = 0.01 (expected 3.4, P(X ≥ 12) = 2e-4).
+///
+/// Measured (after the fix of the vibration's clock): z mean +0.12, +0.12,
+/// +0.11, +0.07, +0.06, +0.06 and std 0.89, 0.89, 0.88, 0.91, 0.91, 0.91 for
+/// nav, nav-31, nav-46, mems, mems-31, mems-46; the overall test failed in 0
+/// of 24 runs of each (nominal 0.24), the per-operation tests in 7, 6, 7, 5,
+/// 5, 5 of 336 (nominal 3.4). Before it nav-31 and nav-46 gave z mean −1.56,
+/// std 1.41 and 8 of 24 overall failures, mems-31 −0.82 and 1 of 24.
+/// The file's `passed` (overall and all 14 operations inside) fails in
+/// 7, 6, 7, 4, 4, 4 of 24: the family of 15 tests at 1% has a nominal
+/// false-alarm rate of about 1 − 0.99¹⁵ ≈ 14%, the same for every term set.
 #[test]
-#[ignore = "144 default-plan calibrations, ~40 min on 2 busy cores; run with --ignored --nocapture"]
+#[ignore = "144 default-plan calibrations, ~6 min on 2 busy cores; run with --ignored --nocapture"]
 fn clean_data_innovation_test_rate_27_31_46() {
     let alpha = INNOVATION_SIGNIFICANCE;
     let seeds = 0..24u64;
@@ -82,7 +92,7 @@ fn clean_data_innovation_test_rate_27_31_46() {
     let mut bad = Vec::new();
     for preset in ["nav", "nav-31", "nav-46", "mems", "mems-31", "mems-46"] {
         let (mean, std, _, op_failed, _) = rate(preset, seeds.clone(), alpha);
-        let (lo, hi) = ((7.53 / (n - 1.0)).sqrt(), (51.2 / (n - 1.0)).sqrt());
+        let (lo, hi) = ((6.92 / (n - 1.0)).sqrt(), (52.0 / (n - 1.0)).sqrt());
         if mean.abs() > 3.29 / n.sqrt() || std < lo || std > hi || op_failed >= 12 {
             bad.push(format!(
                 "{preset}: z mean {mean:+.3} std {std:.3}, {op_failed} operations failed"
