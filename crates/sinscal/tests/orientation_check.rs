@@ -81,6 +81,37 @@ fn clean_mems_logs_pass_and_every_heading_is_checked() {
     }
 }
 
+/// With the 46 terms the gyro g-sensitivity G (prior 10 °/h/g for mems)
+/// adds G·f, a rate that differs from one orientation to the next, to what
+/// the heading check takes for Earth rate: ~10 °/h against Ω·cosL = 8.5 °/h,
+/// some 70° of heading. The check counts it (its σ then says the heading
+/// cannot be checked), so a clean log with G at +2σ on every entry passes;
+/// before it counted G, the heading check refused all 24 clean default-plan
+/// runs of mems-46 of tests/innovation_rate.rs (|heading| 43°–172° against
+/// bounds near 38°).
+#[test]
+fn the_gyro_g_sensitivity_of_46_terms_is_in_the_heading_sigma() {
+    let plan = short_plan();
+    let mut unit = UnitSpec::preset("mems-46").unwrap();
+    unit.alignment = AlignmentMode::BenchHeading;
+    let mut p = sim::draw_truth(&plan, &unit, 6).params;
+    for j in 0..9 {
+        let i = sinscal::imu::Param::GsXx.index() + j;
+        p[i] = 2.0 * unit.prior_sigma[i];
+    }
+    unit.truth = Some(p);
+    let samples = simulate(&plan, &unit, 6);
+    let checks = check(&plan, &unit, &alignments(&plan, &samples));
+    for c in &checks {
+        eprintln!(
+            "op {:2}: heading {:?} ± {:.1}°",
+            c.op, c.heading_deg, c.heading_sigma_deg
+        );
+        assert!(c.passed(), "false alarm: {c:?}");
+        assert!(c.heading_sigma_deg > 50.0, "{c:?}");
+    }
+}
+
 #[test]
 fn a_90_degree_heading_slip_is_caught_and_names_the_operation() {
     let plan = short_plan();
