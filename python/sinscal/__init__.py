@@ -312,7 +312,7 @@ class Calibration:
         #: Innovation statistics of the last pass (not part of calibration.json):
         #: {"per_operation": [{"op" (from 1), "nis", "dof", "max_normalized"}],
         #: "worst": [{"op", "t_nav" (s), "measurement", "normalized"}], "test":
-        #: the χ² test at 1 % significance, per operation and overall}.
+        #: the χ² tests per operation and overall, one family at 1 % significance (each at 1 %/m)}.
         self.innovation: Optional[Dict[str, Any]] = innovation
         #: (t (M,) s, σ (M, n) SI, columns as ``names``) when asked for with
         #: ``history_stride``.

@@ -875,11 +875,12 @@ fn calibrate<'py>(
     Ok((json, innovation, history))
 }
 
-/// The last pass's innovation statistics and their χ² test at 1 %
-/// significance; operations numbered from 1 as in files.
+/// The last pass's innovation statistics and their χ² tests, one family at
+/// 1 % significance (each test at 1 %/m, as in calibration files);
+/// operations numbered from 1 as in files.
 fn innovation_json(r: &sinscal::CalibrationResult) -> String {
     let st = &r.innovations;
-    let test = st.chi_square_test(0.01);
+    let test = st.family_test(0.01);
     let chi = |c: &sinscal::filter::innovation::ChiSquareTest| serde_json::json!({"nis": c.nis, "dof": c.dof, "lower": c.lower, "upper": c.upper, "passed": c.passed()});
     serde_json::json!({
         "per_operation": st.per_operation.iter().map(|o| serde_json::json!({
@@ -889,7 +890,8 @@ fn innovation_json(r: &sinscal::CalibrationResult) -> String {
             "op": o.op + 1, "t_nav": o.t_nav, "measurement": o.measurement.name(), "normalized": o.normalized,
         })).collect::<Vec<_>>(),
         "test": {
-            "significance": test.significance,
+            "significance": 0.01,
+            "per_test_significance": test.significance,
             "per_operation": test.per_operation.iter().map(|(k, c)| {
                 let mut v = chi(c);
                 v["op"] = serde_json::json!(k + 1);

@@ -58,6 +58,14 @@ impl std::fmt::Display for InnovationTestFailed {
 
 impl std::error::Error for InnovationTestFailed {}
 
+/// ", N tests at x% each" when the file's tests are one family.
+fn per_test(inn: &InnovationEntry) -> String {
+    inn.per_test_significance.map_or(String::new(), |a| {
+        let m = inn.per_operation.len() + usize::from(inn.overall.is_some());
+        format!(" for all {m} tests together, each at {:.3}%", 100.0 * a)
+    })
+}
+
 /// What failed in an innovation test, for a warning or an error.
 fn innovation_failure(inn: &InnovationEntry) -> String {
     let ops = inn.failed_operations();
@@ -75,8 +83,9 @@ fn innovation_failure(inn: &InnovationEntry) -> String {
         )
     });
     format!(
-        "the innovation test failed at {}% significance: {overall}operations outside their χ² band: {}{worst}. The data do not fit the model there (a spike, a mislabelled orientation, a wrong noise prior or sample rate)",
+        "the innovation test failed at {}% significance{}: {overall}operations outside their χ² band: {}{worst}. The data do not fit the model there (a spike, a mislabelled orientation, a wrong noise prior or sample rate)",
         100.0 * inn.significance,
+        per_test(inn),
         if ops.is_empty() { "none".to_string() } else { ops.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", ") }
     )
 }
@@ -146,8 +155,9 @@ pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
                 )
             });
         println!(
-            "innovation test ({}% two-sided χ²): {overall}; {} of {} operations inside their band",
+            "innovation test ({}% two-sided χ²{}): {overall}; {} of {} operations inside their band",
             100.0 * inn.significance,
+            per_test(inn),
             inn.per_operation.iter().filter(|o| o.passed).count(),
             inn.per_operation.len()
         );

@@ -3,9 +3,9 @@
 //! of 0.1 mm/s) fails the innovation test. Without `--strict` that is a
 //! warning naming the operation and calibration.json records the failed
 //! test; with `--strict` it is exit code 3 and no calibration file. Clean
-//! data pass (the test's false-alarm rate is 1% per operation; the seed is
-//! fixed, and the library's Monte Carlo check in tests/innovations.rs holds
-//! the rate).
+//! data pass (the tests' false-alarm rate is 1% for the whole family, each
+//! test at 1%/m; the seed is fixed, and the library's Monte Carlo checks in
+//! tests/innovations.rs and tests/innovation_rate.rs hold the rates).
 
 mod common;
 use common::*;
@@ -41,7 +41,9 @@ fn a_velocity_step_fails_the_innovation_test_and_strict_makes_it_an_error() {
     assert_ok(&clean);
     let stdout = String::from_utf8_lossy(&clean.stdout);
     assert!(
-        stdout.contains("innovation test (1% two-sided χ²)"),
+        // Two operations and the overall sum: three tests at 1%/3 each.
+        stdout
+            .contains("innovation test (1% two-sided χ² for all 3 tests together, each at 0.333%)"),
         "{stdout}"
     );
 

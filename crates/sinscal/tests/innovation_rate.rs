@@ -17,8 +17,10 @@ use sinscal::plan::Plan;
 use sinscal::sim;
 
 /// One clean run: (z of the overall NIS, overall test passed, failed
-/// operations, operations tested) at `alpha`.
-fn run(plan: &Plan, unit: &UnitSpec, seed: u64, alpha: f64) -> (f64, bool, usize, usize) {
+/// operations, operations tested) at `alpha` per test, and whether the
+/// family of tests at `alpha` family-wise (the calibration file's `passed`)
+/// passed.
+fn run(plan: &Plan, unit: &UnitSpec, seed: u64, alpha: f64) -> ((f64, bool, usize, usize), bool) {
     let truth = sim::draw_truth(plan, unit, seed);
     let opts = CalibrationOptions::for_unit(unit);
     let (_, stats) = sim::with_stream(plan, unit, &truth, seed, |s| {
@@ -28,17 +30,31 @@ fn run(plan: &Plan, unit: &UnitSpec, seed: u64, alpha: f64) -> (f64, bool, usize
     let test = stats.chi_square_test(alpha);
     let overall = test.overall.expect("the default plan has measurements");
     let z = (overall.nis - overall.dof as f64) / (2.0 * overall.dof as f64).sqrt();
+    let family = stats.family_test(alpha);
+    let family_passed =
+        family.failed_operations().is_empty() && family.overall.is_some_and(|t| t.passed());
     (
-        z,
-        overall.passed(),
-        test.failed_operations().len(),
-        test.per_operation.len(),
+        (
+            z,
+            overall.passed(),
+            test.failed_operations().len(),
+            test.per_operation.len(),
+        ),
+        family_passed,
     )
 }
 
 /// Summary over `seeds` of one preset: (mean z, std z, overall failures,
-/// per-operation failures, per-operation tests).
-fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> (f64, f64, usize, usize, usize) {
+/// per-operation failures, per-operation tests, runs whose family of tests
+/// failed).
+struct Rate {
+    mean: f64,
+    std: f64,
+    op_failed: usize,
+    family_failed: usize,
+}
+
+fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> Rate {
     let unit = UnitSpec::preset(preset).expect("built-in preset");
     let plan = sim::timed_plan(&Plan::default_plan());
     let runs: Vec<_> = seeds
@@ -46,24 +62,33 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> (f64, f64, usi
         .into_par_iter()
         .map(|seed| (seed, run(&plan, &unit, seed, alpha)))
         .collect();
-    for (seed, (z, passed, f, n)) in &runs {
+    for (seed, ((z, passed, f, n), family)) in &runs {
         eprintln!(
-            "{preset:8} seed {seed:3}: overall z {z:+.2} ({}), {f} of {n} operations failed",
-            if *passed { "inside" } else { "OUTSIDE" }
+            "{preset:8} seed {seed:3}: overall z {z:+.2} ({}), {f} of {n} operations failed; family {}",
+            if *passed { "inside" } else { "OUTSIDE" },
+            if *family { "passed" } else { "FAILED" }
         );
     }
     let n = runs.len() as f64;
-    let mean = runs.iter().map(|r| r.1 .0).sum::<f64>() / n;
-    let std = (runs.iter().map(|r| (r.1 .0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    let overall_failed = runs.iter().filter(|r| !r.1 .1).count();
-    let op_failed = runs.iter().map(|r| r.1 .2).sum();
-    let op_tested = runs.iter().map(|r| r.1 .3).sum();
+    let z = |r: &(u64, ((f64, bool, usize, usize), bool))| r.1 .0 .0;
+    let mean = runs.iter().map(z).sum::<f64>() / n;
+    let std = (runs.iter().map(|r| (z(r) - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let overall_failed = runs.iter().filter(|r| !r.1 .0 .1).count();
+    let op_failed = runs.iter().map(|r| r.1 .0 .2).sum();
+    let op_tested: usize = runs.iter().map(|r| r.1 .0 .3).sum();
+    let family_failed = runs.iter().filter(|r| !r.1 .1).count();
     eprintln!(
         "{preset:8}: z mean {mean:+.3} std {std:.3} over {} seeds; overall failed {overall_failed}; \
-         operations failed {op_failed} of {op_tested} at α = {alpha}",
+         operations failed {op_failed} of {op_tested} at α = {alpha}; \
+         family (α = {alpha} in all) failed in {family_failed} runs",
         runs.len()
     );
-    (mean, std, overall_failed, op_failed, op_tested)
+    Rate {
+        mean,
+        std,
+        op_failed,
+        family_failed,
+    }
 }
 
 /// The rate for each preset over 24 seeds (144 default-plan calibrations):
@@ -80,9 +105,11 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> (f64, f64, usi
 /// of 24 runs of each (nominal 0.24), the per-operation tests in 7, 6, 7, 5,
 /// 5, 5 of 336 (nominal 3.4). Before it nav-31 and nav-46 gave z mean −1.56,
 /// std 1.41 and 8 of 24 overall failures, mems-31 −0.82 and 1 of 24.
-/// The file's `passed` (overall and all 14 operations inside) fails in
-/// 7, 6, 7, 4, 4, 4 of 24: the family of 15 tests at 1% has a nominal
-/// false-alarm rate of about 1 − 0.99¹⁵ ≈ 14%, the same for every term set.
+/// The file's `passed` (overall and all 14 operations inside) failed in
+/// 7, 6, 7, 4, 4, 4 of 24 while each of its 15 tests was at 1% (a nominal
+/// false-alarm rate of 1 − 0.99¹⁵ ≈ 14%): the tests are now one family,
+/// each at 1%/15 ([`sinscal::filter::InnovationStats::family_test`]), and
+/// the family failed in 0, 0, 1, 0, 0, 0 of 24 (1 of 144; nominal ≤ 1.44).
 #[test]
 #[ignore = "144 default-plan calibrations, ~6 min on 2 busy cores; run with --ignored --nocapture"]
 fn clean_data_innovation_test_rate_27_31_46() {
@@ -90,15 +117,25 @@ fn clean_data_innovation_test_rate_27_31_46() {
     let seeds = 0..24u64;
     let n = seeds.end as f64;
     let mut bad = Vec::new();
+    let mut family_failed = 0;
     for preset in ["nav", "nav-31", "nav-46", "mems", "mems-31", "mems-46"] {
-        let (mean, std, _, op_failed, _) = rate(preset, seeds.clone(), alpha);
+        let r = rate(preset, seeds.clone(), alpha);
         let (lo, hi) = ((6.92 / (n - 1.0)).sqrt(), (52.0 / (n - 1.0)).sqrt());
-        if mean.abs() > 3.29 / n.sqrt() || std < lo || std > hi || op_failed >= 12 {
+        if r.mean.abs() > 3.29 / n.sqrt() || r.std < lo || r.std > hi || r.op_failed >= 12 {
             bad.push(format!(
-                "{preset}: z mean {mean:+.3} std {std:.3}, {op_failed} operations failed"
+                "{preset}: z mean {:+.3} std {:.3}, {} operations failed",
+                r.mean, r.std, r.op_failed
             ));
         }
+        family_failed += r.family_failed;
     }
+    // The family at α = 1% in all fails in at most 1% of clean runs
+    // (Bonferroni): binomial(144, ≤ 0.01), expected ≤ 1.44, P(X ≥ 7) < 1e-3.
+    // 15 tests each at 1% failed 32 of these 144 runs.
+    assert!(
+        family_failed < 7,
+        "the family failed in {family_failed} of 144 runs"
+    );
     assert!(bad.is_empty(), "{bad:?}");
 }
 
@@ -203,7 +240,7 @@ fn nav_31_innovations_are_consistent_with_a_large_time_offset() {
             let mut p = sim::draw_truth(&plan, &unit, seed).params;
             p[Param::TauGa.index()] = tau;
             u.truth = Some(p);
-            run(&plan, &u, seed, INNOVATION_SIGNIFICANCE).0
+            run(&plan, &u, seed, INNOVATION_SIGNIFICANCE).0 .0
         })
         .collect();
     eprintln!("overall z: {z:?}");

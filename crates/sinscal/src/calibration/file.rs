@@ -229,15 +229,22 @@ pub struct CalibrationFile {
     pub plan: String,
 }
 
-/// Significance of the innovation tests written to the file and used by
-/// the command line's `--strict`.
+/// Family-wise significance of the innovation tests written to the file and
+/// used by the command line's `--strict`: a clean calibration fails them in
+/// at most this fraction of runs.
 pub const INNOVATION_SIGNIFICANCE: f64 = 0.01;
 
-/// The innovation test of a calibration (two-sided χ², see
-/// [`crate::filter::InnovationStats::chi_square_test`]).
+/// The innovation test of a calibration (two-sided χ², one family of tests:
+/// see [`crate::filter::InnovationStats::family_test`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InnovationEntry {
+    /// The family's false-alarm rate (every test together).
     pub significance: f64,
+    /// The level of each test, significance / number of tests (absent in
+    /// files written before the tests were one family: then each test was
+    /// at `significance`).
+    #[serde(default)]
+    pub per_test_significance: Option<f64>,
     /// All measurements together.
     pub overall: Option<ChiSquareEntry>,
     pub per_operation: Vec<OperationTestEntry>,
@@ -278,7 +285,7 @@ pub struct OutlierEntry {
 
 impl InnovationEntry {
     pub fn new(stats: &crate::filter::InnovationStats, significance: f64) -> Self {
-        let test = stats.chi_square_test(significance);
+        let test = stats.family_test(significance);
         let chi = |t: &crate::filter::ChiSquareTest| ChiSquareEntry {
             nis: t.nis,
             dof: t.dof,
@@ -288,6 +295,7 @@ impl InnovationEntry {
         };
         InnovationEntry {
             significance,
+            per_test_significance: Some(test.significance),
             overall: test.overall.as_ref().map(chi),
             per_operation: test
                 .per_operation

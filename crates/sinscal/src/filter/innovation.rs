@@ -154,6 +154,20 @@ impl InnovationStats {
     }
 }
 
+impl InnovationStats {
+    /// The tests of [`InnovationStats::chi_square_test`] as one family whose
+    /// false-alarm rate is at most `significance` (Bonferroni): each of the
+    /// m tests (every operation with measurements, and the overall sum) at
+    /// `significance`/m. A calibration passes or fails as a whole, so it is
+    /// the family's rate that a clean run must meet: 15 tests at 1 % each
+    /// would refuse about one clean calibration in seven.
+    pub fn family_test(&self, significance: f64) -> ConsistencyTest {
+        let m = self.per_operation.iter().filter(|o| o.dof > 0).count()
+            + usize::from(self.per_operation.iter().any(|o| o.dof > 0));
+        self.chi_square_test(significance / m.max(1) as f64)
+    }
+}
+
 /// Collects innovations as a filter runs.
 #[derive(Debug, Clone, Default)]
 pub struct InnovationLog {
