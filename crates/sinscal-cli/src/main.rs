@@ -688,6 +688,9 @@ struct CsvOutput {
 
 impl NavObserver for CsvOutput {
     type Error = anyhow::Error;
+    fn wants_steps(&self) -> bool {
+        false
+    }
     fn on_output(&mut self, r: &NavRecord) -> Result<()> {
         let q = r.attitude.quaternion();
         let values = [r.v_e, r.v_n, r.x_e, r.x_n, q.w, q.i, q.j, q.k];

@@ -9,7 +9,17 @@
 //! Goal (issue 12): ≥ 25 million strapdown steps per second per core;
 //! instruction counts per step: `benches/strapdown_count.rs`.
 //!
-//! Run: `cargo bench --bench navigation`.
+//! The second group, `binary_log`, is the other goal of issue 12: the same
+//! default-plan samples written as a sinscal binary log (the format
+//! `sinscal convert` writes), then (a) `read`: the log read alone
+//! (`open_log`, every sample taken) and (b) `navigate`: read and navigated
+//! (`open_log` into `run_plan`, what `sinscal navigate` does less its 10 Hz
+//! CSV), side by side in one run. The goal is navigate ≤ 1.5 × read; the
+//! ratio of the two times is the figure (both read from the page cache, the
+//! reader on a thread of its own as in the CLI).
+//!
+//! Run: `cargo bench --bench navigation` (one group:
+//! `cargo bench --bench navigation -- binary_log`).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -17,7 +27,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
 
 use sinscal::imu::UnitSpec;
-use sinscal::io::ImuSample;
+use sinscal::io::{open_log, BinLogWriter, ImuSample};
 use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord, Navigator};
 use sinscal::plan::Plan;
 use sinscal::sim;
@@ -29,6 +39,9 @@ struct Discard;
 
 impl NavObserver for Discard {
     type Error = NavError;
+    fn wants_steps(&self) -> bool {
+        false
+    }
     fn on_output(&mut self, record: &NavRecord) -> Result<(), NavError> {
         black_box(record);
         Ok(())
@@ -122,6 +135,43 @@ fn benches(c: &mut Criterion) {
         })
     });
 
+    group.finish();
+
+    // Reading a default-plan binary log alone, and reading it into the
+    // navigator, side by side.
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join("imu.bin");
+    let mut writer = BinLogWriter::create(&path, false).expect("the binary log");
+    for s in &samples {
+        writer.write(s).expect("written");
+    }
+    writer.commit().expect("committed");
+    let mut group = c.benchmark_group("binary_log");
+    group
+        .throughput(Throughput::Elements(n))
+        .sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(10));
+    group.bench_function("read", |b| {
+        b.iter(|| {
+            open_log(&path, None)
+                .expect("the log opens")
+                .map(|s| s.expect("the log reads").dv.z)
+                .sum::<f64>()
+        })
+    });
+    group.bench_function("navigate", |b| {
+        b.iter(|| {
+            run_plan(
+                &timed_plan,
+                open_log(&path, None).expect("the log opens"),
+                NavOptions::default(),
+                &mut Discard,
+            )
+            .expect("the log navigates")
+        })
+    });
     group.finish();
 }
 

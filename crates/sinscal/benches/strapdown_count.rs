@@ -1,45 +1,84 @@
-//! Instruction count per strapdown step, for `valgrind --tool=callgrind`
-//! (repeatable on a shared machine, unlike a timing): runs the navigator
-//! over the navigation phase of the default plan's first operation
-//! (turn + 10 s) `100 × repeats` times.
+//! Instruction counts for `valgrind --tool=callgrind` (repeatable on a
+//! shared machine, unlike a timing). Three programs in one binary:
+//!
+//! - `R` (a number): the strapdown step alone, the navigator over the
+//!   navigation phase of the default plan's first operation (turn + 10 s,
+//!   6 520 steps) `100 × R` times.
+//! - `plan R`: `run_plan` over the whole first operation (alignment, turn,
+//!   10 s of rest) `100 × R` times, with an observer that only looks at the
+//!   10 Hz outputs.
+//! - `write PATH` once, then `read PATH R` and `navigate PATH R`: the
+//!   default plan (τ = 120 s, 2.4 M samples) as a sinscal binary log; read
+//!   alone (`open_log`, every sample taken) or read and navigated
+//!   (`open_log` into `run_plan`, as `sinscal navigate` does without its
+//!   CSV output) `R` times. Callgrind counts the reader's thread too, so
+//!   the ratio navigate/read is one of CPU work (two threads' together),
+//!   not of wall time.
+//!
 //! The difference of the counts at two repeat numbers, divided by the
-//! difference of the step numbers, is the cost of one step.
+//! difference of the steps (samples), is the cost of one step (sample):
 //!
 //! ```text
 //! cargo bench --bench strapdown_count --no-run
 //! B=$(ls -t target/release/deps/strapdown_count-* | grep -v '\.d$' | head -1)
-//! valgrind --tool=callgrind --callgrind-out-file=/dev/null $B 1 2>&1 | grep refs
-//! valgrind --tool=callgrind --callgrind-out-file=/dev/null $B 5 2>&1 | grep refs
+//! cg() { valgrind --tool=callgrind --callgrind-out-file=/dev/null "$@" 2>&1 | grep -E 'refs|steps|samples'; }
+//! cg $B 1; cg $B 3                      # the step
+//! cg $B plan 1; cg $B plan 3            # run_plan
+//! $B write /tmp/dp.bin
+//! cg $B read /tmp/dp.bin 1; cg $B read /tmp/dp.bin 2
+//! cg $B navigate /tmp/dp.bin 1; cg $B navigate /tmp/dp.bin 2
 //! ```
 
 use std::hint::black_box;
+use std::path::Path;
 
 use sinscal::imu::UnitSpec;
-use sinscal::io::ImuSample;
-use sinscal::nav::Navigator;
+use sinscal::io::{open_log, BinLogWriter, ImuSample};
+use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord, Navigator};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
-fn main() {
-    let repeats: usize = std::env::args()
-        .filter(|a| !a.starts_with('-'))
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(1);
+/// Hands each 10 Hz record to `black_box` and wants nothing else.
+struct Discard;
+
+impl NavObserver for Discard {
+    type Error = NavError;
+    fn wants_steps(&self) -> bool {
+        false
+    }
+    fn on_output(&mut self, record: &NavRecord) -> Result<(), NavError> {
+        black_box(record);
+        Ok(())
+    }
+}
+
+fn first_operation() -> (Plan, Vec<ImuSample>) {
     // The first operation: its turn and 10 s of navigation after it.
     let plan = sim::timed_plan(&Plan::default_plan().with_nav_time(10.0).unwrap());
     let unit = UnitSpec::preset("nav").unwrap();
     let truth = sim::draw_truth(&plan, &unit, 1);
-    let op = &plan.operations[0];
-    let tol = 0.25 / plan.sample_rate_hz;
-    let mut steps: Vec<ImuSample> = Vec::new();
+    let end = plan.operations[0].end() + 0.25 / plan.sample_rate_hz;
+    let mut samples: Vec<ImuSample> = Vec::new();
     sim::simulate(&plan, &unit, &truth, 1, |s| {
-        if s.t > op.nav_start() + tol && s.t <= op.end() + tol {
-            steps.push(*s);
+        if s.t <= end {
+            samples.push(*s);
         }
         Ok::<(), ()>(())
     })
     .unwrap();
+    (plan, samples)
+}
+
+fn steps(repeats: usize) {
+    let (plan, samples) = first_operation();
+    let unit = UnitSpec::preset("nav").unwrap();
+    let truth = sim::draw_truth(&plan, &unit, 1);
+    let op = &plan.operations[0];
+    let tol = 0.25 / plan.sample_rate_hz;
+    let steps: Vec<ImuSample> = samples
+        .into_iter()
+        .filter(|s| s.t > op.nav_start() + tol && s.t <= op.end() + tol)
+        .collect();
     let attitude = sim::true_attitude(&plan, &truth, 0, op.nav_start());
     let mut v = 0.0;
     for _ in 0..100 * repeats {
@@ -50,4 +89,86 @@ fn main() {
         v += nav.v.x;
     }
     println!("{} steps x {}: {v:e}", steps.len(), 100 * repeats);
+}
+
+fn plan_runs(repeats: usize) {
+    let (plan, samples) = first_operation();
+    let mut first = plan.clone();
+    first.operations.truncate(1);
+    for _ in 0..100 * repeats {
+        run_plan(
+            &first,
+            black_box(&samples).iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut Discard,
+        )
+        .unwrap();
+    }
+    let op = &first.operations[0];
+    println!(
+        "{} samples ({} navigation steps) x {}",
+        samples.len(),
+        ((op.end() - op.nav_start()) * first.sample_rate_hz).round(),
+        100 * repeats
+    );
+}
+
+fn default_plan() -> Plan {
+    sim::timed_plan(&Plan::default_plan())
+}
+
+fn write(path: &Path) {
+    let plan = default_plan();
+    let unit = UnitSpec::preset("nav").unwrap();
+    let truth = sim::draw_truth(&plan, &unit, 7);
+    let mut w = BinLogWriter::create(path, false).unwrap();
+    let run = sim::simulate(&plan, &unit, &truth, 7, |s| w.write(s)).unwrap();
+    w.commit().unwrap();
+    assert_eq!(run.plan.operations.len(), plan.operations.len());
+    println!("{} samples -> {}", run.samples, path.display());
+}
+
+fn read(path: &Path, repeats: usize) {
+    let mut n = 0usize;
+    let mut acc = 0.0;
+    for _ in 0..repeats {
+        for s in open_log(path, None).unwrap() {
+            acc += s.unwrap().t;
+            n += 1;
+        }
+    }
+    println!("{n} samples read: {acc:e}");
+}
+
+fn navigate(path: &Path, repeats: usize) {
+    let plan = default_plan();
+    for _ in 0..repeats {
+        run_plan(
+            &plan,
+            open_log(path, None).unwrap(),
+            NavOptions::default(),
+            &mut Discard,
+        )
+        .unwrap();
+    }
+    println!("navigated {repeats} times");
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    let num = |i: usize| -> usize {
+        args.get(i)
+            .and_then(|a| a.parse().ok())
+            .unwrap_or(1)
+    };
+    match args.first().map(String::as_str) {
+        Some("plan") => plan_runs(num(1)),
+        Some("write") => write(Path::new(&args[1])),
+        Some("read") => read(Path::new(&args[1]), num(2)),
+        Some("navigate") => navigate(Path::new(&args[1]), num(2)),
+        _ => steps(num(0)),
+    }
 }

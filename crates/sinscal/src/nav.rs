@@ -154,6 +154,8 @@ pub fn quaternion_from_dcm(c: &Matrix3<f64>) -> UnitQuaternion<f64> {
 #[derive(Debug, Clone)]
 pub struct Navigator {
     pub site: Site,
+    /// Site gravity (m/s²). With V_U held at 0 it enters no horizontal
+    /// equation, so the step does not use it.
     gravity: f64,
     q: UnitQuaternion<f64>,
     /// Velocity ENU (m/s); V_U held at 0.
@@ -293,6 +295,11 @@ impl Navigator {
         self.q
     }
 
+    /// The site gravity the navigator was given (m/s²).
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
     /// Position relative to the site: (east, north) in metres.
     pub fn position_en(&self) -> (f64, f64) {
         (
@@ -302,6 +309,13 @@ impl Navigator {
     }
 
     /// One strapdown step over (t − dt, t].
+    ///
+    /// Written out in scalars, with the vertical channel's components left
+    /// out: V_U is held at 0, so gravity and the vertical components of the
+    /// Coriolis term and of Δv^n never reach the state. Every remaining
+    /// component is the same expression, in the same order of operations,
+    /// as the vector form (nalgebra's quaternion product and rotation), so
+    /// the numbers are those of the vector form to the last bit.
     #[inline]
     pub fn step(&mut self, s: &ImuSample) {
         let (a, u, dt) = (s.dtheta, s.dv, s.dt);
@@ -315,27 +329,54 @@ impl Navigator {
             self.frame = LatitudeTerms::at(self.lat, self.site.height_m);
         }
         let (sin_l, cos_l, [inv_rm, inv_rn, inv_rn_cos, tan_over_rn]) = self.frame.eval(self.lat);
-        let w_ie = Vector3::new(0.0, WGS84_OMEGA * cos_l, WGS84_OMEGA * sin_l);
-        let w_en = Vector3::new(
-            -self.v.y * inv_rm,
-            self.v.x * inv_rn,
-            self.v.x * tan_over_rn,
-        );
-        let zeta = (w_ie + w_en) * dt;
-        // (I − ½[ζ×])·(C Δv_b).
-        let cdv = self.q * dv_b;
-        let dv_n = cdv - 0.5 * zeta.cross(&cdv);
-        let coriolis = (2.0 * w_ie + w_en).cross(&self.v);
-        let mut v_new = self.v + dv_n + (Vector3::new(0.0, 0.0, -self.gravity) - coriolis) * dt;
-        v_new.z = 0.0;
-        let v_mid = 0.5 * (self.v + v_new);
-        self.lat += v_mid.y * inv_rm * dt;
-        self.lon += v_mid.x * inv_rn_cos * dt;
-        self.v = v_new;
-        let q = (rotation_quaternion(&(-zeta)) * self.q * rotation_quaternion(&phi)).into_inner();
+        let (vx, vy) = (self.v.x, self.v.y);
+        // ω_ie = (0, Ω cos L, Ω sin L), ω_en = (−V_N/R_M, V_E/R_N, V_E tan L/R_N).
+        let (wie_y, wie_z) = (WGS84_OMEGA * cos_l, WGS84_OMEGA * sin_l);
+        let (wen_x, wen_y, wen_z) = (-vy * inv_rm, vx * inv_rn, vx * tan_over_rn);
+        // ζ = (ω_ie + ω_en)·dt (ω_ie's east component is 0).
+        let (zx, zy, zz) = (wen_x * dt, (wie_y + wen_y) * dt, (wie_z + wen_z) * dt);
+        // C·Δv_b with the quaternion: t = 2 q_v × Δv, C·Δv = w t + q_v × t + Δv.
+        let q = self.q.quaternion();
+        let (qw, qx, qy, qz) = (q.w, q.i, q.j, q.k);
+        let tx = (qy * dv_b.z - qz * dv_b.y) * 2.0;
+        let ty = (qz * dv_b.x - qx * dv_b.z) * 2.0;
+        let tz = (qx * dv_b.y - qy * dv_b.x) * 2.0;
+        let cx = tx * qw + (qy * tz - qz * ty) + dv_b.x;
+        let cy = ty * qw + (qz * tx - qx * tz) + dv_b.y;
+        let cz = tz * qw + (qx * ty - qy * tx) + dv_b.z;
+        // Δv^n = (I − ½[ζ×])·(C Δv_b), east and north.
+        let dvn_x = cx - 0.5 * (zy * cz - zz * cy);
+        let dvn_y = cy - 0.5 * (zz * cx - zx * cz);
+        // Coriolis (2ω_ie + ω_en) × V with V_U = 0: (−Ω_U V_N, Ω_U V_E).
+        let om_z = 2.0 * wie_z + wen_z;
+        let vx_new = vx + dvn_x + om_z * vy * dt;
+        let vy_new = vy + dvn_y + -(om_z * vx) * dt;
+        self.lat += 0.5 * (vy + vy_new) * inv_rm * dt;
+        self.lon += 0.5 * (vx + vx_new) * inv_rn_cos * dt;
+        self.v = Vector3::new(vx_new, vy_new, 0.0);
+        // q ← exp(−ζ/2) ⊗ q ⊗ exp(φ/2).
+        let r = rotation_quaternion(&Vector3::new(-zx, -zy, -zz));
+        let r = r.quaternion();
+        let (rw, rx, ry, rz) = (r.w, r.i, r.j, r.k);
+        let pw = rw * qw - rx * qx - ry * qy - rz * qz;
+        let px = rw * qx + rx * qw + ry * qz - rz * qy;
+        let py = rw * qy - rx * qz + ry * qw + rz * qx;
+        let pz = rw * qz + rx * qy - ry * qx + rz * qw;
+        let e = rotation_quaternion(&phi);
+        let e = e.quaternion();
+        let (ew, ex, ey, ez) = (e.w, e.i, e.j, e.k);
+        let nw = pw * ew - px * ex - py * ey - pz * ez;
+        let nx = pw * ex + px * ew + py * ez - pz * ey;
+        let ny = pw * ey - px * ez + py * ew + pz * ex;
+        let nz = pw * ez + px * ey - py * ex + pz * ew;
         // |q|² = 1 + ε with ε at rounding level: q/√(1 + ε) ≈ q(1.5 − ½|q|²).
-        let q = q * (1.5 - 0.5 * q.norm_squared());
-        self.q = UnitQuaternion::new_unchecked(q);
+        let k = 1.5 - 0.5 * ((nx * nx + nz * nz) + (ny * ny + nw * nw));
+        self.q = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
+            nw * k,
+            nx * k,
+            ny * k,
+            nz * k,
+        ));
     }
 }
 
@@ -391,6 +432,14 @@ pub trait NavObserver {
     fn on_alignment_sample(&mut self, _op: usize, _sample: &ImuSample) -> Result<(), Self::Error> {
         Ok(())
     }
+    /// Whether [`NavObserver::on_step`] is to be called. Asked once per
+    /// run; `false` spares every step the attitude matrix handed to
+    /// `on_step`. The default is `true`, so an observer that does not say
+    /// sees every step; one that wraps another and overrides this must
+    /// answer for the wrapped one too.
+    fn wants_steps(&self) -> bool {
+        true
+    }
     fn on_alignment(&mut self, _op: usize, _alignment: &Alignment) -> Result<(), Self::Error> {
         Ok(())
     }
@@ -418,6 +467,9 @@ where
     B::Error: Into<A::Error>,
 {
     type Error = A::Error;
+    fn wants_steps(&self) -> bool {
+        self.first.wants_steps() || self.second.wants_steps()
+    }
     fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), A::Error> {
         self.first.on_alignment_sample(op, s)?;
         self.second.on_alignment_sample(op, s).map_err(Into::into)
@@ -446,6 +498,9 @@ pub struct NoObserver;
 
 impl NavObserver for NoObserver {
     type Error = NavError;
+    fn wants_steps(&self) -> bool {
+        false
+    }
 }
 
 /// Collects the outputs (for `navigate` and tests).
@@ -457,6 +512,9 @@ pub struct RecordCollector {
 
 impl NavObserver for RecordCollector {
     type Error = NavError;
+    fn wants_steps(&self) -> bool {
+        false
+    }
     fn on_alignment(&mut self, _op: usize, a: &Alignment) -> Result<(), NavError> {
         self.alignments.push(*a);
         Ok(())
@@ -521,6 +579,13 @@ where
     O: NavObserver + ?Sized,
 {
     let ops = &plan.operations;
+    // (start, navigation start, end) of each operation, once: `end()`
+    // walks the operation's turns.
+    let bounds: Vec<(f64, f64, f64)> = ops
+        .iter()
+        .map(|op| (op.start, op.nav_start(), op.end()))
+        .collect();
+    let wants_steps = observer.wants_steps();
     let out_dt = 1.0 / plan.output_rate_hz;
     let mut k = 0usize;
     let mut st: Option<OpState> = None;
@@ -544,15 +609,15 @@ where
         let tol = 0.25 * s.dt;
         let half = 0.5 * s.dt;
         // Move past operations that end before this sample.
-        while k < ops.len() && s.t > ops[k].end() + half {
+        while k < ops.len() && s.t > bounds[k].2 + half {
             finish_operation(plan, k, st.take(), observer)?;
             k += 1;
         }
         if k >= ops.len() {
             break;
         }
-        let op = &ops[k];
-        if s.t - s.dt < op.start - half {
+        let (op_start, nav_start, _) = bounds[k];
+        if s.t - s.dt < op_start - half {
             continue; // before this operation (or mostly before its start)
         }
         let state = st.get_or_insert_with(new_state);
@@ -569,7 +634,7 @@ where
         state.last_t = Some(s.t);
         state.last_dt = s.dt;
         state.covered += s.dt;
-        if s.t <= op.nav_start() + half {
+        if s.t <= nav_start + half {
             observer.on_alignment_sample(k, &s)?;
             state.align.add(&s);
             state.last_sample = Some((s.dtheta, s.dv));
@@ -581,15 +646,19 @@ where
             state.nav = Some(nav);
         }
         let nav = state.nav.as_mut().expect("navigator started above");
-        let before = nav.attitude();
-        nav.step(&s);
         let t_nav = s.t - state.t0;
-        observer.on_step(&StepView {
-            op: k,
-            sample: &s,
-            attitude_before: &before,
-            t_nav,
-        })?;
+        if wants_steps {
+            let before = nav.attitude();
+            nav.step(&s);
+            observer.on_step(&StepView {
+                op: k,
+                sample: &s,
+                attitude_before: &before,
+                t_nav,
+            })?;
+        } else {
+            nav.step(&s);
+        }
         if t_nav >= state.next_out - half {
             emit(observer, k, s.t, t_nav, nav)?;
             state.next_out += out_dt;
