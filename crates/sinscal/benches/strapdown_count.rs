@@ -159,11 +159,7 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with('-'))
         .collect();
-    let num = |i: usize| -> usize {
-        args.get(i)
-            .and_then(|a| a.parse().ok())
-            .unwrap_or(1)
-    };
+    let num = |i: usize| -> usize { args.get(i).and_then(|a| a.parse().ok()).unwrap_or(1) };
     match args.first().map(String::as_str) {
         Some("plan") => plan_runs(num(1)),
         Some("write") => write(Path::new(&args[1])),

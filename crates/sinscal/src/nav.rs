@@ -59,6 +59,7 @@ pub struct Alignment {
 }
 
 impl AlignAccumulator {
+    #[inline]
     pub fn add(&mut self, s: &ImuSample) {
         self.sum_dtheta += s.dtheta;
         self.sum_dv += s.dv;
@@ -551,7 +552,9 @@ struct OpState {
     next_out: f64,
     /// Where navigation starts: the end of the last alignment sample.
     t0: f64,
-    last_sample: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Increments of the last alignment sample (valid once `align` has
+    /// one; navigation never starts without).
+    last_sample: (Vector3<f64>, Vector3<f64>),
 }
 
 /// Runs alignment and navigation for every operation of the plan over a
@@ -597,7 +600,7 @@ where
         covered: 0.0,
         next_out: 0.0,
         t0: 0.0,
-        last_sample: None,
+        last_sample: (Vector3::zeros(), Vector3::zeros()),
     };
     for s in samples {
         let s = s.map_err(NavError::from)?;
@@ -637,7 +640,7 @@ where
         if s.t <= nav_start + half {
             observer.on_alignment_sample(k, &s)?;
             state.align.add(&s);
-            state.last_sample = Some((s.dtheta, s.dv));
+            state.last_sample = (s.dtheta, s.dv);
             state.t0 = s.t;
             continue;
         }
@@ -714,9 +717,8 @@ fn start_navigation<O: NavObserver + ?Sized>(
     }
     observer.on_alignment(k, &a)?;
     let mut nav = Navigator::new(plan.site, plan.gravity, &a.attitude);
-    if let Some((dth, dv)) = state.last_sample {
-        nav.set_previous(dth, dv);
-    }
+    // `align.samples > 0` (checked above), so `last_sample` is set.
+    nav.set_previous(state.last_sample.0, state.last_sample.1);
     emit(observer, k, state.t0, 0.0, &nav)?;
     state.next_out = 1.0 / plan.output_rate_hz;
     Ok(nav)
@@ -800,6 +802,80 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Records every step and the outputs; wants the steps.
+    #[derive(Default)]
+    struct StepCounter {
+        inner: RecordCollector,
+        steps: Vec<usize>,
+    }
+
+    impl NavObserver for StepCounter {
+        type Error = NavError;
+        fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
+            // The attitude handed over is the navigator's before the step:
+            // a rotation matrix to rounding.
+            let c = step.attitude_before;
+            assert!((c * c.transpose() - Matrix3::identity()).abs().max() < 1e-14);
+            self.steps.push(step.op);
+            Ok(())
+        }
+        fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), NavError> {
+            self.inner.on_alignment(op, a)
+        }
+        fn on_output(&mut self, r: &NavRecord) -> Result<(), NavError> {
+            self.inner.on_output(r)
+        }
+    }
+
+    #[test]
+    fn step_hook_sees_every_navigation_sample_and_changes_nothing() {
+        let plan = crate::plan::Plan::default_plan()
+            .with_nav_time(2.0)
+            .unwrap();
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, 3);
+        let mut samples = Vec::new();
+        let run = crate::sim::simulate(&plan, &unit, &truth, 3, |s| {
+            samples.push(*s);
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        let plan = run.plan;
+        let mut plain = RecordCollector::default();
+        assert!(!plain.wants_steps() && !NoObserver.wants_steps());
+        run_plan(
+            &plan,
+            samples.iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut plain,
+        )
+        .unwrap();
+        let mut counted = StepCounter::default();
+        let mut none = NoObserver;
+        let mut fan = FanOut {
+            first: &mut counted,
+            second: &mut none,
+        };
+        assert!(fan.wants_steps());
+        run_plan(
+            &plan,
+            samples.iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut fan,
+        )
+        .unwrap();
+        // Whether `on_step` is called or not, the navigation is the same.
+        assert_eq!(plain.records, counted.inner.records);
+        assert_eq!(plain.alignments, counted.inner.alignments);
+        // One step per sample whose midpoint lies in (nav_start, end]: on
+        // the sample grid, (end − nav_start)·rate of them per operation.
+        for (k, op) in plan.operations.iter().enumerate() {
+            let expected = ((op.end() - op.nav_start()) * plan.sample_rate_hz).round() as usize;
+            let got = counted.steps.iter().filter(|&&o| o == k).count();
+            assert_eq!(got, expected, "operation {k}");
+        }
     }
 
     #[test]
