@@ -187,6 +187,11 @@ struct LatitudeTerms {
 }
 
 impl LatitudeTerms {
+    /// Out of line and cold: taken once per [`LAT_REFRESH_RAD`] of latitude
+    /// (on a bench, about once an operation), so the step's hot path keeps
+    /// its registers.
+    #[cold]
+    #[inline(never)]
     fn at(lat: f64, height_m: f64) -> Self {
         let (sin0, cos0) = lat.sin_cos();
         let rm = crate::earth::meridian_radius(lat) + height_m;
@@ -257,9 +262,18 @@ fn rotation_quaternion(v: &Vector3<f64>) -> UnitQuaternion<f64> {
             0.5 + x2 * (S1 + x2 * (S2 + S3 * x2)),
         )
     } else {
-        return UnitQuaternion::from_scaled_axis(*v);
+        return exact_rotation(v);
     };
     UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(c, s * v.x, s * v.y, s * v.z))
+}
+
+/// exp(v/2) by sin and cos, for angles above the series' range (turns
+/// faster than 1e-2 rad a sample); out of line, so that the step's hot
+/// path does not carry it.
+#[cold]
+#[inline(never)]
+fn exact_rotation(v: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_scaled_axis(*v)
 }
 
 /// The cross-product matrix [v×]: [v×]·w = v × w.
