@@ -85,7 +85,7 @@ fn plausible_estimates(path: &Path, force: bool) -> Result<ParamVector> {
         Ok(p) => Ok(p),
         Err(e) if force => {
             eprintln!("warning: --force: {e}; check the file, or pass --force to use it anyway");
-            Ok(e.estimates)
+            Ok(*e.estimates)
         }
         Err(e) => bail!("{e}; check the file, or pass --force to use it anyway"),
     }

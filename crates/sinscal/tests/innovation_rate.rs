@@ -16,11 +16,15 @@ use sinscal::imu::{Param, UnitSpec};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+/// z of the overall NIS, overall test passed, failed operations, operations
+/// tested.
+type RunTest = (f64, bool, usize, usize);
+
 /// One clean run: (z of the overall NIS, overall test passed, failed
 /// operations, operations tested) at `alpha` per test, and whether the
 /// family of tests at `alpha` family-wise (the calibration file's `passed`)
 /// passed.
-fn run(plan: &Plan, unit: &UnitSpec, seed: u64, alpha: f64) -> ((f64, bool, usize, usize), bool) {
+fn run(plan: &Plan, unit: &UnitSpec, seed: u64, alpha: f64) -> (RunTest, bool) {
     let truth = sim::draw_truth(plan, unit, seed);
     let opts = CalibrationOptions::for_unit(unit);
     let (_, stats) = sim::with_stream(plan, unit, &truth, seed, |s| {
@@ -70,7 +74,7 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> Rate {
         );
     }
     let n = runs.len() as f64;
-    let z = |r: &(u64, ((f64, bool, usize, usize), bool))| r.1 .0 .0;
+    let z = |r: &(u64, (RunTest, bool))| r.1 .0 .0;
     let mean = runs.iter().map(z).sum::<f64>() / n;
     let std = (runs.iter().map(|r| (z(r) - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let overall_failed = runs.iter().filter(|r| !r.1 .0 .1).count();

@@ -702,7 +702,7 @@ impl CalibrationFile {
         } else {
             Err(ImplausibleEstimates {
                 file: name.to_string(),
-                estimates: p,
+                estimates: Box::new(p),
                 reasons: bad,
             })
         }
@@ -724,7 +724,7 @@ pub const MAX_PLAUSIBLE_PRIOR_SIGMAS: f64 = 10.0;
 pub struct ImplausibleEstimates {
     pub file: String,
     /// The estimates, for a caller that uses them anyway (`--force`).
-    pub estimates: ParamVector,
+    pub estimates: Box<ParamVector>,
     /// One line per estimate beyond the bound.
     pub reasons: Vec<String>,
 }
