@@ -22,9 +22,7 @@
 
 mod common;
 
-use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
-use sinscal::analysis::analyze;
 use sinscal::calibration::{build_model, calibrate_once, filter_setup, CalibrationOptions};
 use sinscal::errmodel::{Vec7, VecC, NC_31, NC_46};
 use sinscal::filter::dense::DenseFilter;
@@ -163,92 +161,21 @@ fn each_new_term_alone_at_ten_sigma_default_plan_linear() {
 // Noise-free recovery.
 
 /// Recovery of a unit preset's parameters set to alternating ±1 prior σ
-/// on a noise-free log of `plan`. Returns the undetermined parameters
-/// (name, analysis σ ratio). To check another plan, call it with
-/// `Plan::from_toml_str(&std::fs::read_to_string("plans/…")?, …)`.
+/// on a noise-free log of `plan`, against the prior pull the analysis
+/// predicts (tests/common/recovery.rs, shared with tests/multiposition.rs).
+/// Returns the undetermined parameters (name, analysis σ ratio).
 fn recovery(plan: &Plan, preset: &str) -> Vec<(String, f64)> {
     let mut unit = UnitSpec::preset(preset).unwrap();
-    let n = unit.terms.n_params();
-    let truth_p = ParamVector::from_fn(|i, _| {
-        if i < n {
-            unit.prior_sigma[i] * if i % 2 == 0 { 1.0 } else { -1.0 }
-        } else {
-            0.0
-        }
-    });
-    unit.truth = Some(truth_p);
+    unit.truth = Some(common::recovery::alternating_truth(&unit));
     unit.noise = false;
     let opts = CalibrationOptions::for_unit(&unit);
-    let timed = sim::timed_plan(plan);
-    let truth = sim::draw_truth(&timed, &unit, 0);
-    let post = sim::with_stream(&timed, &unit, &truth, 0, |s| {
-        calibrate_once(&timed, &unit, &opts, s, None)
-    })
-    .unwrap();
-    let analysis = analyze(plan, &unit, &opts, None).unwrap();
-    // Prior pull of a linear estimator on noise-free data: with nuisance
-    // states whose truth is zero, p̂ − p = −P_pp P₀⁻¹ p (normalized:
-    // ẽ = −P̃ p̃), with P from the analysis (no data): what the analysis
-    // says the plan leaves undetermined.
-    let sigma0 = DVector::from_fn(n, |i, _| unit.prior_sigma[i]);
-    let cov = &analysis.posterior.covariance;
-    let pn = DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (sigma0[i] * sigma0[j]));
-    let pt = DVector::from_fn(n, |i, _| truth_p[i] / sigma0[i]);
-    let pull = -(&pn * &pt);
-    let mut undetermined = Vec::new();
-    let mut failures = Vec::new();
-    for (i, p) in unit.terms.params().iter().enumerate() {
-        let err = (post.estimate[i] - truth_p[i]) / sigma0[i];
-        let ratio = analysis.rows[i].ratio();
-        // σ from the analysis (no data) and from the calibration agree.
-        let cal_ratio = post.sigma(i) / sigma0[i];
-        assert!(
-            (cal_ratio / ratio - 1.0).abs() < 0.05,
-            "{}: analysis σ ratio {ratio:.4e}, calibration {cal_ratio:.4e}",
-            p.name()
-        );
-        eprintln!(
-            "{:12} error/σ0 {:+.2e} prior pull {:+.2e} σ/σ0 {:.2e}",
-            p.name(),
-            err,
-            pull[i],
-            ratio
-        );
-        // The nonlinear chain is not exactly linear (tests/linear_model.rs:
-        // a few 1e-3 of the signal): allow 10% of the posterior σ on top.
-        // Measured: with all 46 MEMS terms at ±1σ, the pair k2_z/as_z
-        // (collinear at rest, where f_z² = g·|f_z|; separated only in the
-        // turns) sits 5.3% and 6.0% of its σ from the linear prediction
-        // since the size effect's ω̇ regressor uses nominal rates and the
-        // outputs the half-sample timing (it was within 5% before); every
-        // other parameter stays within 4.3%.
-        if (err - pull[i]).abs() > 1e-3 + 0.1 * ratio {
-            failures.push(format!(
-                "{}: error {err:+.2e}, prior pull {:+.2e}",
-                p.name(),
-                pull[i]
-            ));
-        }
-        if err.abs() > 1e-3 {
-            // Not recovered to 1e-3 σ: the analysis must say the plan does
-            // not determine it to that level: σ/σ0 ≥ 0.02 (its own prior
-            // pull ~(σ/σ0)² ≥ 4e-4), or a prior pull above half of 1e-3
-            // (the other half is the chain's nonlinearity: measured
-            // ≤ 4e-4 σ on the default plan's determined parameters).
-            if ratio < 0.02 && pull[i].abs() <= 5e-4 {
-                failures.push(format!("{}: error {err:+.2e} not explained", p.name()));
-            }
-            undetermined.push((p.name().to_string(), ratio));
-        }
-    }
+    let r = common::recovery::recover(plan, &unit, &opts);
+    r.print(&format!("{preset} on {}", plan.name));
+    let undetermined = r.undetermined_or_fail();
     eprintln!(
         "not determined by {} to 1e-3 σ: {undetermined:?}",
         plan.name
     );
-    for w in &analysis.weakest {
-        eprintln!("weakest: {}", w.describe());
-    }
-    assert!(failures.is_empty(), "{failures:#?}");
     undetermined
 }
 

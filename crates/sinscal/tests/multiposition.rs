@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use rayon::prelude::*;
 use sinscal::analysis::{analyze, analyze_step_by_step};
-use sinscal::calibration::{build_model, calibrate, calibrate_once, CalibrationOptions};
+use sinscal::calibration::{build_model, calibrate_once, CalibrationOptions};
 use sinscal::errmodel::{Vec7, VecC};
 use sinscal::filter::StoredModel;
 use sinscal::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
@@ -144,24 +144,29 @@ fn ideal_unit_navigates_body_axis_smooth_turns() {
 }
 
 /// A nav-grade unit whose model noise is 100 times lower (so that the
-/// prior does not pull a determined estimate), its errors at +σ/−σ in
-/// turn, no noise in the data.
-fn quiet_unit() -> (UnitSpec, ParamVector) {
+/// prior pulls only what this plan leaves undetermined), its errors at
+/// +σ/−σ in turn, no noise in the data.
+fn quiet_unit() -> UnitSpec {
     let mut unit = UnitSpec::preset("nav").unwrap();
     unit.vrw *= 1e-2;
     unit.arw *= 1e-2;
-    let p = ParamVector::from_fn(|i, _| {
-        let s = if i % 2 == 0 { 1.0 } else { -1.0 };
-        s * unit.prior_sigma[i]
-    });
-    unit.truth = Some(p);
+    unit.truth = Some(common::recovery::alternating_truth(&unit));
     unit.noise = false;
-    (unit, p)
+    unit
 }
 
+/// Noise-free recovery of the 27 on the 19-position plan, against the
+/// prior pull (tests/common/recovery.rs). The six parameters this plan
+/// determines least (γ_a_yx, γ_g_xy, s_gz, b_g) are not recovered to
+/// 1e-3 σ even at 1/100 of the nav unit's noise: the Gaussian prior pulls
+/// the MAP estimate toward zero by −P·P₀⁻¹·p, up to 0.034 σ for the
+/// γ_a_yx/γ_g_xy pair. (An earlier version of this test called that an
+/// unexplained floor; it is this pull.) Asserted: every error equals the
+/// predicted pull to 1e-3 σ, and every parameter whose posterior σ is
+/// below 1e-3 of its prior is recovered to 1e-3 σ outright.
 #[test]
 fn noise_free_19_positions_recover_the_parameters() {
-    let (unit, p) = quiet_unit();
+    let unit = quiet_unit();
     // Quiet bench, site gravity known (it is degenerate with the common
     // accelerometer scale factor: the plan's weakest direction).
     let p19 = plan19();
@@ -172,46 +177,55 @@ fn noise_free_19_positions_recover_the_parameters() {
     let plan = sim::timed_plan(&Plan::from_file(file, "quiet-19").unwrap());
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.max_iterations = 4;
-    // What the analysis says this plan does not determine to 1e-3 of the
-    // prior: posterior σ above 1e-3 of the prior at this noise level. The
-    // noise-free errors of those are not noise but a systematic floor:
-    // compensating this log with the true parameters and calibrating once
-    // leaves γ_a_yx = −γ_g_xy = 0.034, s_gz = 0.007, b_gx,y = 0.0017 prior σ
-    // (the default plan: ≤ 6e-4), along the plan's weakest directions
-    // (source not identified; with zero errors the floor is 6e-5).
-    let a = analyze(&plan, &unit, &opts, None).unwrap();
-    let (_, _, samples) = common::simulate_to_vec(&plan, &unit, 3);
-    let r = calibrate(&plan, &unit, &opts, || {
-        Ok::<_, sinscal::io::LogError>(samples.iter().copied().map(Ok))
-    })
-    .unwrap();
+    let r = common::recovery::recover(&plan, &unit, &opts);
+    r.print("27 parameters, 19 positions, noise 1/100");
     let mut undetermined = Vec::new();
-    for prm in Param::ALL {
-        let i = prm.index();
-        let err = (r.posterior.estimate[i] - p[i]) / unit.prior_sigma[i];
-        let ratio = a.rows[i].ratio();
-        eprintln!(
-            "{:12} error {:+.2e} prior σ, analysis σ/prior {ratio:.2e}",
-            prm.name(),
-            err
+    for row in &r.rows {
+        let name = row.param.name();
+        // 1e-3 σ: the issue's recovery level, here for what is left once
+        // the predicted pull is taken off.
+        assert!(
+            row.residual().abs() < 1e-3,
+            "{name}: error {:+.2e} σ, prior pull {:+.2e} σ",
+            row.error,
+            row.pull
         );
-        if ratio > 1e-3 {
-            undetermined.push(prm.name());
-            // Still no worse than the analysis' σ says.
-            assert!(
-                err.abs() < 3.0 * ratio,
-                "{}: error {err:e} prior σ",
-                prm.name()
-            );
+        if row.ratio > 1e-3 {
+            undetermined.push(name);
         } else {
-            assert!(err.abs() < 1e-3, "{}: error {err:e} prior σ", prm.name());
+            assert!(row.error.abs() < 1e-3, "{name}: error {:e} σ", row.error);
         }
     }
-    eprintln!("not determined by the plan: {undetermined:?}");
+    eprintln!("not determined by the plan to 1e-3 σ: {undetermined:?}");
     assert!(undetermined.len() <= 8, "{undetermined:?}");
 }
 
-/// Normalized errors of the 27 parameters of one noisy run.
+/// Noise-free recovery of a preset's 31 or 46 parameters (at the preset's
+/// own noise levels) on the 19-position plan: the issue's criterion,
+/// shared with tests/extended.rs (`Recovery::undetermined_or_fail`).
+fn recovery_19(preset: &str) -> (common::recovery::Recovery, Vec<(String, f64)>) {
+    let mut unit = UnitSpec::preset(preset).unwrap();
+    unit.truth = Some(common::recovery::alternating_truth(&unit));
+    unit.noise = false;
+    let opts = CalibrationOptions::for_unit(&unit);
+    let r = common::recovery::recover(&plan19(), &unit, &opts);
+    r.print(&format!("{preset}, 19 positions"));
+    let undetermined = r.undetermined_or_fail();
+    eprintln!("{preset}: not determined by the plan to 1e-3 σ: {undetermined:?}");
+    (r, undetermined)
+}
+
+#[test]
+fn noise_free_19_positions_31_parameters() {
+    recovery_19("nav-31");
+}
+
+#[test]
+fn noise_free_19_positions_46_parameters() {
+    recovery_19("nav-46");
+}
+
+/// Normalized errors of the unit's parameters of one noisy run.
 fn normalized_errors(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<f64> {
     let truth = sim::draw_truth(plan, unit, seed);
     let opts = CalibrationOptions::for_unit(unit);
@@ -219,29 +233,31 @@ fn normalized_errors(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<f64> {
         calibrate_once(plan, unit, &opts, s, None)
     })
     .unwrap();
-    (0..N_PARAMS)
+    (0..unit.terms.n_params())
         .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
         .collect()
 }
 
-fn monte_carlo(runs: u64) -> (Vec<f64>, Vec<f64>) {
+/// Mean and std of the normalized errors over `runs` seeds from `seed0`.
+fn monte_carlo(preset: &str, runs: u64, seed0: u64) -> (Vec<f64>, Vec<f64>) {
     let plan = sim::timed_plan(&plan19());
-    let unit = UnitSpec::preset("nav").unwrap();
+    let unit = UnitSpec::preset(preset).unwrap();
     let z: Vec<Vec<f64>> = (0..runs)
         .into_par_iter()
-        .map(|s| normalized_errors(&plan, &unit, 500 + s))
+        .map(|s| normalized_errors(&plan, &unit, seed0 + s))
         .collect();
     let n = runs as f64;
-    let mean: Vec<f64> = (0..N_PARAMS)
+    let np = unit.terms.n_params();
+    let mean: Vec<f64> = (0..np)
         .map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n)
         .collect();
-    let std: Vec<f64> = (0..N_PARAMS)
+    let std: Vec<f64> = (0..np)
         .map(|i| (z.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
         .collect();
-    for i in 0..N_PARAMS {
+    for i in 0..np {
         eprintln!(
-            "{:12} mean {:+.3} std {:.3}",
-            Param::ALL[i].name(),
+            "{preset} {:12} mean {:+.3} std {:.3}",
+            Param::EXTENDED[i].name(),
             mean[i],
             std[i]
         );
@@ -249,20 +265,35 @@ fn monte_carlo(runs: u64) -> (Vec<f64>, Vec<f64>) {
     (mean, std)
 }
 
-/// CI version, 10 runs: bounds at the 99.9 % level of N(0, 1) statistics
-/// (mean: 3.29/√10; std: χ²(9) 0.05 % and 99.95 % quantiles 0.97 and
-/// 29.67, tables), so that 27 parameters pass together by chance ≳ 95 %.
-#[test]
-fn monte_carlo_19_positions_small() {
-    let runs = 10;
-    let (mean, std) = monte_carlo(runs);
+/// The small Monte Carlo's bounds at the 99.9 % level of N(0, 1)
+/// statistics: mean 3.29/√N; std from (N−1)s² ~ χ²(N−1), whose 0.05 % and
+/// 99.95 % quantiles (`chi2_lo`, `chi2_hi`, from the regularized
+/// incomplete gamma function) are given by the caller.
+fn assert_small_mc(mean: &[f64], std: &[f64], runs: u64, chi2_lo: f64, chi2_hi: f64) {
     let n = runs as f64;
-    let (lo, hi) = ((0.97 / (n - 1.0)).sqrt(), (29.67 / (n - 1.0)).sqrt());
-    for i in 0..N_PARAMS {
-        let name = Param::ALL[i].name();
+    let (lo, hi) = ((chi2_lo / (n - 1.0)).sqrt(), (chi2_hi / (n - 1.0)).sqrt());
+    for i in 0..mean.len() {
+        let name = Param::EXTENDED[i].name();
         assert!(mean[i].abs() < 3.29 / n.sqrt(), "{name}: mean {}", mean[i]);
         assert!(std[i] > lo && std[i] < hi, "{name}: std {}", std[i]);
     }
+}
+
+/// The issue's bounds for ≥ 100 runs.
+fn assert_issue_mc(mean: &[f64], std: &[f64]) {
+    for i in 0..mean.len() {
+        let name = Param::EXTENDED[i].name();
+        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
+        assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
+    }
+}
+
+/// CI version, 10 runs: χ²(9) 0.05 % and 99.95 % quantiles 0.97 and
+/// 29.67 (tables), so that 27 parameters pass together by chance ≳ 95 %.
+#[test]
+fn monte_carlo_19_positions_small() {
+    let (mean, std) = monte_carlo("nav", 10, 500);
+    assert_small_mc(&mean, &std, 10, 0.97, 29.67);
 }
 
 /// The issue's check (≥ 100 runs), with 300 (~1.5 min on 2 cores): the
@@ -273,12 +304,26 @@ fn monte_carlo_19_positions_small() {
 #[test]
 #[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored"]
 fn monte_carlo_19_positions_300_runs() {
-    let (mean, std) = monte_carlo(300);
-    for i in 0..N_PARAMS {
-        let name = Param::ALL[i].name();
-        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
-        assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
-    }
+    let (mean, std) = monte_carlo("nav", 300, 500);
+    assert_issue_mc(&mean, &std);
+}
+
+/// nav-31 on the 19-position plan, CI version, 16 runs: χ²(15) 0.05 % and
+/// 99.95 % quantiles 3.11 and 39.7 (as tests/extended.rs), so that 31
+/// parameters pass together by chance ≳ 94 %.
+#[test]
+fn monte_carlo_19_positions_31_small() {
+    let (mean, std) = monte_carlo("nav-31", 16, 7000);
+    assert_small_mc(&mean, &std, 16, 3.11, 39.7);
+}
+
+/// nav-31 on the 19-position plan, the issue's check with 100 runs.
+/// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_31_100
+#[test]
+#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_31_100"]
+fn monte_carlo_19_positions_31_100_runs() {
+    let (mean, std) = monte_carlo("nav-31", 100, 7000);
+    assert_issue_mc(&mean, &std);
 }
 
 /// Worst relative mismatch of the linear model against simulator +

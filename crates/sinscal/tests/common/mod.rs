@@ -2,6 +2,8 @@
 //! simulation into memory, navigation of a whole log.
 #![allow(dead_code)] // each test file uses a part
 
+pub mod recovery;
+
 use sinscal::imu::{ParamVector, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
