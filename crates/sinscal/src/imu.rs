@@ -747,8 +747,17 @@ impl UnitSpec {
 }
 
 /// Inverts the error model sample by sample: the increments an error-free
-/// unit would have output, given estimated errors (size effect included,
-/// with ∫ω̇ taken as the change of the mean rate between samples).
+/// unit would have output, given estimated errors (size effect included).
+/// ∫ω̇ over a sample is ω(t_k) − ω(t_{k−1}), the rate at the sample's ends:
+/// each end is extrapolated from the mean rates of the sample and the one
+/// before, ω(t_k) ≈ ω̄_k + (ω̄_k − ω̄_{k−1})/2, exact while the rate is
+/// linear in time (the trapezoid's ramps), with the previous end carried
+/// over, so the sum over samples telescopes and no velocity accumulates.
+/// The plain difference of mean rates, ω̄_k − ω̄_{k−1}, would lag by half a
+/// sample: r·ω̇·dt/2 of velocity during every ramp (9e-5 m/s for 3 cm at
+/// 100 °/s² and 400 Hz), which an iterated calibration on a quiet
+/// 19-position log saw as 0.033 prior σ on its weakest direction
+/// (tests/multiposition.rs).
 ///
 /// The extended terms are inverted by fixed-point iteration (each term is
 /// ≲ 1e-3 of the signal, so three passes reach rounding); the time offset
@@ -761,6 +770,8 @@ pub struct Compensator {
     inv_accel: Matrix3<f64>,
     inv_gyro: Matrix3<f64>,
     prev_rate: Option<Vector3<f64>>,
+    /// Extrapolated rate at the end of the previous sample.
+    prev_end: Option<Vector3<f64>>,
     extended: bool,
     /// Previous raw accelerometer increment and its time (time offset).
     prev_dv: Option<(f64, Vector3<f64>)>,
@@ -809,6 +820,7 @@ impl Compensator {
             extended: errors.has_extended(),
             errors,
             prev_rate: None,
+            prev_end: None,
             prev_dv: None,
         }
     }
@@ -819,8 +831,9 @@ impl Compensator {
         }
         let dtheta = self.inv_gyro * (s.dtheta - self.errors.gyro_bias() * s.dt);
         let rate = dtheta / s.dt;
-        let d_rate = rate - self.prev_rate.unwrap_or(rate);
+        let (end, d_rate) = self.rate_change(&rate);
         self.prev_rate = Some(rate);
+        self.prev_end = Some(end);
         let quad = RateProducts {
             xy: dtheta.x * dtheta.y / s.dt,
             xz: dtheta.x * dtheta.z / s.dt,
@@ -834,6 +847,13 @@ impl Compensator {
             dtheta,
             dv,
         }
+    }
+
+    /// The extrapolated rate at this sample's end, and ∫ω̇ over the sample
+    /// (zero for the first sample).
+    fn rate_change(&self, rate: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let end = rate + 0.5 * (rate - self.prev_rate.unwrap_or(*rate));
+        (end, end - self.prev_end.unwrap_or(end))
     }
 
     /// [`Compensator::apply`] with the extended terms.
@@ -857,12 +877,11 @@ impl Compensator {
         let fixed_dtheta = s.dtheta - e.gyro_bias() * dt;
         let mut dv = self.inv_accel * fixed_dv;
         let mut dtheta = self.inv_gyro * fixed_dtheta;
-        let prev_rate = self.prev_rate;
         let mut rate = dtheta / dt;
         for _ in 0..3 {
             dtheta = self.inv_gyro * (fixed_dtheta - asg.component_mul(&dtheta.abs()) - gs * dv);
             rate = dtheta / dt;
-            let d_rate = rate - prev_rate.unwrap_or(rate);
+            let (_, d_rate) = self.rate_change(&rate);
             let quad = RateProducts {
                 xy: dtheta.x * dtheta.y / dt,
                 xz: dtheta.x * dtheta.z / dt,
@@ -874,6 +893,7 @@ impl Compensator {
                     - k2.component_mul(&dv.component_mul(&dv)) / dt
                     - asa.component_mul(&dv.abs()));
         }
+        self.prev_end = Some(self.rate_change(&rate).0);
         self.prev_rate = Some(rate);
         crate::io::ImuSample {
             t: s.t,

@@ -67,6 +67,22 @@ fn mat(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
 }
 
 /// The compensation of docs/formats.md, from the export's numbers alone.
+/// The documented ∫ω̇ over a sample (docs/formats.md): the change of the
+/// rate at the sample's ends, ω_e = ω̄ + (ω̄ − ω̄_prev)/2; zero for the first.
+#[derive(Default)]
+struct RateChange {
+    prev: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+impl RateChange {
+    fn next(&mut self, w: Vector3<f64>) -> Vector3<f64> {
+        let (w_prev, end_prev) = self.prev.unwrap_or((w, w));
+        let end = w + 0.5 * (w - w_prev);
+        self.prev = Some((w, end));
+        end - end_prev
+    }
+}
+
 fn compensate_with(e: &CompensationExport, log: &[ImuSample]) -> Vec<ImuSample> {
     let (mg, ma) = (mat(&e.gyro.matrix), mat(&e.accel.matrix));
     let (bg, ba) = (
@@ -79,13 +95,12 @@ fn compensate_with(e: &CompensationExport, log: &[ImuSample]) -> Vec<ImuSample> 
         .iter()
         .map(|r| Vector3::from(*r))
         .collect();
-    let mut prev: Option<Vector3<f64>> = None;
+    let mut rate_change = RateChange::default();
     log.iter()
         .map(|s| {
             let dtheta = mg * (s.dtheta - bg * s.dt);
             let w = dtheta / s.dt;
-            let dw = w - prev.unwrap_or(w);
-            prev = Some(w);
+            let dw = rate_change.next(w);
             let size = Vector3::from_fn(|i, _| {
                 let r = arms[i];
                 (dw.cross(&r) + w.cross(&w.cross(&r)) * s.dt)[i]
@@ -227,17 +242,18 @@ fn the_psins_text_holds_the_same_compensation() {
     assert_eq!(kg, mat(&e.gyro.matrix));
     assert_eq!(ka, mat(&e.accel.matrix));
     // PSINS: wm' = Kg·wm − eb·ts; vm' = Ka·vm − db·ts − fL·ts, with
-    // fL_i = e_i·(ω̇ × r_i + ω × (ω × r_i)) from the compensated rates.
+    // fL_i = e_i·(ω̇ × r_i + ω × (ω × r_i)) from the compensated rates;
+    // ∫ω̇ as `apply` takes it (the file holds the lever arms, not how a
+    // reader differentiates the rate).
     let reference = apply(&p, &log);
-    let mut prev: Option<Vector3<f64>> = None;
+    let mut rate_change = RateChange::default();
     let mut worst_g: f64 = 0.0;
     let mut excess: f64 = 0.0;
     let ma_minus_i = (ka - Matrix3::identity()).abs().max();
     for (s, r) in log.iter().zip(&reference) {
         let wm = kg * s.dtheta - eb * s.dt;
         let w = wm / s.dt;
-        let dw = w - prev.unwrap_or(w);
-        prev = Some(w);
+        let dw = rate_change.next(w);
         let fl =
             Vector3::from_fn(|i, _| (dw.cross(&arms[i]) + w.cross(&w.cross(&arms[i])) * s.dt)[i]);
         let vm = ka * s.dv - db * s.dt - fl;

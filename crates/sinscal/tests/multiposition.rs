@@ -13,7 +13,7 @@ use sinscal::analysis::{analyze, analyze_step_by_step};
 use sinscal::calibration::{build_model, calibrate_once, CalibrationOptions};
 use sinscal::errmodel::{Vec7, VecC};
 use sinscal::filter::StoredModel;
-use sinscal::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
+use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
 use sinscal::io::ImuSample;
 use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
@@ -156,14 +156,22 @@ fn quiet_unit() -> UnitSpec {
 }
 
 /// Noise-free recovery of the 27 on the 19-position plan, against the
-/// prior pull (tests/common/recovery.rs). The six parameters this plan
-/// determines least (γ_a_yx, γ_g_xy, s_gz, b_g) are not recovered to
-/// 1e-3 σ even at 1/100 of the nav unit's noise: the Gaussian prior pulls
-/// the MAP estimate toward zero by −P·P₀⁻¹·p, up to 0.034 σ for the
-/// γ_a_yx/γ_g_xy pair. (An earlier version of this test called that an
-/// unexplained floor; it is this pull.) Asserted: every error equals the
-/// predicted pull to 1e-3 σ, and every parameter whose posterior σ is
-/// below 1e-3 of its prior is recovered to 1e-3 σ outright.
+/// prior pull (tests/common/recovery.rs). Six parameters (γ_a_yx, γ_g_xy,
+/// s_gz, b_g) are not determined to 1e-3 of their prior even at 1/100 of
+/// the nav unit's noise, and the Gaussian prior pulls their MAP estimates
+/// toward zero by −P·P₀⁻¹·p (up to 0.015 σ for the γ_a_yx/γ_g_xy pair).
+/// Asserted: every error equals the predicted pull to 1e-3 σ, and every
+/// parameter whose posterior σ is below 1e-3 of its prior is recovered to
+/// 1e-3 σ outright. Measured: worst |error − pull| 6.7e-5 σ (s_gz).
+///
+/// This test used to see a floor of 0.033 σ on the weakest direction that
+/// the pull did not explain: the iteration compensates the log with
+/// `Compensator`, whose size effect took ∫ω̇ over a sample as the change of
+/// the mean rate, half a sample late (r·ω̇·dt/2 of velocity during every
+/// ramp). With the proof-mass offsets at zero the floor vanished (6.2e-5
+/// σ); with them alone it was all there. The compensator now takes the
+/// change of the extrapolated end rates
+/// (`compensating_the_size_effect_has_no_lag` below).
 #[test]
 fn noise_free_19_positions_recover_the_parameters() {
     let unit = quiet_unit();
@@ -176,6 +184,10 @@ fn noise_free_19_positions_recover_the_parameters() {
     file.site.gravity_sigma_m_s2 = Some(1e-7);
     let plan = sim::timed_plan(&Plan::from_file(file, "quiet-19").unwrap());
     let mut opts = CalibrationOptions::for_unit(&unit);
+    // Iterated: one pass leaves the chain's second-order terms (products
+    // of the errors, ~p² of the signal), which on this plan's weakest
+    // direction came to 0.024 σ at 1/100 of the noise; compensating and
+    // recalibrating removes them.
     opts.max_iterations = 4;
     let r = common::recovery::recover(&plan, &unit, &opts);
     r.print("27 parameters, 19 positions, noise 1/100");
@@ -506,4 +518,65 @@ fn bad_axis_and_negative_rest_name_file_and_field() {
         e.contains("turn.profile") && e.contains("trapezoid or smooth"),
         "{e}"
     );
+}
+
+/// `Compensator`'s size effect against the simulator's, on the 19-position
+/// plan with 3 cm proof-mass offsets and nothing else: the compensated log
+/// must navigate like the error-free unit's. Beside it, the plain
+/// difference of mean rates for ∫ω̇ (the compensator before), which lags
+/// by half a sample: r·ω̇·dt/2 = 0.03 m · 0.349 rad/s² · 0.005 s ≈ 5e-5 m/s
+/// per lever arm during each ramp of 20 °/s² at 100 Hz.
+#[test]
+fn compensating_the_size_effect_has_no_lag() {
+    let plan = plan19();
+    let p = ParamVector::from_fn(|i, _| {
+        let prm = Param::EXTENDED[i];
+        match prm.group() {
+            sinscal::imu::Group::ProofMassOffset => 0.03 * if i % 2 == 0 { 1.0 } else { -1.0 },
+            _ => 0.0,
+        }
+    });
+    let (run, _, raw) = common::simulate_to_vec(&plan, &common::unit_with_errors(p), 0);
+    let (_, _, ideal) =
+        common::simulate_to_vec(&plan, &common::unit_with_errors(ParamVector::zeros()), 0);
+    let mut comp = Compensator::new(InstrumentErrors::new(p));
+    let compensated: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
+    // The lagging version: ∫ω̇ as ω̄_k − ω̄_{k−1} (no scale or bias here, so
+    // Δθ' = Δθ).
+    let errors = InstrumentErrors::new(p);
+    let mut prev: Option<nalgebra::Vector3<f64>> = None;
+    let lagging: Vec<ImuSample> = raw
+        .iter()
+        .map(|s| {
+            let w = s.dtheta / s.dt;
+            let dw = w - prev.unwrap_or(w);
+            prev = Some(w);
+            let quad = sinscal::imu::RateProducts {
+                xy: s.dtheta.x * s.dtheta.y / s.dt,
+                xz: s.dtheta.x * s.dtheta.z / s.dt,
+                yz: s.dtheta.y * s.dtheta.z / s.dt,
+            };
+            ImuSample {
+                dv: s.dv - errors.size_effect(&quad, &dw),
+                ..*s
+            }
+        })
+        .collect();
+    let floor = common::navigate(&run.plan, &ideal);
+    let diff = |samples: &[ImuSample]| {
+        common::navigate(&run.plan, samples)
+            .records
+            .iter()
+            .zip(&floor.records)
+            .map(|(a, b)| (a.v_e - b.v_e).hypot(a.v_n - b.v_n))
+            .fold(0.0, f64::max)
+    };
+    let (raw_err, lag_err, comp_err) = (diff(&raw), diff(&lagging), diff(&compensated));
+    eprintln!(
+        "3 cm offsets, max |ΔV| vs error-free unit: raw {raw_err:.3e}, lagging ∫ω̇ {lag_err:.3e}, compensated {comp_err:.3e} m/s"
+    );
+    // Measured 6.9e-7 against 7.7e-5 m/s. Bounds: a tenth of the lag, and
+    // the navigator's own floor of 1e-5 m/s (docs/model.md §1).
+    assert!(comp_err < 0.1 * lag_err, "{comp_err:e} vs {lag_err:e}");
+    assert!(comp_err < 1e-5, "{comp_err:e} m/s");
 }

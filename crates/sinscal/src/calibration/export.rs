@@ -7,8 +7,10 @@
 //! Δv_size,i = e_i·(Δω' × r_i + (ω' × (ω' × r_i))·dt)
 //! ```
 //!
-//! with ω' = Δθ'/dt the compensated mean rate, Δω' its change from the
-//! previous sample (0 for the first) and r_i the position of accelerometer
+//! with ω' = Δθ'/dt the compensated mean rate, Δω' = ω'_e,k − ω'_e,k−1 the
+//! change of the rate at the sample's ends, extrapolated as
+//! ω'_e,k = ω'_k + (ω'_k − ω'_k−1)/2 (Δω' = 0 for the first sample, whose
+//! ω'_e is ω'), and r_i the position of accelerometer
 //! i's proof mass in body axes (its lever arm, m). That is exactly what
 //! [`crate::imu::Compensator`] does: M = (I + diag(s) + Γ)⁻¹ inverts the
 //! error model f̃ = (I + diag(s) + Γ)·f + b + Δf_size, and the proof-mass
