@@ -2,7 +2,11 @@
 //! turntable calibration (one operation, 18 turns about the unit's own
 //! axes), body-axis turns with the smoothed profile, many rests per
 //! operation in the analysis, segmentation of several turns per operation,
-//! and the errors of bad step and axis fields.
+//! and the errors of bad step and axis fields. On the 19-position plan:
+//! noise-free recovery of 27, 31 and 46 parameters against the prior pull
+//! the analysis predicts (tests/common/recovery.rs), Monte Carlo of the 27
+//! and of nav-31, and the compensator's size effect against the
+//! simulator's.
 
 mod common;
 
@@ -227,14 +231,48 @@ fn recovery_19(preset: &str) -> (common::recovery::Recovery, Vec<(String, f64)>)
     (r, undetermined)
 }
 
-#[test]
-fn noise_free_19_positions_31_parameters() {
-    recovery_19("nav-31");
+/// Whether one of the analysis' weakest directions holds every name in
+/// `names` with |coefficient| ≥ 0.5.
+fn weak_direction_holds(r: &common::recovery::Recovery, names: &[&str]) -> bool {
+    r.weakest.iter().any(|w| {
+        names.iter().all(|n| {
+            w.combination
+                .iter()
+                .any(|(m, c)| m.as_str() == *n && c.abs() >= 0.5)
+        })
+    })
 }
 
+/// Besides the criterion: the plan's structural weaknesses are named,
+/// whatever the term set: every z turn is about the vertical (s_gz), and
+/// the accelerometer y axis against the gyro x axis about z.
+#[test]
+fn noise_free_19_positions_31_parameters() {
+    let (r, undetermined) = recovery_19("nav-31");
+    for name in ["s_gz", "gamma_a_yx", "gamma_g_xy", "k2_x", "k2_y", "k2_z"] {
+        assert!(undetermined.iter().any(|(n, _)| n == name), "{name}");
+    }
+    assert!(weak_direction_holds(&r, &["gamma_g_xy", "gamma_a_yx"]));
+}
+
+/// With 46: as with 31, and the trace of the gyro g-sensitivity (a
+/// vertical-rate error the same in every orientation) is a weakest
+/// direction, as on the default plan.
 #[test]
 fn noise_free_19_positions_46_parameters() {
-    recovery_19("nav-46");
+    let (r, undetermined) = recovery_19("nav-46");
+    for name in [
+        "s_gz",
+        "gamma_a_yx",
+        "gamma_g_xy",
+        "asg_z",
+        "gs_xx",
+        "gs_yy",
+        "gs_zz",
+    ] {
+        assert!(undetermined.iter().any(|(n, _)| n == name), "{name}");
+    }
+    assert!(weak_direction_holds(&r, &["gs_xx", "gs_yy", "gs_zz"]));
 }
 
 /// Normalized errors of the unit's parameters of one noisy run.
