@@ -7,6 +7,11 @@
 //! plan, the segmentation pass.
 //!
 //! `cargo bench -p sinscal --bench multiposition -- --warm-up-time 1 --measurement-time 5`
+//!
+//! Measured (session 4, load average 13 on the 2-core machine shared with
+//! other builds, so wall times are inflated): 31 parameters from CSV
+//! 261 ms, from binary 210 ms, from memory 169 ms; 27 from CSV 241 ms;
+//! segmentation + calibration of the 27 from CSV 312 ms (criterion medians).
 
 use std::path::{Path, PathBuf};
 
