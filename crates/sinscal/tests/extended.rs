@@ -331,10 +331,10 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
         // ~τ·dt/2·|ḟ| during turns (~5e-5 of its trace at 3 ms).
         assert!(e < 1e-3 * r, "{}: {e:e} of {r:e} m/s", g.key());
     }
-    // What compensating the 27 alone leaves (the size effect's ω̇ from
-    // rate differences between samples, ~1e-4 m/s for 3 cm offsets, as
-    // in crates/sinscal-cli/tests/apply.rs) is the floor; the extended
-    // terms must add less than 1e-6 m/s to it.
+    // What compensating the 27 alone leaves is the floor (3.8e-6 m/s
+    // since the size effect's ∫ω̇ comes from extrapolated end rates;
+    // 9.4e-5 with the lagging difference of mean rates before); the
+    // extended terms must add less than 1e-6 m/s to it (measured 0.44e-6).
     assert!(
         comp_err < base_err + 1e-6,
         "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}"
