@@ -576,6 +576,11 @@ fn run(cli: Cli) -> Result<()> {
                 inputs.push((PathBuf::from(&prior), "unit file"));
             }
             let plan = load_plan(&plan_path)?;
+            if algorithm == Algorithm::Original {
+                // Refused before the log is read (or segmented).
+                sinscal::baseline::check_base_terms(&unit)?;
+                sinscal::baseline::check_plan(&plan)?;
+            }
             configure_log(&plan, Some(&unit), reject_outliers)?;
             Outputs::new(&refs(&inputs)).check_planned(&out.join("calibration.json"))?;
             let passes = match algorithm {

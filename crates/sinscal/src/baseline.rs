@@ -93,6 +93,59 @@ pub enum BaselineError {
     Singular { params: String },
     #[error("unit '{unit}' has {n} parameters: the original algorithm is the article's 27-parameter method and refuses extended terms (use the telescopic filter, or a unit without them)")]
     ExtendedTerms { unit: String, n: usize },
+    #[error("plan '{plan}': operation {op} ('{name}') has {turns} turns; the original algorithm fits one line to the velocity after an operation's single turn, and its short-time model has no formulas for the turns before the last one (their slopes would be read as errors of the last): use the telescopic filter (the default algorithm), or a plan with one turn per operation")]
+    SeveralTurns {
+        plan: String,
+        op: usize,
+        name: String,
+        turns: usize,
+    },
+    #[error("plan '{plan}': the slopes of its {slopes} equations determine none of the 27 parameters on their own ({fitted} fitted, each only in combination with parameters left out); the original algorithm has nothing to estimate on this plan: use the telescopic filter (the default algorithm)")]
+    NothingEstimated {
+        plan: String,
+        slopes: usize,
+        fitted: usize,
+    },
+}
+
+/// The original algorithm takes one turn per operation (the article's
+/// plan: a turn, then τ of navigation): a plan with an operation of several
+/// turns (the general form of docs/plan.md, such as the 19-position
+/// procedure) is refused, naming the plan and the operation, before any
+/// navigation. Its slope model would need one slope after each turn with
+/// the attitude error carried through the turns and rests between them —
+/// not the algorithm of docs/comparison.md, whose σ also covers only the τ
+/// after the single turn.
+pub fn check_plan(plan: &Plan) -> Result<(), BaselineError> {
+    for (k, o) in plan.operations.iter().enumerate() {
+        let turns = o.steps.iter().filter(|s| s.profile.angle != 0.0).count();
+        if turns > 1 {
+            return Err(BaselineError::SeveralTurns {
+                plan: plan.name.clone(),
+                op: k + 1,
+                name: o.name.clone(),
+                turns,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A selection that estimates nothing is refused: a calibration file with
+/// every parameter at zero and "estimated": [] is a silent empty result.
+pub fn check_selection(
+    plan: &Plan,
+    ops: &[OperationSlopes],
+    selection: &Selection,
+) -> Result<(), BaselineError> {
+    if selection.params.is_empty() {
+        return Err(BaselineError::NothingEstimated {
+            plan: plan.name.clone(),
+            slopes: SLOPES_PER_OPERATION * ops.len(),
+            fitted: selection.fitted.len(),
+        });
+    }
+    Ok(())
 }
 
 /// The original algorithm works on the 27 only: a unit with extended terms
@@ -873,6 +926,7 @@ where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
     check_base_terms(unit)?;
+    check_plan(plan)?;
     check_prior(unit)?;
     let mut observer = SlopeObserver::whole(plan, unit, opts.alignment);
     run_plan(
@@ -886,6 +940,7 @@ where
     )?;
     let operations = observer.finish()?;
     let selection = select_identifiable(&operations, &unit.prior_sigma, DEFAULT_MAX_CONDITION);
+    check_selection(plan, &operations, &selection)?;
     let estimate = solve(
         &operations,
         0,

@@ -294,6 +294,7 @@ impl Study {
         }
         // The comparison runs the original algorithm: 27 parameters only.
         baseline::check_base_terms(&config.unit)?;
+        baseline::check_plan(&config.plan)?;
         check_prior(&config.unit)?;
         let windows = Windows::new(&config.plan, &config.taus)?;
         let longest = *windows.taus.last().expect("at least one τ (checked)");
@@ -316,6 +317,7 @@ impl Study {
         let ops = observer.finish()?;
         let selection =
             baseline::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
+        baseline::check_selection(&shortest, &ops, &selection)?;
         Ok(Study {
             config,
             windows,

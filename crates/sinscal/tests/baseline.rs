@@ -164,3 +164,104 @@ fn noise_free_estimates_are_within_the_neglected_terms() {
         }
     }
 }
+
+/// A plan with several turns in one operation (the 19-position procedure)
+/// is refused by the original algorithm before any sample is read, with
+/// the plan, the operation and the reason named; the comparison study
+/// (`sinscal compare`) refuses it the same way.
+#[test]
+fn a_plan_with_several_turns_per_operation_is_refused() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/multiposition-19.toml");
+    let plan = Plan::from_path(&path).unwrap();
+    let unit = UnitSpec::preset("nav").unwrap();
+    let opts = CalibrationOptions::for_unit(&unit);
+    let never_read = std::iter::from_fn(|| -> Option<Result<sinscal::io::ImuSample, _>> {
+        panic!("the log was read")
+    });
+    let err = calibrate_original(&plan, &unit, &opts, never_read).unwrap_err();
+    let text = err.to_string();
+    eprintln!("{text}");
+    assert!(
+        matches!(
+            err,
+            sinscal::baseline::BaselineError::SeveralTurns {
+                op: 1,
+                turns: 18,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    for part in [
+        "plan 'multiposition-19'",
+        "operation 1 ('19-position')",
+        "18 turns",
+        "telescopic filter",
+    ] {
+        assert!(text.contains(part), "{part:?} not in: {text}");
+    }
+    let study = sinscal::study::Study::prepare(sinscal::study::StudyConfig::new(
+        plan,
+        unit,
+        vec![40.0],
+        2,
+        1,
+    ));
+    let text = study.err().expect("the study is refused").to_string();
+    assert!(
+        text.contains("plan 'multiposition-19'") && text.contains("18 turns"),
+        "{text}"
+    );
+}
+
+/// A plan whose slopes determine no parameter on its own (one operation,
+/// one turn: two slope equations) is refused rather than written as a
+/// calibration with nothing estimated.
+#[test]
+fn a_plan_whose_slopes_estimate_nothing_is_refused() {
+    let plan = sim::timed_plan(
+        &Plan::from_toml_str(
+            r#"
+name = "one-turn"
+[bench]
+sample_rate_hz = 100.0
+output_rate_hz = 10.0
+gap_s = 10.0
+vibration_sigma_m_s = 1e-4
+[defaults]
+align_s = 60.0
+nav_s = 30.0
+rate_deg_s = 30.0
+accel_deg_s2 = 100.0
+[[operation]]
+orientation = "E=+x N=+y U=+z"
+turn = { axis = "U", angle_deg = 180.0 }
+"#,
+            "one-turn",
+        )
+        .unwrap(),
+    );
+    let prior = UnitSpec::preset("nav").unwrap();
+    let mut unit = prior.clone();
+    unit.noise = false;
+    let truth = sim::draw_truth(&plan, &unit, 5);
+    let opts = CalibrationOptions::for_unit(&prior);
+    let err = sim::with_stream(&plan, &unit, &truth, 5, |s| {
+        calibrate_original(&plan, &prior, &opts, s)
+    })
+    .unwrap_err();
+    let text = err.to_string();
+    eprintln!("{text}");
+    assert!(
+        matches!(
+            err,
+            sinscal::baseline::BaselineError::NothingEstimated { slopes: 2, .. }
+        ),
+        "{err:?}"
+    );
+    assert!(
+        text.contains("plan 'one-turn'") && text.contains("none of the 27"),
+        "{text}"
+    );
+}

@@ -133,6 +133,10 @@ fn search_finds_the_brute_force_optimum_on_a_small_bench() {
     let d = design(&c, budget, &opts, &no_progress).unwrap();
     assert!(d.duration_s <= budget);
     assert!(d.additivity_error < 1e-6, "{}", d.additivity_error);
+    // Designed operations have one turn each: the original algorithm (and
+    // `compare`) takes a designed plan (docs/comparison.md, plans it refuses).
+    assert!(d.plan.operations.iter().all(|o| o.steps.len() == 1));
+    sinscal::baseline::check_plan(&d.plan).unwrap();
     let included = c.included(&opts.exclude);
     let n = c.prior_sigma.len();
     let mut best = f64::INFINITY;
