@@ -40,6 +40,12 @@ pub struct ApplyArgs {
     /// value in the wrong unit, or a failed calibration).
     #[arg(long)]
     pub force: bool,
+    /// The plan the log was recorded with: the size effect's ω̇ is then the
+    /// plan's nominal one (no gyro noise in the compensated accelerometers);
+    /// without it, the change of the rate tracked at 5 Hz. A plan without
+    /// start_s times is segmented against the log first (a second pass).
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
 }
 
 /// A positive, finite rate in Hz (for clap).
@@ -202,6 +208,18 @@ pub fn run_apply(args: ApplyArgs) -> Result<()> {
     if let Some((p, w)) = &spec_file {
         inputs.push((p.as_path(), w));
     }
+    let rate_source = match &args.plan {
+        Some(path) => {
+            inputs.push((path.as_path(), "plan"));
+            let plan = crate::timed_for_log(sinscal::plan::Plan::from_path(path)?, &args.imu)?;
+            comp = comp.with_plan(&plan);
+            format!("size-effect ω̇ from the plan {}", plan.name)
+        }
+        None => format!(
+            "size-effect ω̇ from the rate tracked at {} Hz (no --plan)",
+            sinscal::imu::RATE_SMOOTHING_HZ
+        ),
+    };
     let (n, _) = transcode(
         &args.imu,
         &args.out,
@@ -213,7 +231,7 @@ pub fn run_apply(args: ApplyArgs) -> Result<()> {
     )
     .with_context(|| format!("compensating {}", args.imu.display()))?;
     println!(
-        "compensated {n} samples with {} -> {} ({})",
+        "compensated {n} samples with {} -> {} ({}; {rate_source})",
         args.calibration.display(),
         args.out.display(),
         format.name()

@@ -374,7 +374,8 @@ where
             calibrate_once_observed(plan, unit, opts, samples, None, first_pass)?
         } else {
             let errors = InstrumentErrors::new(total);
-            let mut comp = crate::imu::Compensator::new(errors);
+            // ω̇ of the size effect from the plan, as the model takes it.
+            let mut comp = crate::imu::Compensator::new(errors).with_plan(plan);
             let compensated = samples.map(move |s| s.map(|s| comp.apply(&s)));
             calibrate_once_with_innovations(plan, unit, opts, compensated, Some(mean))?
         };

@@ -747,8 +747,30 @@ impl UnitSpec {
 }
 
 /// Inverts the error model sample by sample: the increments an error-free
-/// unit would have output, given estimated errors (size effect included,
-/// with ∫ω̇ taken as the change of the mean rate between samples).
+/// unit would have output, given estimated errors (size effect included).
+///
+/// **ω̇ of the size effect.** The ω̇ terms ρ·Δω need the change of the body
+/// rate over each sample. The difference of measured mean rates between
+/// samples would carry the gyro noise of single samples into the
+/// accelerometer output, ρ̂·(n_k − n_{k−1}) per sample (0.4 mg per cm of ρ
+/// for the MEMS unit at 400 Hz), the errors-in-variables problem that made
+/// the error model take the plan's nominal ω̇ (docs/model.md §6b). So:
+/// - with a plan ([`Compensator::with_plan`]), Δω is the change of the
+///   plan's nominal body rate over the sample inside each operation, as the
+///   error model takes it (`errmodel`): noise-free, and exact where the
+///   bench follows the plan; between operations (the gaps, where the plan
+///   says nothing) the smoothed rate below;
+/// - without one, Δω is the change over the sample of a smoothed rate: a
+///   critically damped α–β tracker of the compensated rate with natural
+///   frequency [`RATE_SMOOTHING_HZ`] (both poles at e^(−ω_n·dt);
+///   α = 1 − θ², β = (1 − θ)²). It follows a constant rate and a constant
+///   ω̇ without lag, so rests and the steady parts of a turn are exact; at a
+///   jump of ω̇ by Δα (the corners of a trapezoid profile) its rate lags by
+///   at most Δα/(e·ω_n) and catches up (20 mrad/s for 100 °/s² at 5 Hz: a
+///   velocity transient of 0.2 mm/s per cm of ρ, for about 1/ω_n = 32 ms).
+///   The sample noise reaching the accelerometers drops to
+///   std(Δx̂)/std(Δn) = 0.106 at 400 Hz (0.37 at 100 Hz: the bandwidth is
+///   fixed in Hz; `tests/compensation_noise.rs`).
 ///
 /// The extended terms are inverted by fixed-point iteration (each term is
 /// ≲ 1e-3 of the signal, so three passes reach rounding); the time offset
@@ -760,10 +782,13 @@ pub struct Compensator {
     errors: InstrumentErrors,
     inv_accel: Matrix3<f64>,
     inv_gyro: Matrix3<f64>,
-    prev_rate: Option<Vector3<f64>>,
     extended: bool,
     /// Previous raw accelerometer increment and its time (time offset).
     prev_dv: Option<(f64, Vector3<f64>)>,
+    /// Per operation of the plan: its nominal motion, start and end
+    /// (absolute, s); empty without a plan.
+    motions: Vec<(crate::bench::BenchMotion, f64, f64)>,
+    tracker: RateTracker,
 }
 
 /// A compensation that cannot be inverted: I + diag(s) + Γ of the
@@ -774,6 +799,41 @@ pub struct SingularCompensation {
     pub triad: &'static str,
     pub smallest: f64,
     pub largest: f64,
+}
+
+/// Natural frequency (Hz) of the rate tracker a [`Compensator`] without a
+/// plan takes ω̇ from.
+pub const RATE_SMOOTHING_HZ: f64 = 5.0;
+
+/// Critically damped α–β tracker of the body rate (see [`Compensator`]).
+#[derive(Debug, Clone)]
+struct RateTracker {
+    omega_n: f64,
+    /// Rate estimate, its derivative, and the time of the last sample.
+    state: Option<(Vector3<f64>, Vector3<f64>, f64)>,
+}
+
+impl RateTracker {
+    /// Feeds the compensated mean rate of the sample ending at `t`; returns
+    /// the change of the smoothed rate over the sample (0 for the first
+    /// sample and after a gap: the tracker restarts on the measured rate).
+    fn update(&mut self, rate: &Vector3<f64>, t: f64, dt: f64) -> Vector3<f64> {
+        match self.state {
+            Some((x, v, t_prev)) if (t - t_prev - dt).abs() < 0.5 * dt => {
+                let theta = (-self.omega_n * dt).exp();
+                let (alpha, beta) = (1.0 - theta * theta, (1.0 - theta) * (1.0 - theta));
+                let predicted = x + v * dt;
+                let e = rate - predicted;
+                let x_new = predicted + e * alpha;
+                self.state = Some((x_new, v + e * (beta / dt), t));
+                x_new - x
+            }
+            _ => {
+                self.state = Some((*rate, Vector3::zeros(), t));
+                Vector3::zeros()
+            }
+        }
+    }
 }
 
 impl Compensator {
@@ -808,8 +868,53 @@ impl Compensator {
             inv_gyro: inv(errors.gyro_matrix()),
             extended: errors.has_extended(),
             errors,
-            prev_rate: None,
             prev_dv: None,
+            motions: Vec::new(),
+            tracker: RateTracker {
+                omega_n: 2.0 * std::f64::consts::PI * RATE_SMOOTHING_HZ,
+                state: None,
+            },
+        }
+    }
+
+    /// Takes ω̇ from `plan`'s nominal motion inside its operations (the
+    /// plan must be timed for the log: `start_s`, or the times found by
+    /// `segment`).
+    pub fn with_plan(mut self, plan: &crate::plan::Plan) -> Self {
+        self.motions = plan
+            .operations
+            .iter()
+            .map(|o| (o.motion(&plan.site), o.start, o.end()))
+            .collect();
+        self
+    }
+
+    /// The natural frequency (Hz, > 0) of the rate tracker used without a
+    /// plan and between operations; default [`RATE_SMOOTHING_HZ`].
+    pub fn with_rate_smoothing_hz(mut self, hz: f64) -> Self {
+        self.tracker.omega_n = 2.0 * std::f64::consts::PI * hz;
+        self
+    }
+
+    /// Δω over the sample ending at `t`: nominal inside an operation of the
+    /// plan, else the tracker's (which is fed every sample, so that it is
+    /// settled when a gap begins).
+    fn rate_change(&mut self, rate: &Vector3<f64>, t: f64, dt: f64) -> Vector3<f64> {
+        let tracked = self.tracker.update(rate, t, dt);
+        let op = self
+            .motions
+            .iter()
+            .find(|(_, start, end)| t - dt >= *start - 1e-9 && t <= *end + 1e-9);
+        match op {
+            Some((m, start, _)) => {
+                let (b, a) = (t - start, t - start - dt);
+                if b <= m.turn_start() || a >= m.turn_end() {
+                    Vector3::zeros()
+                } else {
+                    m.kinematics(b).rate - m.kinematics(a).rate
+                }
+            }
+            None => tracked,
         }
     }
 
@@ -819,8 +924,7 @@ impl Compensator {
         }
         let dtheta = self.inv_gyro * (s.dtheta - self.errors.gyro_bias() * s.dt);
         let rate = dtheta / s.dt;
-        let d_rate = rate - self.prev_rate.unwrap_or(rate);
-        self.prev_rate = Some(rate);
+        let d_rate = self.rate_change(&rate, s.t, s.dt);
         let quad = RateProducts {
             xy: dtheta.x * dtheta.y / s.dt,
             xz: dtheta.x * dtheta.z / s.dt,
@@ -857,12 +961,12 @@ impl Compensator {
         let fixed_dtheta = s.dtheta - e.gyro_bias() * dt;
         let mut dv = self.inv_accel * fixed_dv;
         let mut dtheta = self.inv_gyro * fixed_dtheta;
-        let prev_rate = self.prev_rate;
-        let mut rate = dtheta / dt;
+        // ω̇ from the rate before the passes: a part in 1e3 of it is below
+        // what the tracker (or the plan) resolves.
+        let d_rate = self.rate_change(&(dtheta / dt), s.t, dt);
+        let e = &self.errors;
         for _ in 0..3 {
             dtheta = self.inv_gyro * (fixed_dtheta - asg.component_mul(&dtheta.abs()) - gs * dv);
-            rate = dtheta / dt;
-            let d_rate = rate - prev_rate.unwrap_or(rate);
             let quad = RateProducts {
                 xy: dtheta.x * dtheta.y / dt,
                 xz: dtheta.x * dtheta.z / dt,
@@ -874,7 +978,6 @@ impl Compensator {
                     - k2.component_mul(&dv.component_mul(&dv)) / dt
                     - asa.component_mul(&dv.abs()));
         }
-        self.prev_rate = Some(rate);
         crate::io::ImuSample {
             t: s.t,
             dt,

@@ -16,7 +16,30 @@ use sinscal::sim;
 /// A log with turns about three axes (so the size effect acts) from a
 /// MEMS-like unit, and estimates of MEMS size to compensate it with.
 fn log_and_estimates() -> (Vec<ImuSample>, ParamVector) {
-    let plan = Plan::from_toml_str(
+    let plan = three_axis_plan();
+    let unit = UnitSpec::preset("mems").unwrap();
+    let truth = sim::draw_truth(&plan, &unit, 4);
+    let mut log = Vec::new();
+    sim::simulate(&plan, &unit, &truth, 4, |s| {
+        log.push(*s);
+        Ok::<_, ()>(())
+    })
+    .unwrap();
+    // Estimates near (not equal to) the truth, with proof-mass offsets of
+    // centimetres so that the size effect is well above rounding.
+    let mut p = truth.params;
+    for (i, x) in p.iter_mut().enumerate() {
+        *x *= 1.0 + 0.01 * (i as f64).sin();
+    }
+    for i in 9..15 {
+        p[i] = 0.02 * ((i as f64) * 0.7).cos();
+    }
+    (log, p)
+}
+
+/// Turns about three axes, one of them with the unit tilted.
+fn three_axis_plan() -> Plan {
+    Plan::from_toml_str(
         r#"
 [bench]
 sample_rate_hz = 400.0
@@ -41,29 +64,42 @@ turn = { axis = "N", angle_deg = 135.0 }
 "#,
         "export-test",
     )
-    .unwrap();
-    let unit = UnitSpec::preset("mems").unwrap();
-    let truth = sim::draw_truth(&plan, &unit, 4);
-    let mut log = Vec::new();
-    sim::simulate(&plan, &unit, &truth, 4, |s| {
-        log.push(*s);
-        Ok::<_, ()>(())
-    })
-    .unwrap();
-    // Estimates near (not equal to) the truth, with proof-mass offsets of
-    // centimetres so that the size effect is well above rounding.
-    let mut p = truth.params;
-    for (i, x) in p.iter_mut().enumerate() {
-        *x *= 1.0 + 0.01 * (i as f64).sin();
-    }
-    for i in 9..15 {
-        p[i] = 0.02 * ((i as f64) * 0.7).cos();
-    }
-    (log, p)
+    .unwrap()
 }
 
 fn mat(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::from_fn(|i, j| r[i][j])
+}
+
+/// Δω' of docs/formats.md (`apply` without a plan): the change over each
+/// sample of the critically damped α–β tracker of the compensated rates
+/// ω' (natural frequency 5 Hz), restarted on the first sample and after a
+/// gap, where Δω' = 0.
+struct Tracker {
+    state: Option<(Vector3<f64>, Vector3<f64>, f64)>,
+}
+
+impl Tracker {
+    fn new() -> Tracker {
+        Tracker { state: None }
+    }
+    fn change(&mut self, w: &Vector3<f64>, t: f64, dt: f64) -> Vector3<f64> {
+        let theta = (-2.0 * std::f64::consts::PI * 5.0 * dt).exp();
+        let (alpha, beta) = (1.0 - theta * theta, (1.0 - theta).powi(2));
+        match self.state {
+            Some((x, v, tp)) if (t - tp - dt).abs() < 0.5 * dt => {
+                let predicted = x + v * dt;
+                let e = w - predicted;
+                let x1 = predicted + e * alpha;
+                self.state = Some((x1, v + e * (beta / dt), t));
+                x1 - x
+            }
+            _ => {
+                self.state = Some((*w, Vector3::zeros(), t));
+                Vector3::zeros()
+            }
+        }
+    }
 }
 
 /// The compensation of docs/formats.md, from the export's numbers alone.
@@ -79,13 +115,12 @@ fn compensate_with(e: &CompensationExport, log: &[ImuSample]) -> Vec<ImuSample> 
         .iter()
         .map(|r| Vector3::from(*r))
         .collect();
-    let mut prev: Option<Vector3<f64>> = None;
+    let mut tracker = Tracker::new();
     log.iter()
         .map(|s| {
             let dtheta = mg * (s.dtheta - bg * s.dt);
             let w = dtheta / s.dt;
-            let dw = w - prev.unwrap_or(w);
-            prev = Some(w);
+            let dw = tracker.change(&w, s.t, s.dt);
             let size = Vector3::from_fn(|i, _| {
                 let r = arms[i];
                 (dw.cross(&r) + w.cross(&w.cross(&r)) * s.dt)[i]
@@ -230,21 +265,28 @@ fn the_psins_text_holds_the_same_compensation() {
     // fL_i = e_i·(ω̇ × r_i + ω × (ω × r_i)) from the compensated rates.
     let reference = apply(&p, &log);
     let mut prev: Option<Vector3<f64>> = None;
+    let mut tracker = Tracker::new();
     let mut worst_g: f64 = 0.0;
     let mut excess: f64 = 0.0;
     let ma_minus_i = (ka - Matrix3::identity()).abs().max();
+    let arm = arms.iter().map(|r| r.abs().sum()).fold(0.0, f64::max);
     for (s, r) in log.iter().zip(&reference) {
         let wm = kg * s.dtheta - eb * s.dt;
         let w = wm / s.dt;
         let dw = w - prev.unwrap_or(w);
         prev = Some(w);
+        let tracked = tracker.change(&w, s.t, s.dt);
         let fl =
             Vector3::from_fn(|i, _| (dw.cross(&arms[i]) + w.cross(&w.cross(&arms[i])) * s.dt)[i]);
         let vm = ka * s.dv - db * s.dt - fl;
         worst_g = worst_g.max((wm - r.dtheta).amax() / r.dtheta.amax());
-        // The stated difference: (M_a − I)·Δv_size, bounded by
-        // 3·max|M_a − I|·|Δv_size|.
-        let allowed = 3.0 * ma_minus_i * fl.amax() + 1e-12 * r.dv.amax();
+        // The stated differences: (M_a − I)·Δv_size, bounded by
+        // 3·max|M_a − I|·|Δv_size|, and PSINS's ω̇ from differences of
+        // the measured rates where `apply` takes the tracked rate's:
+        // |r|·|Δω_measured − Δω_tracked| (the gyro noise of single samples
+        // that `apply` no longer puts into the accelerometers).
+        let allowed =
+            3.0 * ma_minus_i * fl.amax() + 1.5 * arm * (dw - tracked).amax() + 1e-12 * r.dv.amax();
         excess = excess.max((vm - r.dv).amax() / allowed);
     }
     println!(
