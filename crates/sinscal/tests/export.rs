@@ -328,3 +328,253 @@ fn an_export_that_is_not_one_is_refused() {
         "{err}"
     );
 }
+
+/// PSINS's compensation of raw increments with the numbers of its
+/// calibration file, written here from the toolbox's documented equations
+/// (`imuclbt` with `imuadderr` for the terms it passes on, `imulvS` for the
+/// lever arms): per sample,
+///
+/// ```text
+/// v1 = vm − Ka2∘vm²/ts             (quadratic, on the raw increment)
+/// v2 = v1 − Kap∘|v1|               (asymmetry)
+/// wm' = Kg·wm − eb·ts − gSens·v2   (g-sensitivity from v2)
+/// v3 = Ka·v2 − db·ts
+/// fb = v3/ts − fL − tGA·(wb × v3/ts),  wb = wm'/ts   (from the second sample)
+/// fL_i = e_i·(ẇb × r_i + wb × (wb × r_i)),  ẇb = (wm'_k − wm'_{k−1})/ts²
+/// ```
+///
+/// `sign` multiplies Ka2, Kap, gSens, tGA (a wrong sign must be seen);
+/// `transpose_gsens` reads the gSens rows as columns.
+#[derive(Clone, Copy)]
+struct PsinsFile {
+    kg: Matrix3<f64>,
+    eb: Vector3<f64>,
+    ka: Matrix3<f64>,
+    db: Vector3<f64>,
+    ka2: Vector3<f64>,
+    kap: Vector3<f64>,
+    r: [Vector3<f64>; 3],
+    tga: f64,
+    gsens: Matrix3<f64>,
+}
+
+impl PsinsFile {
+    /// From the text, back to SI with PSINS's units (glv.dph, glv.ug,
+    /// glv.ugpg2 = ug/g0², glv.ppm, cm, ms, glv.dphpg = dph/g0).
+    fn parse(text: &str) -> PsinsFile {
+        let b = psins_blocks(text);
+        let m3 = |k: &str| Matrix3::from_fn(|i, j| b[k][i][j]);
+        let v3 = |k: &str| Vector3::new(b[k][0][0], b[k][0][1], b[k][0][2]);
+        let dph = std::f64::consts::PI / 180.0 / 3600.0;
+        let ug = 1e-6 * PSINS_G0;
+        PsinsFile {
+            kg: m3("Kg"),
+            eb: v3("eb") * dph,
+            ka: m3("Ka"),
+            db: v3("db") * ug,
+            ka2: v3("Ka2") * (ug / (PSINS_G0 * PSINS_G0)),
+            kap: v3("Kap") * 1e-6,
+            r: [v3("rx") / 100.0, v3("ry") / 100.0, v3("rz") / 100.0],
+            tga: b["tGA"][0][0] * 1e-3,
+            gsens: if b.contains_key("gSens") {
+                m3("gSens") * (dph / PSINS_G0)
+            } else {
+                Matrix3::zeros()
+            },
+        }
+    }
+
+    fn compensate(&self, log: &[ImuSample]) -> Vec<ImuSample> {
+        let mut prev: Option<Vector3<f64>> = None;
+        log.iter()
+            .map(|s| {
+                let ts = s.dt;
+                let v1 = s.dv - self.ka2.component_mul(&s.dv.component_mul(&s.dv)) / ts;
+                let v2 = v1 - self.kap.component_mul(&v1.abs());
+                let wm = self.kg * s.dtheta - self.eb * ts - self.gsens * v2;
+                let v3 = self.ka * v2 - self.db * ts;
+                let dv = match prev {
+                    None => v3,
+                    Some(wm_prev) => {
+                        let (wb, fb) = (wm / ts, v3 / ts);
+                        let dwb = (wm - wm_prev) / (ts * ts);
+                        let fl = Vector3::from_fn(|i, _| {
+                            (dwb.cross(&self.r[i]) + wb.cross(&wb.cross(&self.r[i])))[i]
+                        });
+                        (fb - fl - self.tga * wb.cross(&fb)) * ts
+                    }
+                };
+                prev = Some(wm);
+                ImuSample {
+                    t: s.t,
+                    dt: ts,
+                    dtheta: wm,
+                    dv,
+                }
+            })
+            .collect()
+    }
+}
+
+/// ∞-norm (largest row sum) of a 3×3.
+fn norm_inf(m: &Matrix3<f64>) -> f64 {
+    (0..3).map(|i| m.row(i).abs().sum()).fold(0.0, f64::max)
+}
+
+/// The largest ratio, over the samples after the first (PSINS leaves the
+/// first uncompensated for the lever arms and tGA) that follow their
+/// predecessor by dt (PSINS assumes even sampling), of |PSINS − apply| to the bound its first-order approximations
+/// leave, gyro and accelerometer separately. The bound (∞-norms, per
+/// sample, Δv units; f' = Δv'/dt, ω' = Δθ'/dt of `apply`, Δṽ raw,
+/// A = |M_a − I|, size_k = Δv_size of the sample, q_k = k2∘Δv'²/dt + as∘|Δv'|):
+/// - lever arms after Ka instead of before M_a: A·|size_k|;
+/// - Ka2, Kap on the raw increment instead of the compensated one and
+///   before Ka: A·|q_k| + (|k2|·(|Δṽ| + |Δv'|)/dt + |as|)·|Δṽ − Δv'|;
+/// - tGA as −τ·ω×f, the rotation of a constant specific force, where the
+///   raw signal also changes by the size effect and the nonlinear terms, the
+///   Earth rate turns it too, and the increment lags half a sample:
+///   τ/dt·(|size_k − size_{k−1}| + |q_k − q_{k−1}|) + τ·|ω_ie|·|Δv'|
+///   + τ·|ω'_k × Δv'_k − ω'_{k−1} × Δv'_{k−1}| + τ·A·|ω' × Δv'|
+///   + τ²/2·(|ω'|² + |Δω'|/dt)·|Δv'|;
+/// - gSens on v2 instead of the compensated Δv': |M_g·G|·|v2 − Δv'|;
+/// - ω̇ from differences of measured rates where `apply` (no plan) takes
+///   the tracked rate's: |r|·|Δω' − Δω'_tracked| (|r| the largest row sum);
+///
+/// each leading term doubled (for the products of the neglected terms),
+/// plus 1e-12 of the increment for rounding.
+fn psins_excess(
+    psins: &PsinsFile,
+    e: &CompensationExport,
+    log: &[ImuSample],
+    reference: &[ImuSample],
+) -> (f64, f64) {
+    let got = psins.compensate(log);
+    let x = &e.extended;
+    let ma = mat(&e.accel.matrix);
+    let a = norm_inf(&(ma - Matrix3::identity()));
+    let k2 = Vector3::from(x.accel_quadratic_s2_m.unwrap_or([0.0; 3]));
+    let asym = Vector3::from(x.accel_scale_asymmetry.unwrap_or([0.0; 3]));
+    let g = mat(&x.gyro_g_sensitivity_rad_s_per_m_s2.unwrap_or([[0.0; 3]; 3]));
+    let mgg = norm_inf(&(mat(&e.gyro.matrix) * g));
+    let tau = x.time_offset_s.unwrap_or(0.0).abs();
+    let arms: Vec<Vector3<f64>> = e
+        .accel
+        .lever_arms_m
+        .iter()
+        .map(|r| Vector3::from(*r))
+        .collect();
+    let w_ie = 7.292_115e-5;
+    let arm = arms.iter().map(|r| r.abs().sum()).fold(0.0, f64::max);
+    let mut tracker = Tracker::new();
+    let (mut worst_g, mut worst_a) = (0.0f64, 0.0f64);
+    let mut last: Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>)> = None;
+    for k in 0..log.len() {
+        let (s, r) = (&log[k], &reference[k]);
+        let dt = s.dt;
+        let w = r.dtheta / dt;
+        let q = k2.component_mul(&r.dv.component_mul(&r.dv)) / dt + asym.component_mul(&r.dv.abs());
+        let wxf = w.cross(&r.dv);
+        let even = k > 0 && ((s.t - log[k - 1].t) - dt).abs() < 1e-6 * dt;
+        let (w_prev, size_prev, q_prev, wxf_prev) = last.unwrap_or((w, Vector3::zeros(), q, wxf));
+        let dw = w - w_prev;
+        let tracked = tracker.change(&w, s.t, dt);
+        let size =
+            Vector3::from_fn(|i, _| (dw.cross(&arms[i]) + w.cross(&w.cross(&arms[i])) * dt)[i]);
+        last = Some((w, size, q, wxf));
+        if !even {
+            continue;
+        }
+        let raw_minus = (s.dv - r.dv).amax();
+        let ts = dt;
+        let v1 = s.dv - psins.ka2.component_mul(&s.dv.component_mul(&s.dv)) / ts;
+        let v2 = v1 - psins.kap.component_mul(&v1.abs());
+        let bound_a = 2.0
+            * (a * size.amax()
+                + a * q.amax()
+                + (k2.amax() * (s.dv.amax() + r.dv.amax()) / dt + asym.amax()) * raw_minus
+                + tau / dt * ((size - size_prev).amax() + (q - q_prev).amax())
+                + tau * w_ie * r.dv.amax()
+                + tau * (wxf - wxf_prev).amax()
+                + tau * a * wxf.amax()
+                + 0.5 * tau * tau * (w.norm_squared() + dw.amax() / dt) * r.dv.amax()
+                + arm * (dw - tracked).amax())
+            + 1e-12 * r.dv.amax();
+        let bound_g = 2.0 * mgg * (v2 - r.dv).amax() + 1e-12 * r.dtheta.amax();
+        worst_a = worst_a.max((got[k].dv - r.dv).amax() / bound_a);
+        worst_g = worst_g.max((got[k].dtheta - r.dtheta).amax() / bound_g);
+    }
+    (worst_g, worst_a)
+}
+
+/// The signs and order of PSINS's Ka2, Kap, tGA and gSens: a log of a unit
+/// with every term PSINS has (noise-free, so that the bounds are those of
+/// the formulas), compensated by PSINS's formula with the exported text,
+/// matches `apply` within the bound of PSINS's first-order
+/// approximations; with any one of the four signs flipped, or gSens
+/// transposed, it does not.
+#[test]
+fn psins_own_compensation_with_the_extended_terms_matches_apply() {
+    let plan = three_axis_plan();
+    let mut unit = UnitSpec::preset("mems-46").unwrap();
+    unit.noise = false;
+    let mut truth = sim::draw_truth(&plan, &unit, 11);
+    let p = &mut truth.params;
+    for i in 9..15 {
+        p[i] = 0.015 * ((i as f64) * 1.3).sin();
+    }
+    // Extended terms a few times the MEMS priors, of mixed signs, G
+    // asymmetric so that a transposed block shows; no gyro asymmetry
+    // (PSINS's file has no field for it).
+    let ug_g2 = 1e-6 / PSINS_G0;
+    let dph_g = std::f64::consts::PI / 180.0 / 3600.0 / PSINS_G0;
+    let set = |p: &mut ParamVector, name: &str, v: f64| {
+        p[sinscal::imu::Param::from_name(name).unwrap().index()] = v
+    };
+    for (n, v) in [("k2_x", 300.0), ("k2_y", -200.0), ("k2_z", 250.0)] {
+        set(p, n, v * ug_g2);
+    }
+    for (n, v) in [("as_x", 600.0), ("as_y", -500.0), ("as_z", 400.0)] {
+        set(p, n, v * 1e-6);
+    }
+    for n in ["asg_x", "asg_y", "asg_z"] {
+        set(p, n, 0.0);
+    }
+    let gs = [30.0, -10.0, 5.0, 20.0, -25.0, 15.0, -40.0, 8.0, 12.0];
+    let gi = sinscal::imu::Param::GsXx.index();
+    for (k, v) in gs.iter().enumerate() {
+        p[gi + k] = v * dph_g;
+    }
+    set(p, "tau_ga", 1.5e-3);
+    let p = truth.params;
+    let mut log = Vec::new();
+    sim::simulate(&plan, &unit, &truth, 11, |s| {
+        log.push(*s);
+        Ok::<_, ()>(())
+    })
+    .unwrap();
+    let e = CompensationExport::from_estimates(&p, "cal.json").unwrap();
+    let text = e.to_psins_text();
+    let psins = PsinsFile::parse(&text);
+    let reference = apply(&p, &log);
+    let (g, a) = psins_excess(&psins, &e, &log, &reference);
+    println!("PSINS formula vs apply, difference / stated bound: gyro {g:.3}, accel {a:.3}");
+    assert!(g <= 1.0 && a <= 1.0, "gyro {g}, accel {a}");
+    // Each sign and the gSens layout matter: the wrong one is far outside.
+    let mut wrong = Vec::new();
+    for what in ["Ka2", "Kap", "tGA", "gSens", "gSens'"] {
+        let mut f = psins;
+        match what {
+            "Ka2" => f.ka2 = -f.ka2,
+            "Kap" => f.kap = -f.kap,
+            "tGA" => f.tga = -f.tga,
+            "gSens" => f.gsens = -f.gsens,
+            _ => f.gsens = f.gsens.transpose(),
+        }
+        let (g, a) = psins_excess(&f, &e, &log, &reference);
+        println!("{what} wrong: gyro {g:.1}, accel {a:.1} times the bound");
+        if g.max(a) <= 3.0 {
+            wrong.push(what);
+        }
+    }
+    assert!(wrong.is_empty(), "not distinguished: {wrong:?}");
+}

@@ -338,13 +338,23 @@ impl CompensationExport {
     /// a MATLAB script of `Name = [ … ];` blocks, rows on lines, tabs
     /// between values), in its units: `Kg`, `Ka` (1), `eb` (°/h), `db`
     /// (µg), `Ka2` (µg/g²), `Kap` (ppm), `rx`, `ry`, `rz` (cm), `tGA` (ms),
-    /// `gSens` (°/h/g, when present); its g is [`PSINS_G0`]. PSINS
-    /// compensates wm' = Kg·wm − eb·ts and vm' = Ka·vm − db·ts, so
-    /// eb = M_g·b_g and db = M_a·b_a. Its lever arm term is subtracted
-    /// after Ka, ours before M_a: the two differ by (M_a − I)·Δv_size,
-    /// a part in 1e4 of a term that is itself below 1e-3 of Δv. Values are
-    /// printed with 17 significant digits (PSINS itself writes 9), so the
-    /// file reads back exactly.
+    /// `gSens` (°/h/g, when present); its g is [`PSINS_G0`].
+    ///
+    /// PSINS's compensation of raw increments (its `imuclbt`, which passes
+    /// the negated file values to `imuadderr`) is: v1 = vm − Ka2∘vm²/ts,
+    /// v2 = v1 − Kap∘|v1|, wm' = Kg·wm − eb·ts − gSens·v2,
+    /// vm' = Ka·v2 − db·ts, then from the second sample
+    /// f' = vm'/ts − fL − tGA·(wb × vm'/ts) with the lever-arm term
+    /// fL_i = e_i·(ẇb × r_i + wb × (wb × r_i)) (`imulvS`). So Kg = M_g,
+    /// eb = M_g·b_g, Ka = M_a, db = M_a·b_a, Ka2 = k2, Kap = as (the forward
+    /// coefficients: PSINS subtracts them), gSens = M_g·G, and tGA = τ (an
+    /// accelerometer lagging by τ reads f(t − τ) ≈ f + τ·ω × f on a
+    /// bench). PSINS applies the lever arms, Ka2 and Kap on the other side
+    /// of Ka, and tGA to first order: `tests/export.rs` checks the
+    /// difference from `apply` against the bound of those approximations.
+    /// The gyro scale asymmetry has no PSINS field; it is written as a
+    /// comment. Values are printed with 17 significant digits (PSINS itself
+    /// writes 9), so the file reads back exactly.
     pub fn to_psins_text(&self) -> String {
         use std::fmt::Write as _;
         let deg = std::f64::consts::PI / 180.0;
@@ -353,7 +363,7 @@ impl CompensationExport {
         let mut s = String::new();
         let _ = write!(
             s,
-            "% {} calibration, exported by {} from {}\r\n% layout of the PSINS toolbox's clbtfile.m; Kg = M_g, Ka = M_a, eb = M_g*b_g, db = M_a*b_a\r\n",
+            "% {} calibration, exported by {} from {}\r\n% layout of the PSINS toolbox's clbtfile.m; Kg = M_g, Ka = M_a, eb = M_g*b_g, db = M_a*b_a, gSens = M_g*G\r\n",
             EXPORT_SCHEMA, self.tool, self.source
         );
         let block = |s: &mut String, name: &str, rows: &[Vec<f64>], unit: &str| {
@@ -405,12 +415,22 @@ impl CompensationExport {
             "ms",
         );
         if let Some(gs) = &x.gyro_g_sensitivity_rad_s_per_m_s2 {
-            let per = dph / PSINS_G0;
-            let rows: Vec<Vec<f64>> = gs
-                .iter()
-                .map(|r| r.iter().map(|v| v / per).collect())
+            // PSINS subtracts gSens·vm after Kg: gSens = M_g·G.
+            let gsens = mg * matrix(gs) / (dph / PSINS_G0);
+            let rows: Vec<Vec<f64>> = (0..3)
+                .map(|i| (0..3).map(|j| gsens[(i, j)]).collect())
                 .collect();
             block(&mut s, "gSens", &rows, "deg/h/g");
+        }
+        if let Some(asg) = &x.gyro_scale_asymmetry {
+            // PSINS's file has no field for it: kept as a comment, so that
+            // a reader sees what the compensation in PSINS leaves out.
+            let cells: Vec<String> = asg.iter().map(|v| format!("{:.16e}", v / 1e-6)).collect();
+            let _ = write!(
+                s,
+                "% gyro scale asymmetry (ppm, w~_i += asg_i*|w_i|; PSINS has no field for it, not compensated there): {}\r\n",
+                cells.join(" ")
+            );
         }
         s
     }
