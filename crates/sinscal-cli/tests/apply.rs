@@ -441,12 +441,43 @@ fn apply_writes_what_the_compensator_computes() {
             assert_eq!(a, b, "{from} -> {to}");
         }
     }
+    // With --plan (the timed plan as a file): the size effect's ω̇ from the
+    // plan, as the library's Compensator::with_plan computes it (exactly),
+    // and not the tracker's.
+    let plan = Plan::from_toml_str(&short_plan(), "short").unwrap();
+    let timed = sim::timed_plan(&plan);
+    let plan_file = dir.path().join("timed.toml");
+    std::fs::write(&plan_file, timed.to_toml()).unwrap();
+    let read_plan = Plan::from_path(&plan_file).unwrap();
+    assert!(read_plan.has_times());
+    let mut comp = Compensator::new(InstrumentErrors::new(read_back)).with_plan(&read_plan);
+    let with_plan: Vec<ImuSample> = input.iter().map(|x| comp.apply(x)).collect();
+    let out = dir.path().join("p.bin");
+    let run = sinscal(&[
+        "apply",
+        "--calibration",
+        s(&cal),
+        "--imu",
+        s(&dir.path().join("imu.csv")),
+        "--plan",
+        s(&plan_file),
+        "--out",
+        s(&out),
+        "--sample-rate-hz",
+        "100",
+    ]);
+    assert_ok(&run);
+    assert!(String::from_utf8_lossy(&run.stdout).contains("ω̇ from the plan"));
+    let got = read_all(&out);
+    assert_eq!(got.len(), with_plan.len());
+    for (a, b) in got.iter().zip(&with_plan) {
+        assert!(a == b, "t = {}: {a:?} vs {b:?}", b.t);
+    }
+    assert_ne!(with_plan, expected, "the plan's ω̇ changes the output");
     // Compensating with the true errors makes the log the error-free unit's
     // up to noise: the mean specific force of the first alignment is
     // gravity to the accelerometer noise (VRW 5e-5 m/s/√s over 30 s:
     // 1e-5 m/s²) instead of the 1e-3 m/s² biases.
-    let plan = Plan::from_toml_str(&short_plan(), "short").unwrap();
-    let timed = sim::timed_plan(&plan);
     let align_end = timed.operations[0].nav_start();
     let mean = |v: &[ImuSample]| {
         let (sum, n) = v

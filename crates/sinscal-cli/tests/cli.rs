@@ -450,6 +450,48 @@ fn short_plan() -> String {
 
 // ------------------------------------------------------- general plans
 
+/// `calibrate --algorithm original` refuses a plan with several turns per
+/// operation before it reads the log (here there is none), naming the plan
+/// and the operation, and writes nothing; `compare` refuses it as well.
+#[test]
+fn the_original_algorithm_refuses_the_19_position_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/multiposition-19.toml");
+    let out = dir.path().join("cal");
+    let r = sinscal(&[
+        "calibrate",
+        "--algorithm",
+        "original",
+        "--plan",
+        s(&plan),
+        "--imu",
+        s(&dir.path().join("no-such-log.csv")),
+        "--out",
+        s(&out),
+    ]);
+    assert_fails(
+        &r,
+        &[
+            "plan 'multiposition-19'",
+            "operation 1 ('19-position') has 18 turns",
+        ],
+    );
+    assert!(!out.exists());
+    let r = sinscal(&[
+        "compare",
+        "--plan",
+        s(&plan),
+        "--runs",
+        "2",
+        "--tau",
+        "40",
+        "--out",
+        s(&out),
+    ]);
+    assert_fails(&r, &["plan 'multiposition-19'", "18 turns"]);
+    assert!(!out.join("compare.csv").exists());
+}
+
 #[test]
 fn bad_steps_name_the_file_and_the_field() {
     let dir = tempfile::tempdir().unwrap();

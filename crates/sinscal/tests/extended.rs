@@ -353,7 +353,8 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     });
     let (timed, _, raw) = simulate(&plan, &common::unit_with_errors(p), 0);
     let (_, _, ideal) = simulate(&plan, &common::unit_with_errors(ParamVector::zeros()), 0);
-    let mut comp = Compensator::new(InstrumentErrors::new(p));
+    // The size effect's ω̇ from the plan (as apply --plan and the iteration).
+    let mut comp = Compensator::new(InstrumentErrors::new(p)).with_plan(&timed);
     let compensated: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
     let floor = velocities(&timed, &ideal);
     let diff = |v: &[(f64, f64)]| {
@@ -369,20 +370,21 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     for i in 27..p.len() {
         base_only[i] = 0.0;
     }
-    let mut comp27 = Compensator::new(InstrumentErrors::new(base_only));
+    let mut comp27 = Compensator::new(InstrumentErrors::new(base_only)).with_plan(&timed);
     let partial: Vec<ImuSample> = raw.iter().map(|s| comp27.apply(s)).collect();
     let partial_err = diff(&velocities(&timed, &partial));
     eprintln!(
         "max |ΔV| vs error-free unit: raw {raw_err:.3e}, 27 compensated {partial_err:.3e}, all compensated {comp_err:.3e} m/s"
     );
     let (_, _, raw27) = simulate(&plan, &common::unit_with_errors(base_only), 0);
-    let mut c27 = Compensator::new(InstrumentErrors::new(base_only));
+    let mut c27 = Compensator::new(InstrumentErrors::new(base_only)).with_plan(&timed);
     let comp27: Vec<ImuSample> = raw27.iter().map(|s| c27.apply(s)).collect();
     let base_err = diff(&velocities(&timed, &comp27));
     eprintln!(
         "the 27 alone: raw {:.3e}, compensated {base_err:.3e} m/s",
         diff(&velocities(&timed, &raw27))
     );
+    let mut left_alone = 0.0;
     for g in &sinscal::imu::Group::EXTENDED[7..] {
         let one = ParamVector::from_fn(|i, _| {
             if Param::EXTENDED[i].group() == *g {
@@ -392,7 +394,7 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
             }
         });
         let (_, _, raw) = simulate(&plan, &common::unit_with_errors(one), 0);
-        let mut comp = Compensator::new(InstrumentErrors::new(one));
+        let mut comp = Compensator::new(InstrumentErrors::new(one)).with_plan(&timed);
         let c: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
         let (r, e) = (
             diff(&velocities(&timed, &raw)),
@@ -403,14 +405,18 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
         // for the 27); the time offset's first-order resampling leaves
         // ~τ·dt/2·|ḟ| during turns (~5e-5 of its trace at 3 ms).
         assert!(e < 1e-3 * r, "{}: {e:e} of {r:e} m/s", g.key());
+        left_alone += e;
     }
-    // What compensating the 27 alone leaves (the size effect's ω̇ from
-    // rate differences between samples, ~1e-4 m/s for 3 cm offsets, as
-    // in crates/sinscal-cli/tests/apply.rs) is the floor; the extended
-    // terms must add less than 1e-6 m/s to it.
+    // What compensating the 27 alone leaves is the floor (with the plan's
+    // ω̇ it is rounding and the time grid, 1e-8 m/s; with ω̇ from rate
+    // differences between samples it was ~1e-4 m/s for 3 cm offsets, with
+    // the 5 Hz tracker of a plan-less apply ~4e-4 m/s). All terms together
+    // must leave no more than the floor plus what each term leaves alone
+    // (the time offset's resampling, 3.8e-6 m/s, which the floor of the
+    // rate differences used to hide), plus 1e-6 m/s for their interaction.
     assert!(
-        comp_err < base_err + 1e-6,
-        "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}"
+        comp_err < base_err + left_alone + 1e-6,
+        "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}, each term alone {left_alone:e} in all"
     );
     assert!(
         comp_err < 1e-3 * raw_err,
