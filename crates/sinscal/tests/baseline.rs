@@ -208,7 +208,10 @@ fn a_plan_with_several_turns_per_operation_is_refused() {
         2,
         1,
     ));
-    let text = study.err().expect("the study is refused").to_string();
+    let text = match study {
+        Ok(_) => panic!("the study took the plan"),
+        Err(e) => e.to_string(),
+    };
     assert!(
         text.contains("plan 'multiposition-19'") && text.contains("18 turns"),
         "{text}"

@@ -467,7 +467,8 @@ fn psins_excess(
     let arm = arms.iter().map(|r| r.abs().sum()).fold(0.0, f64::max);
     let mut tracker = Tracker::new();
     let (mut worst_g, mut worst_a) = (0.0f64, 0.0f64);
-    let mut last: Option<(Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>)> = None;
+    // The previous sample's ω', size effect, q and ω' × Δv'.
+    let mut last: Option<[Vector3<f64>; 4]> = None;
     for k in 0..log.len() {
         let (s, r) = (&log[k], &reference[k]);
         let dt = s.dt;
@@ -475,12 +476,12 @@ fn psins_excess(
         let q = k2.component_mul(&r.dv.component_mul(&r.dv)) / dt + asym.component_mul(&r.dv.abs());
         let wxf = w.cross(&r.dv);
         let even = k > 0 && ((s.t - log[k - 1].t) - dt).abs() < 1e-6 * dt;
-        let (w_prev, size_prev, q_prev, wxf_prev) = last.unwrap_or((w, Vector3::zeros(), q, wxf));
+        let [w_prev, size_prev, q_prev, wxf_prev] = last.unwrap_or([w, Vector3::zeros(), q, wxf]);
         let dw = w - w_prev;
         let tracked = tracker.change(&w, s.t, dt);
         let size =
             Vector3::from_fn(|i, _| (dw.cross(&arms[i]) + w.cross(&w.cross(&arms[i])) * dt)[i]);
-        last = Some((w, size, q, wxf));
+        last = Some([w, size, q, wxf]);
         if !even {
             continue;
         }
