@@ -752,8 +752,9 @@ impl UnitSpec {
 /// **ω̇ of the size effect.** The ω̇ terms ρ·Δω need the change of the body
 /// rate over each sample. The difference of measured mean rates between
 /// samples would carry the gyro noise of single samples into the
-/// accelerometer output, ρ̂·(n_k − n_{k−1}) per sample (0.4 mg per cm of ρ
-/// for the MEMS unit at 400 Hz), the errors-in-variables problem that made
+/// accelerometer output, ρ̂·(n_k − n_{k−1}) per sample (1 mg per cm of one
+/// offset for the MEMS unit at 400 Hz, as much as its accelerometer noise
+/// per sample), the errors-in-variables problem that made
 /// the error model take the plan's nominal ω̇ (docs/model.md §6b). So:
 /// - with a plan ([`Compensator::with_plan`]), Δω is the change of the
 ///   plan's nominal body rate over the sample inside each operation, as the
@@ -886,13 +887,6 @@ impl Compensator {
             .iter()
             .map(|o| (o.motion(&plan.site), o.start, o.end()))
             .collect();
-        self
-    }
-
-    /// The natural frequency (Hz, > 0) of the rate tracker used without a
-    /// plan and between operations; default [`RATE_SMOOTHING_HZ`].
-    pub fn with_rate_smoothing_hz(mut self, hz: f64) -> Self {
-        self.tracker.omega_n = 2.0 * std::f64::consts::PI * hz;
         self
     }
 
