@@ -89,6 +89,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
 
     let started = Instant::now();
     let study = Study::prepare(config)?;
+    // A comparison in which the original estimates nothing is refused.
+    sinscal::baseline::check_selection(&study.config.plan, &study.selection)?;
     let bar = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(args.runs as u64);
         bar.set_style(

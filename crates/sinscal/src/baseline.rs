@@ -132,16 +132,15 @@ pub fn check_plan(plan: &Plan) -> Result<(), BaselineError> {
 }
 
 /// A selection that estimates nothing is refused: a calibration file with
-/// every parameter at zero and "estimated": [] is a silent empty result.
-pub fn check_selection(
-    plan: &Plan,
-    ops: &[OperationSlopes],
-    selection: &Selection,
-) -> Result<(), BaselineError> {
+/// every parameter at zero and "estimated": [] (or a comparison with no
+/// parameter of the original's) is a silent empty result. (The study
+/// itself accepts such a plan: its windows and its fitted columns are
+/// still defined, and tests use one-operation plans.)
+pub fn check_selection(plan: &Plan, selection: &Selection) -> Result<(), BaselineError> {
     if selection.params.is_empty() {
         return Err(BaselineError::NothingEstimated {
             plan: plan.name.clone(),
-            slopes: SLOPES_PER_OPERATION * ops.len(),
+            slopes: SLOPES_PER_OPERATION * plan.operations.len(),
             fitted: selection.fitted.len(),
         });
     }
@@ -940,7 +939,7 @@ where
     )?;
     let operations = observer.finish()?;
     let selection = select_identifiable(&operations, &unit.prior_sigma, DEFAULT_MAX_CONDITION);
-    check_selection(plan, &operations, &selection)?;
+    check_selection(plan, &selection)?;
     let estimate = solve(
         &operations,
         0,

@@ -317,7 +317,6 @@ impl Study {
         let ops = observer.finish()?;
         let selection =
             baseline::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
-        baseline::check_selection(&shortest, &ops, &selection)?;
         Ok(Study {
             config,
             windows,
