@@ -294,6 +294,7 @@ impl Study {
         }
         // The comparison runs the original algorithm: 27 parameters only.
         baseline::check_base_terms(&config.unit)?;
+        baseline::check_plan(&config.plan)?;
         check_prior(&config.unit)?;
         let windows = Windows::new(&config.plan, &config.taus)?;
         let longest = *windows.taus.last().expect("at least one τ (checked)");

@@ -175,8 +175,8 @@ fn quiet_unit() -> UnitSpec {
 /// `Compensator`, whose size effect took ∫ω̇ over a sample as the change of
 /// the mean rate, half a sample late (r·ω̇·dt/2 of velocity during every
 /// ramp). With the proof-mass offsets at zero the floor vanished (6.2e-5
-/// σ); with them alone it was all there. The compensator now takes the
-/// change of the extrapolated end rates
+/// σ); with them alone it was all there. The iteration's compensator now
+/// takes ∫ω̇ from the plan's nominal motion, as the error model does
 /// (`compensating_the_size_effect_has_no_lag` below).
 #[test]
 fn noise_free_19_positions_recover_the_parameters() {
@@ -560,9 +560,10 @@ fn bad_axis_and_negative_rest_name_file_and_field() {
     );
 }
 
-/// `Compensator`'s size effect against the simulator's, on the 19-position
-/// plan with 3 cm proof-mass offsets and nothing else: the compensated log
-/// must navigate like the error-free unit's. Beside it, the plain
+/// `Compensator`'s size effect with the plan's ω̇ (what the iterated
+/// calibration uses) against the simulator's, on the 19-position plan with
+/// 3 cm proof-mass offsets and nothing else: the compensated log must
+/// navigate like the error-free unit's. Beside it, the plain
 /// difference of mean rates for ∫ω̇ (the compensator before), which lags
 /// by half a sample: r·ω̇·dt/2 = 0.03 m · 0.349 rad/s² · 0.005 s ≈ 5e-5 m/s
 /// per lever arm during each ramp of 20 °/s² at 100 Hz.
@@ -579,7 +580,7 @@ fn compensating_the_size_effect_has_no_lag() {
     let (run, _, raw) = common::simulate_to_vec(&plan, &common::unit_with_errors(p), 0);
     let (_, _, ideal) =
         common::simulate_to_vec(&plan, &common::unit_with_errors(ParamVector::zeros()), 0);
-    let mut comp = Compensator::new(InstrumentErrors::new(p));
+    let mut comp = Compensator::new(InstrumentErrors::new(p)).with_plan(&run.plan);
     let compensated: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
     // The lagging version: ∫ω̇ as ω̄_k − ω̄_{k−1} (no scale or bias here, so
     // Δθ' = Δθ).
@@ -615,7 +616,7 @@ fn compensating_the_size_effect_has_no_lag() {
     eprintln!(
         "3 cm offsets, max |ΔV| vs error-free unit: raw {raw_err:.3e}, lagging ∫ω̇ {lag_err:.3e}, compensated {comp_err:.3e} m/s"
     );
-    // Measured 6.9e-7 against 7.7e-5 m/s. Bounds: a tenth of the lag, and
+    // Measured 9.7e-12 against 7.7e-5 m/s. Bounds: a tenth of the lag, and
     // the navigator's own floor of 1e-5 m/s (docs/model.md §1).
     assert!(comp_err < 0.1 * lag_err, "{comp_err:e} vs {lag_err:e}");
     assert!(comp_err < 1e-5, "{comp_err:e} m/s");
