@@ -294,7 +294,15 @@ impl Operation {
     }
     /// End of the last turn.
     pub fn turn_end(&self) -> f64 {
-        self.turns().last().map_or(self.turn_start(), |t| t.1)
+        // The last span of `turns`, summed in the same order, without its
+        // Vec: the navigator asks for it (through `end`) on every sample.
+        let mut t = self.turn_start();
+        let mut end = t;
+        for s in &self.steps {
+            end = t + s.profile.duration();
+            t = end + s.rest_s;
+        }
+        end
     }
     pub fn end(&self) -> f64 {
         self.turn_end() + self.nav_s()
