@@ -327,59 +327,75 @@ fn simulate_with<E>(
         // ∫|ω|) and no shifted interval: a unit with extended terms takes
         // the quadrature everywhere.
         let analytic = integration == Integration::AnalyticRest && !extended;
-        let mut phase: Option<rest::RestPhase> = None;
+        // The rest phase the last sample fell in, with what the sensors make
+        // of its constant motion (once per phase, [`rest::RestPhase::sensors`]).
+        let mut phase: Option<(rest::RestPhase, rest::RestSensors)> = None;
         for i in 1..=n {
             let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
-            if analytic && !phase.as_ref().is_some_and(|p| p.covers(a, b)) {
-                phase = rest_span(&motion, a, b)
-                    .map(|span| rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b))));
+            if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
+                phase = rest_span(&motion, a, b).map(|span| {
+                    let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
+                    let sensors = p.sensors(&mg, &ma, &errors);
+                    (p, sensors)
+                });
             }
-            let (gi, w_end) = match phase.as_ref().filter(|p| p.covers(a, b)) {
-                Some(rest) => {
+            // The white noise of the increment (its own stream, nothing
+            // else draws from it, so drawing it first changes no value).
+            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
+            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
+            let (mut dtheta, mut dv) = match phase.as_ref().filter(|p| p.0.covers(a, b)) {
+                Some((rest, sensors)) => {
                     // f^n is linear on each side of a knot inside: midpoints.
-                    let knot = ((a / knot_dt).floor() + 1.0) * knot_dt;
+                    // a ≥ 0: the cast is the floor.
+                    let knot = (((a / knot_dt) as usize) as f64 + 1.0) * knot_dt;
                     let int_f_n = if knot > a + 1e-12 && knot < b - 1e-12 {
                         specific_force_n(0.5 * (a + knot)) * (knot - a)
                             + specific_force_n(0.5 * (knot + b)) * (b - knot)
                     } else {
                         specific_force_n(0.5 * (a + b)) * (b - a)
                     };
-                    let r = rest.integrals(b - a, &int_f_n);
-                    let gi = Integrals {
-                        int_w: r.w,
-                        int_f: r.f,
-                        quad: r.quad,
-                        f2: Vector3::zeros(),
-                        f_abs: Vector3::zeros(),
-                        w_abs: Vector3::zeros(),
+                    let h = b - a;
+                    let d_rate = rest.rate - w_prev;
+                    w_prev = rest.rate;
+                    // Δω is zero inside a rest, nonzero only on the first
+                    // sample after a turn (the rate at its end is rounded).
+                    let size = if d_rate == Vector3::zeros() {
+                        sensors.size_per_s * h
+                    } else {
+                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &d_rate)
                     };
-                    (gi, rest.rate)
+                    (
+                        sensors.gyro_rate * h + bg * dt + noise_w,
+                        sensors.accel_from_nav * int_f_n + ba * dt + size + noise_v,
+                    )
                 }
-                None => (integrate(a, b), motion.kinematics(b).rate),
-            };
-            let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
-            let d_rate = w_end - w_prev;
-            w_prev = w_end;
-            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
-            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
-            let mut dtheta = mg * int_w + bg * dt + noise_w;
-            let mut dv = if !extended {
-                ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v
-            } else {
-                dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
-                let (ai, d_rate_a) = if tau == 0.0 {
-                    (gi, d_rate)
-                } else {
-                    let (a2, b2) = (a - tau, b - tau);
-                    let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
-                    (integrate(a2, b2), dr)
-                };
-                ma * ai.int_f
-                    + ba * dt
-                    + errors.size_effect(&ai.quad, &d_rate_a)
-                    + k2.component_mul(&ai.f2)
-                    + asa.component_mul(&ai.f_abs)
-                    + noise_v
+                None => {
+                    let gi = integrate(a, b);
+                    let w_end = motion.kinematics(b).rate;
+                    let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
+                    let d_rate = w_end - w_prev;
+                    w_prev = w_end;
+                    let mut dtheta = mg * int_w + bg * dt + noise_w;
+                    let dv = if !extended {
+                        ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v
+                    } else {
+                        dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
+                        let (ai, d_rate_a) = if tau == 0.0 {
+                            (gi, d_rate)
+                        } else {
+                            let (a2, b2) = (a - tau, b - tau);
+                            let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
+                            (integrate(a2, b2), dr)
+                        };
+                        ma * ai.int_f
+                            + ba * dt
+                            + errors.size_effect(&ai.quad, &d_rate_a)
+                            + k2.component_mul(&ai.f2)
+                            + asa.component_mul(&ai.f_abs)
+                            + noise_v
+                    };
+                    (dtheta, dv)
+                }
             };
             if let Some((gyro, accel)) = extra.as_mut() {
                 for j in 0..3 {

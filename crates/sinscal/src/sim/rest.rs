@@ -18,12 +18,15 @@
 //! weight τ/Δt_knot − m carries a rounding of 1e-13, which in a difference
 //! of velocities 0.025 apart would be an error of 1e-16 m/s per sample.
 //! These are the integrals of the quadrature path without its per-piece
-//! attitude (a rotation from axis and angle) and its cut points.
+//! attitude (a rotation from axis and angle) and its cut points. Since the
+//! sensor errors are linear in them, the products with the unit's matrices
+//! are taken once per phase ([`RestPhase::sensors`]); per sample only ∫f^n
+//! and the noise remain.
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::bench::Kinematics;
-use crate::imu::RateProducts;
+use crate::imu::{InstrumentErrors, RateProducts};
 
 /// One rest phase of an operation: the constant attitude and body rate.
 #[derive(Debug, Clone, Copy)]
@@ -34,17 +37,6 @@ pub(super) struct RestPhase {
     pub rate: Vector3<f64>,
     /// C_b^nᵀ.
     to_body: Matrix3<f64>,
-}
-
-/// The true (error-free) integrals over one sample interval.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct TrueIntegrals {
-    /// ∫ω_ib^b dt (rad).
-    pub w: Vector3<f64>,
-    /// ∫f^b dt (m/s).
-    pub f: Vector3<f64>,
-    /// ∫ω_iω_j dt.
-    pub quad: RateProducts,
 }
 
 impl RestPhase {
@@ -62,14 +54,41 @@ impl RestPhase {
         a >= self.span.0 && b <= self.span.1
     }
 
-    /// The integrals over an interval of length `h`, given ∫f^n (ENU) over it.
-    pub fn integrals(&self, h: f64, int_f_n: &Vector3<f64>) -> TrueIntegrals {
-        TrueIntegrals {
-            w: self.rate * h,
-            f: self.to_body * int_f_n,
-            quad: RateProducts::constant(&self.rate, h),
+    /// What the unit's sensors (noise aside) make of the phase's
+    /// constant motion, once per phase instead of once per sample: the
+    /// increments are linear in the interval length h and in ∫f^n, so
+    ///
+    /// ```text
+    /// Δθ = (I + M_g)·ω·h + b_g·dt,   Δv = (I + M_a)·Cᵀ·∫f^n + b_a·dt + s·h
+    /// ```
+    ///
+    /// with s = ∂Δf_size/∂ρ·ρ at the constant rate per unit time (Δω = 0
+    /// inside a rest). The same products as the per-sample form taken in
+    /// another order: the increments agree to rounding.
+    pub fn sensors(
+        &self,
+        gyro: &Matrix3<f64>,
+        accel: &Matrix3<f64>,
+        errors: &InstrumentErrors,
+    ) -> RestSensors {
+        let zero = Vector3::zeros();
+        RestSensors {
+            gyro_rate: gyro * self.rate,
+            accel_from_nav: accel * self.to_body,
+            size_per_s: errors.size_effect(&RateProducts::constant(&self.rate, 1.0), &zero),
         }
     }
+}
+
+/// A rest phase as the unit's sensors see it (see [`RestPhase::sensors`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct RestSensors {
+    /// (I + M_g)·ω_ib^b (rad/s).
+    pub gyro_rate: Vector3<f64>,
+    /// (I + M_a)·C_b^nᵀ.
+    pub accel_from_nav: Matrix3<f64>,
+    /// The size effect of the constant rate per second (m/s²).
+    pub size_per_s: Vector3<f64>,
 }
 
 #[cfg(test)]
