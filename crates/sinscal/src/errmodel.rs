@@ -547,21 +547,23 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
         db
     }
 
-    /// The accumulated rest steps, taken out: the regressor per unit time
-    /// at the last attitude and the moments Σdt, Σu·dt, Σu²·dt.
+    /// The accumulated rest steps, taken out: the regressor of a nominal
+    /// step of length h at the last attitude, and the moments Σdt, Σu·dt,
+    /// Σu²·dt divided by h (so that regressor × moment is the regressor per
+    /// unit time × moment, with three divisions instead of one per entry).
     fn take_rest(&mut self) -> Option<(Mat7C<C>, (f64, f64, f64))> {
-        let moments = std::mem::replace(&mut self.rest, (0.0, 0.0, 0.0));
-        if moments.0 == 0.0 {
+        let (m0, m1, m2) = std::mem::replace(&mut self.rest, (0.0, 0.0, 0.0));
+        if m0 == 0.0 {
             return None;
         }
         let c = self.rest_attitude;
         // Evaluated over a nominal 1 ms step (the half-step rotation in
-        // `step_regressor` must stay a sample's, not a second's), per second.
+        // `step_regressor` must stay a sample's, not a second's).
         let h = 1e-3;
         let dtheta = c.transpose() * self.earth_rate * h;
         Some((
-            self.step_regressor(&c, &dtheta, &Vector3::zeros(), h) / h,
-            moments,
+            self.step_regressor(&c, &dtheta, &Vector3::zeros(), h),
+            (m0 / h, m1 / h, m2 / h),
         ))
     }
 
@@ -578,7 +580,9 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
     /// G of the interval that ends at `t` (from its start) with transition Φ.
     /// An interval that is one rest stretch (the common case) has
     /// s_j = R·m_j for one regressor R, so G = (m₀Φ − m₁ΦA + ½m₂ΦA²)·R: one
-    /// 7×7 by 7×NC product instead of three.
+    /// 7×7 by 7×NC product instead of three, and of that only the columns
+    /// δV_E…φ_U of the 7×7 factor, since R's position rows are zero
+    /// ([`ModelBuilder::step_regressor`] sets rows δV_E…φ_U only).
     fn interval_g(&mut self, t: f64, phi: &Mat7) -> Mat7C<C> {
         if self.s_used {
             self.flush_rest();
@@ -597,7 +601,10 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
                 (pa, pa2)
             }
         };
-        (phi * m0 - pa * m1 + pa2 * m2) * rate_db
+        const ROWS: usize = NX - DV_E;
+        debug_assert!(rate_db.fixed_rows::<DV_E>(0).iter().all(|v| *v == 0.0));
+        let factor = phi * m0 - pa * m1 + pa2 * m2;
+        factor.fixed_columns::<ROWS>(DV_E) * rate_db.fixed_rows::<ROWS>(DV_E)
     }
 }
 

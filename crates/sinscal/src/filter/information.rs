@@ -22,7 +22,7 @@ use nalgebra::{Cholesky, DMatrix, DVector, SMatrix, SVector};
 
 use super::kalman::BlockGivenConstants;
 use super::{FilterError, FilterSetup, Posterior};
-use crate::errmodel::{Interval, ModelSink, OperationStart, NC};
+use crate::errmodel::{Interval, Mat7, Mat7C, ModelSink, OperationStart, NC};
 use crate::telescope::Scaling;
 
 type MatCC = SMatrix<f64, NC, NC>;
@@ -50,6 +50,11 @@ pub struct WindowedInformation {
     /// The current operation's information, lower triangle only.
     j_op: MatCC,
     h_op: VecCC,
+    /// G̃ = D_x⁻¹GD_c entry by entry: G ∘ (dc_j / dx_i).
+    g_factor: Mat7C,
+    /// The last Φ and Q as they came and scaled ([`Scaling::scale_interval`]):
+    /// they depend on the interval length only, so at rest they repeat.
+    scaled_transition: Option<(Mat7, Mat7, Mat7, Mat7)>,
 }
 
 impl WindowedInformation {
@@ -75,6 +80,11 @@ impl WindowedInformation {
             block: None,
             j_op: MatCC::zeros(),
             h_op: VecCC::zeros(),
+            g_factor: Mat7C::from_fn(|i, j| {
+                setup.scaling.const_sigma.get(j).copied().unwrap_or(0.0)
+                    / setup.scaling.block_scale[i]
+            }),
+            scaled_transition: None,
         }
     }
 
@@ -153,14 +163,30 @@ impl ModelSink for WindowedInformation {
         if self.next_window == self.cutoffs.len() {
             return Ok(()); // beyond the longest window
         }
-        let m = self.scaling.scale_interval(m);
+        // Scaled as by `Scaling::scale_interval`, without a copy of the
+        // interval; Φ̃ and Q̃ only when Φ or Q differ from the last ones.
+        let fresh = match &self.scaled_transition {
+            Some((phi, q, _, _)) => *phi != m.phi || *q != m.q,
+            None => true,
+        };
+        if fresh {
+            let (dx, scaled) = (&self.scaling.block_scale, &mut self.scaled_transition);
+            *scaled = Some((
+                m.phi,
+                m.q,
+                Mat7::from_fn(|i, j| m.phi[(i, j)] * dx[j] / dx[i]),
+                Mat7::from_fn(|i, j| m.q[(i, j)] / (dx[i] * dx[j])),
+            ));
+        }
+        let (_, _, phi, q) = self.scaled_transition.as_ref().expect("set above");
+        let g = m.g.component_mul(&self.g_factor);
         let h = self.scaling.velocity_h();
         let block = self
             .block
             .as_mut()
             .ok_or(FilterError::OutOfOrder { op: op + 1 })?;
-        block.predict(&m);
-        let w = block.velocity(&m, h, op)?;
+        block.predict_with(phi, &g, q);
+        let w = block.velocity_with(&m.z, &m.r, h, op)?;
         // Whitened by S = LLᵀ: b = L⁻¹Ã, y = L⁻¹e, so ÃᵀS⁻¹Ã = bᵀb and
         // ÃᵀS⁻¹e = bᵀy; two rank-one updates of the lower triangle.
         let not_pd = FilterError::NotPositiveDefinite {

@@ -272,9 +272,15 @@ impl<const C: usize> BlockGivenConstants<C> {
 
     /// x_k ← Φx_k + Gc + w: M ← ΦM + G, m ← Φm, P ← ΦPΦᵀ + Q (scaled).
     pub fn predict(&mut self, m: &Interval<C>) {
-        self.m_c = m.phi * self.m_c + m.g;
-        self.m_z = m.phi * self.m_z;
-        self.p = m.phi * self.p * m.phi.transpose() + m.q;
+        self.predict_with(&m.phi, &m.g, &m.q);
+    }
+
+    /// [`BlockGivenConstants::predict`] from Φ, G and Q apart (a filter that
+    /// keeps its scaled Φ and Q between intervals need not copy them).
+    pub fn predict_with(&mut self, phi: &Mat7, g: &Mat7C<C>, q: &Mat7) {
+        self.m_c = phi * self.m_c + g;
+        self.m_z = phi * self.m_z;
+        self.p = phi * self.p * phi.transpose() + q;
     }
 
     /// The velocity measurement z = H x_k + r (H = diag(h) on δV_E, δV_N):
@@ -287,15 +293,27 @@ impl<const C: usize> BlockGivenConstants<C> {
         h: [f64; 2],
         op: usize,
     ) -> Result<Whitened<2, C>, FilterError> {
+        self.velocity_with(&m.z, &m.r, h, op)
+    }
+
+    /// [`BlockGivenConstants::velocity`] from the measurement z and its R.
+    ///
+    /// The Joseph form P' = (I − KH)P(I − KH)ᵀ + KRKᵀ is taken expanded
+    /// with U = PHᵀ (7×2): P' = P − KUᵀ − UKᵀ + K·S·Kᵀ, valid for any gain
+    /// like the product form, in rank-2 products instead of 7×7 ones.
+    pub fn velocity_with(
+        &mut self,
+        z: &Vector2<f64>,
+        r: &Matrix2<f64>,
+        h: [f64; 2],
+        op: usize,
+    ) -> Result<Whitened<2, C>, FilterError> {
         let rows = [DV_E, DV_N];
         let a = SMatrix::<f64, 2, C>::from_fn(|r, j| h[r] * self.m_c[(rows[r], j)]);
-        let e = Vector2::new(
-            m.z[0] - h[0] * self.m_z[DV_E],
-            m.z[1] - h[1] * self.m_z[DV_N],
-        );
+        let e = Vector2::new(z[0] - h[0] * self.m_z[DV_E], z[1] - h[1] * self.m_z[DV_N]);
         // PHᵀ (7×2) and S = HPHᵀ + R.
         let pht = SMatrix::<f64, NX, 2>::from_fn(|i, r| self.p[(i, rows[r])] * h[r]);
-        let s = Matrix2::from_fn(|r, c| h[r] * pht[(rows[r], c)]) + m.r;
+        let s = Matrix2::from_fn(|r, c| h[r] * pht[(rows[r], c)]) + r;
         let chol = Cholesky::new(s).ok_or(FilterError::NotPositiveDefinite {
             op: op + 1,
             context: "innovation covariance",
@@ -303,12 +321,8 @@ impl<const C: usize> BlockGivenConstants<C> {
         let k = chol.solve(&pht.transpose()).transpose();
         self.m_c -= k * a;
         self.m_z += k * e;
-        let mut ikh = Mat7::identity();
-        for i in 0..NX {
-            ikh[(i, DV_E)] -= k[(i, 0)] * h[0];
-            ikh[(i, DV_N)] -= k[(i, 1)] * h[1];
-        }
-        let p = ikh * self.p * ikh.transpose() + k * m.r * k.transpose();
+        let kut = k * pht.transpose();
+        let p = self.p - kut - kut.transpose() + (k * s) * k.transpose();
         self.p = 0.5 * (p + p.transpose());
         Ok(Whitened { a, e, s })
     }
