@@ -204,8 +204,15 @@ impl ModelSink for WindowedInformation {
         let b1 = (w.a.row(1).transpose() - b0 * l10) / l11;
         let y0 = w.e[0] / l00;
         let y1 = (w.e[1] - l10 * y0) / l11;
-        self.j_op.syger(1.0, &b0, &b0, 1.0);
-        self.j_op.syger(1.0, &b1, &b1, 1.0);
+        // J += b₀b₀ᵀ + b₁b₁ᵀ on the lower triangle, one pass over its
+        // columns (nalgebra's `syger` takes six times the instructions).
+        let (u, v) = (b0.as_slice(), b1.as_slice());
+        for (j, col) in self.j_op.as_mut_slice().chunks_exact_mut(NC).enumerate() {
+            let (uj, vj) = (u[j], v[j]);
+            for ((x, &ui), &vi) in col[j..].iter_mut().zip(&u[j..]).zip(&v[j..]) {
+                *x += ui * uj + vi * vj;
+            }
+        }
         self.h_op.axpy(y0, &b0, 1.0);
         self.h_op.axpy(y1, &b1, 1.0);
         Ok(())

@@ -278,7 +278,26 @@ impl<const C: usize> BlockGivenConstants<C> {
     /// [`BlockGivenConstants::predict`] from Φ, G and Q apart (a filter that
     /// keeps its scaled Φ and Q between intervals need not copy them).
     pub fn predict_with(&mut self, phi: &Mat7, g: &Mat7C<C>, q: &Mat7) {
-        self.m_c = phi * self.m_c + g;
+        // ΦM + G column by column in place (sums over k ascending): fewer
+        // instructions than nalgebra's generic loops for these sizes
+        // (callgrind), and no 7×C temporaries.
+        for (col, g_col) in self
+            .m_c
+            .as_mut_slice()
+            .chunks_exact_mut(NX)
+            .zip(g.as_slice().chunks_exact(NX))
+        {
+            let mut out = [0.0; NX];
+            for (k, &m) in col.iter().enumerate() {
+                let phi_k = &phi.as_slice()[k * NX..(k + 1) * NX];
+                for (o, &p) in out.iter_mut().zip(phi_k) {
+                    *o += p * m;
+                }
+            }
+            for ((c, o), &gi) in col.iter_mut().zip(out).zip(g_col) {
+                *c = o + gi;
+            }
+        }
         self.m_z = phi * self.m_z;
         self.p = phi * self.p * phi.transpose() + q;
     }
@@ -319,7 +338,17 @@ impl<const C: usize> BlockGivenConstants<C> {
             context: "innovation covariance",
         })?;
         let k = chol.solve(&pht.transpose()).transpose();
-        self.m_c -= k * a;
+        // M ← M − K·HM column by column in place.
+        for (col, aj) in self
+            .m_c
+            .as_mut_slice()
+            .chunks_exact_mut(NX)
+            .zip(a.as_slice().chunks_exact(2))
+        {
+            for (i, c) in col.iter_mut().enumerate() {
+                *c -= k[(i, 0)] * aj[0] + k[(i, 1)] * aj[1];
+            }
+        }
         self.m_z += k * e;
         let kut = k * pht.transpose();
         let p = self.p - kut - kut.transpose() + (k * s) * k.transpose();
