@@ -245,13 +245,16 @@ fn simulate_with<E>(
                 )
             })
             .collect();
+        // The acceleration between knots, once per knot (the same quotient
+        // the interpolation took per call).
+        let slopes: Vec<Vector3<f64>> = knots.windows(2).map(|w| (w[1] - w[0]) / knot_dt).collect();
         // Base velocity (ENU) and acceleration at time τ from the op start.
         let vib = |tau: f64| -> (Vector3<f64>, Vector3<f64>) {
             // τ ≥ 0: the cast is the floor, without a call to libm's floor.
             let m = ((tau / knot_dt) as usize).min(n_knots - 2);
             let u = tau / knot_dt - m as f64;
             let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
-            (v, (knots[m + 1] - knots[m]) / knot_dt)
+            (v, slopes[m])
         };
         let specific_force_n = |tau: f64| -> Vector3<f64> {
             let (v, a) = vib(tau);
