@@ -568,6 +568,29 @@ pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::
         .attitude
 }
 
+/// The samples of [`with_stream`] as they arrive from the simulator's
+/// thread, chunk by chunk. A concrete iterator (not a `dyn Iterator`), so
+/// that the consumer's per-sample loop (the navigator) inlines `next`.
+pub struct SampleStream {
+    rx: std::sync::mpsc::Receiver<Vec<ImuSample>>,
+    chunk: std::vec::IntoIter<ImuSample>,
+}
+
+impl Iterator for SampleStream {
+    type Item = Result<ImuSample, crate::io::LogError>;
+
+    #[inline]
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(s) = self.chunk.next() {
+                return Some(Ok(s));
+            }
+            // The sender is dropped when the simulation is done.
+            self.chunk = self.rx.recv().ok()?.into_iter();
+        }
+    }
+}
+
 /// Runs the simulator in a second thread and hands the samples to `consume`
 /// as an iterator (bounded memory, both cores busy). Sample order and values
 /// are those of [`simulate`]; the samples follow [`timed_plan`].
@@ -576,7 +599,7 @@ pub fn with_stream<R: Send>(
     unit: &UnitSpec,
     truth: &Truth,
     seed: u64,
-    consume: impl FnOnce(&mut dyn Iterator<Item = Result<ImuSample, crate::io::LogError>>) -> R + Send,
+    consume: impl FnOnce(&mut SampleStream) -> R + Send,
 ) -> R {
     // 1024 samples (64 KiB) a chunk, 8 in flight: small enough to stay in
     // the cache and below malloc's mmap threshold (128 KiB by default), so
@@ -600,7 +623,10 @@ pub fn with_stream<R: Send>(
             }
             run
         });
-        let mut it = rx.into_iter().flatten().map(Ok);
+        let mut it = SampleStream {
+            rx,
+            chunk: Vec::new().into_iter(),
+        };
         let result = consume(&mut it);
         drop(it);
         // Err only when the consumer stopped early; the samples are not needed.
