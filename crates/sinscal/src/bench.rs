@@ -378,6 +378,16 @@ impl BenchMotion {
             .map_or(0.0, |s| s.turn_start + s.profile.duration())
     }
 
+    /// ∫ω̇ over [a, b] (s from the operation start): the change of the
+    /// nominal body rate, zero outside the turns. What the error model and
+    /// the compensator take for the size effect's ω̇ (docs/model.md §2).
+    pub fn rate_change(&self, a: f64, b: f64) -> Vector3<f64> {
+        if b <= self.turn_start() || a >= self.turn_end() {
+            return Vector3::zeros();
+        }
+        self.kinematics(b).rate - self.kinematics(a).rate
+    }
+
     /// The step whose turn is the latest to start at or before `t`.
     fn step_at(&self, t: f64) -> Option<usize> {
         self.steps

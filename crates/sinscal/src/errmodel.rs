@@ -506,11 +506,7 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
         let Some((m, start)) = &self.motion else {
             return Vector3::zeros();
         };
-        let (b, a) = (t - start, t - start - dt);
-        if b <= m.turn_start() || a >= m.turn_end() {
-            return Vector3::zeros();
-        }
-        m.kinematics(b).rate - m.kinematics(a).rate
+        m.rate_change(t - start - dt, t - start)
     }
 
     /// B integrated over one step from the gyro increments used (measured

@@ -789,6 +789,8 @@ pub struct Compensator {
     /// Per operation of the plan: its nominal motion, start and end
     /// (absolute, s); empty without a plan.
     motions: Vec<(crate::bench::BenchMotion, f64, f64)>,
+    /// Index into `motions` of the last sample's operation.
+    last_op: usize,
     tracker: RateTracker,
 }
 
@@ -871,6 +873,7 @@ impl Compensator {
             errors,
             prev_dv: None,
             motions: Vec::new(),
+            last_op: 0,
             tracker: RateTracker {
                 omega_n: 2.0 * std::f64::consts::PI * RATE_SMOOTHING_HZ,
                 state: None,
@@ -895,21 +898,20 @@ impl Compensator {
     /// settled when a gap begins).
     fn rate_change(&mut self, rate: &Vector3<f64>, t: f64, dt: f64) -> Vector3<f64> {
         let tracked = self.tracker.update(rate, t, dt);
-        let op = self
-            .motions
-            .iter()
-            .find(|(_, start, end)| t - dt >= *start - 1e-9 && t <= *end + 1e-9);
-        match op {
-            Some((m, start, _)) => {
-                let (b, a) = (t - start, t - start - dt);
-                if b <= m.turn_start() || a >= m.turn_end() {
-                    Vector3::zeros()
-                } else {
-                    m.kinematics(b).rate - m.kinematics(a).rate
-                }
+        let inside = |(_, start, end): &(crate::bench::BenchMotion, f64, f64)| {
+            t - dt >= *start - 1e-9 && t <= *end + 1e-9
+        };
+        // The operation of the last sample first: a log runs through them
+        // in order, so the search is rarely needed.
+        if !self.motions.get(self.last_op).is_some_and(inside) {
+            if let Some(k) = self.motions.iter().position(inside) {
+                self.last_op = k;
+            } else {
+                return tracked;
             }
-            None => tracked,
         }
+        let (m, start, _) = &self.motions[self.last_op];
+        m.rate_change(t - start - dt, t - start)
     }
 
     pub fn apply(&mut self, s: &crate::io::ImuSample) -> crate::io::ImuSample {
