@@ -15,7 +15,7 @@ use sinscal::imu::UnitSpec;
 use sinscal::io::Outputs;
 use sinscal::plan::Plan;
 use sinscal::report::compare::{compare_charts, compare_csv, compare_tables};
-use sinscal::study::{Study, StudyConfig};
+use sinscal::study::{Study, StudyConfig, StudyModel};
 
 /// Arguments of `sinscal compare`.
 #[derive(clap::Args, Debug)]
@@ -56,6 +56,20 @@ pub struct CompareArgs {
     /// Condition-number limit for the original algorithm's subset.
     #[arg(long, default_value_t = DEFAULT_MAX_CONDITION)]
     pub max_condition: f64,
+    /// The filter's error model: `per-run` builds it from each run's own
+    /// data, as `calibrate` does; `nominal` builds it once on the plan's
+    /// error-free run and every run takes its gains: faster, but the
+    /// estimates move by second-order terms (0.2 σ RMS on the nav unit,
+    /// docs/comparison.md).
+    #[arg(long, value_enum, default_value_t = ModelArg::PerRun)]
+    pub model: ModelArg,
+}
+
+/// `--model`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ModelArg {
+    PerRun,
+    Nominal,
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
@@ -76,6 +90,10 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let mut config = StudyConfig::new(plan, unit, args.tau.clone(), args.runs, args.seed);
     config.options.gravity_measurement = !args.no_gravity_measurement;
     config.max_condition = args.max_condition;
+    config.model = match args.model {
+        ModelArg::Nominal => StudyModel::Nominal,
+        ModelArg::PerRun => StudyModel::PerRun,
+    };
     let mut inputs: Vec<(PathBuf, &'static str)> = Vec::new();
     if let Some(p) = &args.plan {
         inputs.push((p.clone(), "plan"));
@@ -88,7 +106,14 @@ pub fn run(args: CompareArgs) -> Result<()> {
     Outputs::new(&crate::refs(&inputs)).check_planned(&args.out.join("compare.csv"))?;
 
     let started = Instant::now();
+    let requested = config.model;
     let study = Study::prepare(config)?;
+    if study.model() != requested {
+        eprintln!(
+            "compare: the nominal model of this plan would take more than {} MiB; each run builds its own (--model per-run)",
+            sinscal::study::NOMINAL_MEMORY_LIMIT >> 20
+        );
+    }
     // A comparison in which the original estimates nothing is refused.
     sinscal::baseline::check_selection(&study.config.plan, &study.selection)?;
     let bar = if std::io::stderr().is_terminal() {
@@ -145,9 +170,10 @@ pub fn run(args: CompareArgs) -> Result<()> {
     outputs.commit()?;
     let plots = charts.len();
     println!(
-        "{} runs × {} τ in {:.1} s on {} threads -> {}, {}, {} plots",
+        "{} runs × {} τ ({} model) in {:.1} s on {} threads -> {}, {}, {} plots",
         result.runs,
         result.taus.len(),
+        result.model.name(),
         elapsed,
         args.threads.unwrap_or_else(rayon::current_num_threads),
         csv_path.display(),

@@ -40,7 +40,8 @@ use crate::calibration::{
     check_prior, filter_setup, model_noise, CalibrationError, CalibrationOptions,
 };
 use crate::errmodel::{ModelBuilder, ModelError};
-pub use crate::filter::information::WindowedInformation;
+use crate::filter::information::NOMINAL_BYTES_PER_OUTPUT;
+pub use crate::filter::information::{NominalGains, NominalRun, WindowedInformation};
 use crate::filter::{FilterError, Posterior};
 use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
@@ -144,7 +145,48 @@ pub struct StudyConfig {
     pub options: CalibrationOptions,
     /// Condition limit of the original algorithm's subset.
     pub max_condition: f64,
+    /// Which model the filter of each run takes.
+    pub model: StudyModel,
 }
+
+/// The error model the study's filter takes.
+///
+/// `calibrate` builds the model from the log it calibrates: the computed
+/// attitude, the measured rates in the turns, the alignment's measured
+/// mean f and ω. So does [`StudyModel::PerRun`] (the default): each run is
+/// the tool's own one-pass calibration, at the cost of building the model
+/// and running the filter's Riccati recursion in every run.
+/// [`StudyModel::Nominal`] builds the model once, on the plan's nominal
+/// run (error-free, noise-free, as `analyze` does), and every run takes its
+/// gains, so a run's filter is a 7-state pass over its outputs. The model
+/// then no longer follows the run's instrument errors: on the nav unit
+/// with 1σ truths the estimates move by 0.2 σ RMS (0.6 σ at most, the gyro
+/// misalignments) from the one-pass calibration, which itself is within
+/// 0.02 σ of the calibration iterated to convergence (`tests/study_nominal.rs`).
+/// The nominal study is the faster approximation, not the tool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StudyModel {
+    /// Each run's own model, as `calibrate` builds it (the default).
+    PerRun,
+    /// One model for every run, from the nominal run. Falls back to
+    /// [`StudyModel::PerRun`] when its recording would exceed
+    /// [`NOMINAL_MEMORY_LIMIT`] (τ beyond about three hours on the
+    /// default plan).
+    Nominal,
+}
+
+impl StudyModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyModel::Nominal => "nominal",
+            StudyModel::PerRun => "per-run",
+        }
+    }
+}
+
+/// The memory the nominal model may take (bytes): about 600 a velocity
+/// output, so 1 GiB is 1.8 M outputs (the default sweep needs 0.55 M).
+pub const NOMINAL_MEMORY_LIMIT: usize = 1 << 30;
 
 impl StudyConfig {
     pub fn new(plan: Plan, unit: UnitSpec, taus: Vec<f64>, runs: usize, seed: u64) -> Self {
@@ -157,6 +199,7 @@ impl StudyConfig {
             seed,
             options,
             max_condition: baseline::DEFAULT_MAX_CONDITION,
+            model: StudyModel::PerRun,
         }
     }
 }
@@ -211,6 +254,8 @@ pub struct StudyResult {
     pub seed: u64,
     pub plan_name: String,
     pub unit_name: String,
+    /// The model the filter took (a nominal request may have fallen back).
+    pub model: StudyModel,
     pub prior_sigma: ParamVector,
     pub selection: Selection,
     /// τ-major, parameters in state order.
@@ -263,6 +308,7 @@ impl StudyResult {
             "seed": self.seed,
             "plan": self.plan_name,
             "unit": self.unit_name,
+            "model": self.model.name(),
             "prior_sigma": Param::ALL.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": self.prior_sigma[p.index()]})).collect::<Vec<_>>(),
         })
     }
@@ -278,6 +324,8 @@ pub struct Study {
     pub windows: Windows,
     pub timed: Plan,
     pub selection: Selection,
+    /// The nominal run's filter, when the study takes the nominal model.
+    pub nominal: Option<NominalGains>,
 }
 
 fn splitmix64(mut z: u64) -> u64 {
@@ -317,12 +365,28 @@ impl Study {
         let ops = observer.finish()?;
         let selection =
             baseline::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
+        let fits = nominal_outputs(&timed) * NOMINAL_BYTES_PER_OUTPUT <= NOMINAL_MEMORY_LIMIT;
+        let nominal = if config.model == StudyModel::Nominal && fits {
+            Some(nominal_gains(&timed, &config, &windows)?)
+        } else {
+            None
+        };
         Ok(Study {
             config,
             windows,
             timed,
             selection,
+            nominal,
         })
+    }
+
+    /// The model the runs take.
+    pub fn model(&self) -> StudyModel {
+        if self.nominal.is_some() {
+            StudyModel::Nominal
+        } else {
+            StudyModel::PerRun
+        }
     }
 
     /// The seed of run `run`: a function of the study seed and the run
@@ -332,14 +396,46 @@ impl Study {
     }
 
     /// One simulation of the longest-τ plan with the given truth and seed;
-    /// the filter and the original algorithm for every τ window.
+    /// the filter (with the study's model, [`Study::model`]) and the
+    /// original algorithm for every τ window.
     pub fn run_windows(&self, truth: &Truth, seed: u64) -> Result<WindowResults, StudyError> {
         let (plan, unit) = (&self.timed, &self.config.unit);
-        sim::with_stream(plan, unit, truth, seed, |s| self.run_windows_on(s))
+        sim::with_stream(plan, unit, truth, seed, |s| match &self.nominal {
+            Some(nominal) => self.run_windows_nominal_on(nominal, s),
+            None => self.run_windows_on(s),
+        })
     }
 
-    /// The filter and the original algorithm for every τ window on a log of
-    /// the longest-τ plan ([`Study::timed`]), e.g. one simulated in memory.
+    /// As [`Study::run_windows_on`] with the nominal run's model
+    /// ([`StudyModel::Nominal`]): per run only the data pass of the filter
+    /// ([`NominalRun`]).
+    pub fn run_windows_nominal_on(
+        &self,
+        nominal: &NominalGains,
+        samples: impl IntoIterator<Item = Result<ImuSample, LogError>>,
+    ) -> Result<WindowResults, StudyError> {
+        let (plan, unit, opts) = (&self.timed, &self.config.unit, &self.config.options);
+        let mut run = NominalRun::new(nominal, plan.gravity);
+        let mut slopes =
+            SlopeObserver::new(plan, unit, opts.alignment, self.windows.cutoffs.clone());
+        let nav = NavOptions {
+            mode: opts.alignment,
+            check_units: true,
+        };
+        let mut fan = FanOut {
+            first: &mut run,
+            second: &mut slopes,
+        };
+        run_plan(plan, samples, nav, &mut fan)?;
+        let kf = (0..self.windows.taus.len())
+            .map(|w| run.posterior(w))
+            .collect();
+        self.with_original(kf, slopes)
+    }
+
+    /// The filter (each run's own model, [`StudyModel::PerRun`]) and the
+    /// original algorithm for every τ window on a log of the longest-τ
+    /// plan ([`Study::timed`]), e.g. one simulated in memory.
     pub fn run_windows_on(
         &self,
         samples: impl IntoIterator<Item = Result<ImuSample, LogError>>,
@@ -362,21 +458,33 @@ impl Study {
             };
             run_plan(plan, samples, nav, &mut fan)?;
         }
+        let kf = (0..self.windows.taus.len())
+            .map(|w| info.posterior(w))
+            .collect::<Result<Vec<_>, FilterError>>()?;
+        self.with_original(kf, slopes)
+    }
+
+    /// The original algorithm's estimate of every window from its observer.
+    fn with_original(
+        &self,
+        kf: Vec<Posterior>,
+        slopes: SlopeObserver,
+    ) -> Result<WindowResults, StudyError> {
+        let (plan, unit) = (&self.timed, &self.config.unit);
         let ops = slopes.finish()?;
         let noise = model_noise(plan, unit);
-        let mut kf = Vec::with_capacity(self.windows.taus.len());
-        let mut original = Vec::with_capacity(self.windows.taus.len());
-        for w in 0..self.windows.taus.len() {
-            kf.push(info.posterior(w)?);
-            original.push(baseline::solve(
-                &ops,
-                w,
-                &self.selection.fitted,
-                &unit.prior_sigma,
-                &noise,
-                plan.gravity,
-            )?);
-        }
+        let original = (0..self.windows.taus.len())
+            .map(|w| {
+                baseline::solve(
+                    &ops,
+                    w,
+                    &self.selection.fitted,
+                    &unit.prior_sigma,
+                    &noise,
+                    plan.gravity,
+                )
+            })
+            .collect::<Result<Vec<_>, BaselineError>>()?;
         Ok(WindowResults { kf, original })
     }
 
@@ -476,6 +584,7 @@ impl Study {
             seed: self.config.seed,
             plan_name: self.config.plan.name.clone(),
             unit_name: self.config.unit.name.clone(),
+            model: self.model(),
             prior_sigma: prior,
             selection: self.selection.clone(),
             rows,
@@ -483,6 +592,45 @@ impl Study {
             per_run,
         }
     }
+}
+
+/// The velocity outputs of a plan's navigation (an upper bound of what the
+/// nominal model records).
+fn nominal_outputs(plan: &Plan) -> usize {
+    plan.operations
+        .iter()
+        .map(|op| ((op.end() - op.nav_start()) * plan.output_rate_hz).ceil() as usize + 1)
+        .sum()
+}
+
+/// The filter of the plan's nominal run (the ideal unit, no noise, on the
+/// study's timeline) with the study's model noise and prior, recorded for
+/// every run to take ([`StudyModel::Nominal`]).
+fn nominal_gains(
+    timed: &Plan,
+    config: &StudyConfig,
+    windows: &Windows,
+) -> Result<NominalGains, StudyError> {
+    let (unit, opts) = (&config.unit, &config.options);
+    let mut ideal = UnitSpec::preset("ideal").expect("built-in preset");
+    ideal.truth = Some(ParamVector::zeros());
+    let truth = sim::draw_truth(timed, &ideal, 0);
+    let setup = filter_setup(timed, unit, opts.gravity_measurement);
+    let mut info = WindowedInformation::recording(&setup, windows.cutoffs.clone());
+    let nav = NavOptions {
+        mode: opts.alignment,
+        check_units: true,
+    };
+    {
+        let mut builder =
+            ModelBuilder::new(timed, opts.alignment, model_noise(timed, unit), &mut info);
+        sim::with_stream(timed, &ideal, &truth, 0, |s| {
+            run_plan(timed, s, nav, &mut builder)
+        })?;
+    }
+    Ok(info
+        .into_nominal()?
+        .expect("a recording filter gives its gains"))
 }
 
 /// Prepares and runs a comparison.

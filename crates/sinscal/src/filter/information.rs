@@ -18,11 +18,14 @@
 //! partial sums up to any output are the posterior of the experiment that
 //! stops there.
 
-use nalgebra::{Cholesky, DMatrix, DVector, SMatrix, SVector};
+use nalgebra::{Cholesky, Const, DMatrix, DVector, SMatrix, SVector};
 
 use super::kalman::BlockGivenConstants;
 use super::{FilterError, FilterSetup, Posterior};
-use crate::errmodel::{Interval, Mat7, Mat7C, ModelSink, OperationStart, NC};
+use crate::errmodel::{
+    Interval, Mat7, Mat7C, ModelError, ModelSink, OperationStart, Vec7, DV_E, DV_N, NC, NX,
+};
+use crate::nav::{Alignment, NavObserver, NavRecord};
 use crate::telescope::Scaling;
 
 type MatCC = SMatrix<f64, NC, NC>;
@@ -55,7 +58,40 @@ pub struct WindowedInformation {
     /// The last Φ and Q as they came and scaled ([`Scaling::scale_interval`]):
     /// they depend on the interval length only, so at rest they repeat.
     scaled_transition: Option<(Mat7, Mat7, Mat7, Mat7)>,
+    /// What the data do not change, output by output, when recording
+    /// ([`WindowedInformation::recording`]).
+    recording: Option<Recording>,
 }
+
+/// What one velocity output does with its data, e = z − H·Φm: the block's
+/// gain K, the Cholesky factor L of S, and the whitened rows b = L⁻¹Ã.
+#[derive(Debug, Clone, Copy)]
+struct OutputGain {
+    t_nav: f64,
+    /// Index of the output's scaled Φ in [`Recording::phis`].
+    phi: u32,
+    gain: SMatrix<f64, NX, 2>,
+    l: [f64; 3],
+    b: [VecCC; 2],
+}
+
+#[derive(Debug, Clone)]
+struct NominalOperation {
+    /// The gravity measurement's scaled row and variance.
+    gravity_row: VecCC,
+    gravity_r: f64,
+    outputs: Vec<OutputGain>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Recording {
+    phis: Vec<Mat7>,
+    ops: Vec<NominalOperation>,
+}
+
+/// Bytes a recording keeps per velocity output (for a caller's memory
+/// budget, [`NominalGains`]).
+pub const NOMINAL_BYTES_PER_OUTPUT: usize = std::mem::size_of::<OutputGain>();
 
 impl WindowedInformation {
     /// `setup` as for the other filters (its prior mean is used); one window
@@ -85,7 +121,58 @@ impl WindowedInformation {
                     / setup.scaling.block_scale[i]
             }),
             scaled_transition: None,
+            recording: None,
         }
+    }
+
+    /// As [`WindowedInformation::new`], also keeping, output by output, the
+    /// part of the filter that does not depend on the data, for
+    /// [`WindowedInformation::into_nominal`].
+    pub fn recording(setup: &FilterSetup, cutoffs: Vec<Vec<f64>>) -> Self {
+        let mut w = WindowedInformation::new(setup, cutoffs);
+        w.recording = Some(Recording::default());
+        w
+    }
+
+    /// The recorded filter with its data taken out: the gains and the
+    /// posterior covariance of every window, for runs on other data with
+    /// the same model ([`NominalGains`]). `None` if it was not recording.
+    pub fn into_nominal(self) -> Result<Option<NominalGains>, FilterError> {
+        let windows = (0..self.total_j.len())
+            .map(|w| {
+                let chol = self.information_cholesky(w)?;
+                let cov = self.covariance_si(&chol.inverse());
+                Ok((chol, cov))
+            })
+            .collect::<Result<Vec<_>, FilterError>>()?;
+        let Some(recording) = self.recording else {
+            return Ok(None);
+        };
+        Ok(Some(NominalGains {
+            gravity: self.gravity,
+            n_const: self.n_const,
+            const_sigma: self.scaling.const_sigma.clone(),
+            velocity_h: self.scaling.velocity_h(),
+            prior_mean: self.prior_mean,
+            cutoffs: self.cutoffs,
+            windows,
+            phis: recording.phis,
+            ops: recording.ops,
+        }))
+    }
+
+    fn information_cholesky(&self, w: usize) -> Result<Cholesky<f64, Const<NC>>, FilterError> {
+        let mut lambda = self.total_j[w] + MatCC::identity();
+        lambda = 0.5 * (lambda + lambda.transpose());
+        Cholesky::new(lambda).ok_or(FilterError::NotPositiveDefinite {
+            op: self.cutoffs.get(w).map_or(0, |c| c.len()),
+            context: "information matrix",
+        })
+    }
+
+    fn covariance_si(&self, cov: &MatCC) -> DMatrix<f64> {
+        let (n, dc) = (self.n_const, &self.scaling.const_sigma);
+        DMatrix::from_fn(n, n, |i, j| cov[(i, j)] * dc[i] * dc[j])
     }
 
     /// Adds the current operation's information to windows up to (not
@@ -107,19 +194,12 @@ impl WindowedInformation {
     /// Posterior of the constants (SI, 27 or 28 like the filters) of
     /// window `w`.
     pub fn posterior(&self, w: usize) -> Result<Posterior, FilterError> {
-        let mut lambda = self.total_j[w] + MatCC::identity();
-        lambda = 0.5 * (lambda + lambda.transpose());
-        let chol = Cholesky::new(lambda).ok_or(FilterError::NotPositiveDefinite {
-            op: self.cutoffs.get(w).map_or(0, |c| c.len()),
-            context: "information matrix",
-        })?;
-        let cov = chol.inverse();
+        let chol = self.information_cholesky(w)?;
         let est = chol.solve(&(self.prior_mean + self.total_h[w]));
-        let n = self.n_const;
         let dc = &self.scaling.const_sigma;
         Ok(Posterior {
-            estimate: DVector::from_fn(n, |i, _| est[i] * dc[i]),
-            covariance: DMatrix::from_fn(n, n, |i, j| cov[(i, j)] * dc[i] * dc[j]),
+            estimate: DVector::from_fn(self.n_const, |i, _| est[i] * dc[i]),
+            covariance: self.covariance_si(&chol.inverse()),
         })
     }
 }
@@ -137,6 +217,13 @@ impl ModelSink for WindowedInformation {
         self.block = Some(BlockGivenConstants::seed(&s));
         self.j_op = MatCC::zeros();
         self.h_op = VecCC::zeros();
+        if let Some(r) = self.recording.as_mut() {
+            r.ops.push(NominalOperation {
+                gravity_row: s.gravity_row.transpose(),
+                gravity_r: s.gravity_r,
+                outputs: Vec::new(),
+            });
+        }
         if self.gravity {
             // A direct measurement of the constants, in every window.
             let row = s.gravity_row.transpose();
@@ -177,6 +264,9 @@ impl ModelSink for WindowedInformation {
                 Mat7::from_fn(|i, j| m.phi[(i, j)] * dx[j] / dx[i]),
                 Mat7::from_fn(|i, j| m.q[(i, j)] / (dx[i] * dx[j])),
             ));
+            if let (Some(r), Some((_, _, phi, _))) = (self.recording.as_mut(), scaled) {
+                r.phis.push(*phi);
+            }
         }
         let (_, _, phi, q) = self.scaled_transition.as_ref().expect("set above");
         let g = m.g.component_mul(&self.g_factor);
@@ -215,12 +305,201 @@ impl ModelSink for WindowedInformation {
         }
         self.h_op.axpy(y0, &b0, 1.0);
         self.h_op.axpy(y1, &b1, 1.0);
+        if let Some(r) = self.recording.as_mut() {
+            let phi = r.phis.len().saturating_sub(1) as u32;
+            if let Some(o) = r.ops.last_mut() {
+                o.outputs.push(OutputGain {
+                    t_nav: m.t_nav,
+                    phi,
+                    gain: w.gain,
+                    l: [l00, l10, l11],
+                    b: [b0, b1],
+                });
+            }
+        }
         Ok(())
     }
 
     fn end_operation(&mut self, _op: usize) -> Result<(), FilterError> {
         self.close_windows(self.cutoffs.len());
         self.block = None;
+        Ok(())
+    }
+}
+
+/// The study's filter with its model fixed: the information form's gains,
+/// whitened rows and window posteriors from one run (the nominal one,
+/// [`WindowedInformation::recording`]), applied to the data of others.
+///
+/// In the information form only m (the part of the block state that does
+/// not depend on c), the innovations and h = ΣÃᵀS⁻¹e depend on the data;
+/// P, M, K, S and J follow the model alone. When every run shares one
+/// model, a run's pass is therefore a 7-state recursion per output,
+///
+/// ```text
+/// m ← Φm,   e = z − Hm,   h += bᵀL⁻¹e,   m ← m + Ke
+/// ```
+///
+/// and its posterior ĉ_w = Λ_w⁻¹(c̄ + h_w), with Λ_w and the covariance
+/// those of the recorded run. [`NominalRun`] is that pass, as a navigation
+/// observer.
+#[derive(Debug, Clone)]
+pub struct NominalGains {
+    gravity: bool,
+    n_const: usize,
+    const_sigma: Vec<f64>,
+    velocity_h: [f64; 2],
+    prior_mean: VecCC,
+    cutoffs: Vec<Vec<f64>>,
+    /// Per window: the Cholesky factor of Λ and the covariance (SI).
+    windows: Vec<(Cholesky<f64, Const<NC>>, DMatrix<f64>)>,
+    phis: Vec<Mat7>,
+    ops: Vec<NominalOperation>,
+}
+
+impl NominalGains {
+    /// The velocity outputs the recording holds, all operations.
+    pub fn outputs(&self) -> usize {
+        self.ops.iter().map(|o| o.outputs.len()).sum()
+    }
+}
+
+/// A run's pass through [`NominalGains`] (see there): a [`NavObserver`]
+/// that takes the alignments (the gravity measurement) and the velocity
+/// outputs. The run's outputs must fall on the recorded run's times: an
+/// output the recording has and the run lacks is an error.
+pub struct NominalRun<'a> {
+    nominal: &'a NominalGains,
+    /// Site gravity of the plan (m/s²): the gravity measurement is |f̄| − g.
+    g: f64,
+    total_h: Vec<VecCC>,
+    op: Option<usize>,
+    next_window: usize,
+    next_output: usize,
+    m: Vec7,
+    h_op: VecCC,
+}
+
+/// Time tolerance for matching a run's output to the recorded one (s): both
+/// come from the same sample grid, so they agree to rounding.
+const OUTPUT_TIME_TOL_S: f64 = 1e-9;
+
+impl<'a> NominalRun<'a> {
+    pub fn new(nominal: &'a NominalGains, gravity: f64) -> Self {
+        NominalRun {
+            nominal,
+            g: gravity,
+            total_h: vec![VecCC::zeros(); nominal.windows.len()],
+            op: None,
+            next_window: 0,
+            next_output: 0,
+            m: Vec7::zeros(),
+            h_op: VecCC::zeros(),
+        }
+    }
+
+    fn close_windows(&mut self, until: usize) {
+        while self.next_window < until {
+            self.total_h[self.next_window] += self.h_op;
+            self.next_window += 1;
+        }
+    }
+
+    /// Posterior of the constants (SI) of window `w`.
+    pub fn posterior(&self, w: usize) -> Posterior {
+        let nominal = self.nominal;
+        let (chol, covariance) = &nominal.windows[w];
+        let est = chol.solve(&(nominal.prior_mean + self.total_h[w]));
+        let dc = &nominal.const_sigma;
+        Posterior {
+            estimate: DVector::from_fn(nominal.n_const, |i, _| est[i] * dc[i]),
+            covariance: covariance.clone(),
+        }
+    }
+
+    fn operation(&self, op: usize) -> Result<&'a NominalOperation, FilterError> {
+        match self.op {
+            Some(k) if k == op => self
+                .nominal
+                .ops
+                .get(op)
+                .ok_or(FilterError::OutOfOrder { op: op + 1 }),
+            _ => Err(FilterError::OutOfOrder { op: op + 1 }),
+        }
+    }
+}
+
+impl NavObserver for NominalRun<'_> {
+    type Error = ModelError<FilterError>;
+
+    fn wants_steps(&self) -> bool {
+        false
+    }
+
+    fn on_alignment(&mut self, op: usize, alignment: &Alignment) -> Result<(), Self::Error> {
+        if self.op.is_some_and(|k| k >= op) || op >= self.nominal.ops.len() {
+            return Err(ModelError::Sink(FilterError::OutOfOrder { op: op + 1 }));
+        }
+        self.op = Some(op);
+        self.next_window = 0;
+        self.next_output = 0;
+        self.m = Vec7::zeros();
+        self.h_op = VecCC::zeros();
+        if self.nominal.gravity {
+            // As errmodel::operation_start: z_g = |f̄| − g, in every window.
+            let o = &self.nominal.ops[op];
+            let z = alignment.f_mean.norm() - self.g;
+            let h = o.gravity_row * (z / o.gravity_r);
+            for t in &mut self.total_h {
+                *t += h;
+            }
+        }
+        Ok(())
+    }
+
+    fn on_output(&mut self, r: &NavRecord) -> Result<(), Self::Error> {
+        let o = self.operation(r.op).map_err(ModelError::Sink)?;
+        let Some(rec) = o.outputs.get(self.next_output) else {
+            return Ok(()); // beyond the longest window
+        };
+        if (r.t_nav - rec.t_nav).abs() > OUTPUT_TIME_TOL_S {
+            if r.t_nav < rec.t_nav {
+                return Ok(()); // an output the model does not take (a turn)
+            }
+            return Err(ModelError::Sink(FilterError::OffTimeline {
+                op: r.op + 1,
+                t_nav: r.t_nav,
+                expected: rec.t_nav,
+            }));
+        }
+        let cutoffs = &self.nominal.cutoffs;
+        let mut until = self.next_window;
+        while until < cutoffs.len() && rec.t_nav > cutoffs[until][r.op] {
+            until += 1;
+        }
+        self.close_windows(until);
+        let h = self.nominal.velocity_h;
+        self.m = self.nominal.phis[rec.phi as usize] * self.m;
+        let e = nalgebra::Vector2::new(r.v_e - h[0] * self.m[DV_E], r.v_n - h[1] * self.m[DV_N]);
+        let [l00, l10, l11] = rec.l;
+        let y0 = e[0] / l00;
+        let y1 = (e[1] - l10 * y0) / l11;
+        self.h_op.axpy(y0, &rec.b[0], 1.0);
+        self.h_op.axpy(y1, &rec.b[1], 1.0);
+        self.m += rec.gain * e;
+        self.next_output += 1;
+        Ok(())
+    }
+
+    fn on_operation_end(&mut self, op: usize) -> Result<(), Self::Error> {
+        let o = self.operation(op).map_err(ModelError::Sink)?;
+        if let Some(rec) = o.outputs.get(self.next_output) {
+            return Err(ModelError::Sink(FilterError::MissingOutput {
+                op: op + 1,
+                expected: rec.t_nav,
+            }));
+        }
+        self.close_windows(self.nominal.cutoffs.len());
         Ok(())
     }
 }

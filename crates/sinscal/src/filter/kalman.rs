@@ -258,6 +258,9 @@ pub struct Whitened<const D: usize, const C: usize = NC> {
     pub a: SMatrix<f64, D, C>,
     pub e: SVector<f64, D>,
     pub s: SMatrix<f64, D, D>,
+    /// The block's gain K = PHᵀS⁻¹, which does not depend on the data (zero
+    /// for a measurement of the constants alone).
+    pub gain: SMatrix<f64, NX, D>,
 }
 
 impl<const C: usize> BlockGivenConstants<C> {
@@ -353,7 +356,7 @@ impl<const C: usize> BlockGivenConstants<C> {
         let kut = k * pht.transpose();
         let p = self.p - kut - kut.transpose() + (k * s) * k.transpose();
         self.p = 0.5 * (p + p.transpose());
-        Ok(Whitened { a, e, s })
+        Ok(Whitened { a, e, s, gain: k })
     }
 
     /// Estimate and covariance of x_k given the constants' (ĉ, P_cc).

@@ -40,6 +40,14 @@ pub enum FilterError {
     NotPositiveDefinite { op: usize, context: &'static str },
     #[error("operation {op} started twice or out of order")]
     OutOfOrder { op: usize },
+    #[error("operation {op}: the run's output at {t_nav} s (since navigation start) is not the recorded run's output at {expected} s: the logs are not on the same timeline")]
+    OffTimeline {
+        op: usize,
+        t_nav: f64,
+        expected: f64,
+    },
+    #[error("operation {op} ended before the recorded run's output at {expected} s (since navigation start): the logs are not on the same timeline")]
+    MissingOutput { op: usize, expected: f64 },
 }
 
 /// Estimate of the constants (p[, δg]) and its covariance, SI.

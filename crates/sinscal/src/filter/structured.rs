@@ -171,6 +171,7 @@ impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
                 a: s.gravity_row,
                 e: SMatrix::from_element(s.gravity_z),
                 s: SMatrix::from_element(s.gravity_r),
+                gain: SMatrix::zeros(),
             };
             let inn = self.constants.update(&w, op)?;
             self.innovations.gravity(op, &inn);
