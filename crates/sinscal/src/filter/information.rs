@@ -50,9 +50,15 @@ pub struct WindowedInformation {
     op: Option<usize>,
     next_window: usize,
     block: Option<BlockGivenConstants>,
-    /// The current operation's information, lower triangle only.
+    /// The current operation's information, lower triangle only (the
+    /// whitened rows still in `rows` not yet added).
     j_op: MatCC,
     h_op: VecCC,
+    /// Whitened rows b not yet in `j_op`, NC values each, column after
+    /// column: J += WWᵀ in one matrix product per [`ROWS_PER_PRODUCT`]
+    /// rows (matrixmultiply, through nalgebra's gemm) instead of a rank-2
+    /// update per output.
+    rows: Vec<f64>,
     /// G̃ = D_x⁻¹GD_c entry by entry: G ∘ (dc_j / dx_i).
     g_factor: Mat7C,
     /// The last Φ and Q as they came and scaled ([`Scaling::scale_interval`]):
@@ -89,6 +95,10 @@ struct Recording {
     ops: Vec<NominalOperation>,
 }
 
+/// Whitened rows gathered before they are added to the information (a
+/// 28×128 block, 28 KiB: in the first-level cache).
+const ROWS_PER_PRODUCT: usize = 128;
+
 /// Bytes a recording keeps per velocity output (for a caller's memory
 /// budget, [`NominalGains`]).
 pub const NOMINAL_BYTES_PER_OUTPUT: usize = std::mem::size_of::<OutputGain>();
@@ -116,6 +126,7 @@ impl WindowedInformation {
             block: None,
             j_op: MatCC::zeros(),
             h_op: VecCC::zeros(),
+            rows: Vec::with_capacity(ROWS_PER_PRODUCT * NC),
             g_factor: Mat7C::from_fn(|i, j| {
                 setup.scaling.const_sigma.get(j).copied().unwrap_or(0.0)
                     / setup.scaling.block_scale[i]
@@ -177,10 +188,33 @@ impl WindowedInformation {
 
     /// Adds the current operation's information to windows up to (not
     /// including) `until`.
+    /// J_op += WWᵀ for the gathered rows W.
+    fn add_rows(&mut self) {
+        let k = self.rows.len() / NC;
+        if k == 0 {
+            return;
+        }
+        let w = nalgebra::MatrixView::<f64, Const<NC>, nalgebra::Dyn>::from_slice_generic(
+            &self.rows,
+            Const::<NC>,
+            nalgebra::Dyn(k),
+        );
+        let wt = nalgebra::MatrixView::<f64, nalgebra::Dyn, Const<NC>, nalgebra::Dyn, nalgebra::Dyn>::from_slice_with_strides_generic(
+            &self.rows,
+            nalgebra::Dyn(k),
+            Const::<NC>,
+            nalgebra::Dyn(NC),
+            nalgebra::Dyn(1),
+        );
+        self.j_op.gemm(1.0, &w, &wt, 1.0);
+        self.rows.clear();
+    }
+
     fn close_windows(&mut self, until: usize) {
         if self.next_window >= until {
             return;
         }
+        self.add_rows();
         let j_op = self.j_op.lower_triangle() + self.j_op.lower_triangle().transpose()
             - MatCC::from_diagonal(&self.j_op.diagonal());
         while self.next_window < until {
@@ -217,6 +251,7 @@ impl ModelSink for WindowedInformation {
         self.block = Some(BlockGivenConstants::seed(&s));
         self.j_op = MatCC::zeros();
         self.h_op = VecCC::zeros();
+        self.rows.clear();
         if let Some(r) = self.recording.as_mut() {
             r.ops.push(NominalOperation {
                 gravity_row: s.gravity_row.transpose(),
@@ -278,7 +313,7 @@ impl ModelSink for WindowedInformation {
         block.predict_with(phi, &g, q);
         let w = block.velocity_with(&m.z, &m.r, h, op)?;
         // Whitened by S = LLᵀ: b = L⁻¹Ã, y = L⁻¹e, so ÃᵀS⁻¹Ã = bᵀb and
-        // ÃᵀS⁻¹e = bᵀy; two rank-one updates of the lower triangle.
+        // ÃᵀS⁻¹e = bᵀy, the rows b gathered for one product (`add_rows`).
         let not_pd = FilterError::NotPositiveDefinite {
             op: op + 1,
             context: "innovation covariance",
@@ -294,14 +329,11 @@ impl ModelSink for WindowedInformation {
         let b1 = (w.a.row(1).transpose() - b0 * l10) / l11;
         let y0 = w.e[0] / l00;
         let y1 = (w.e[1] - l10 * y0) / l11;
-        // J += b₀b₀ᵀ + b₁b₁ᵀ on the lower triangle, one pass over its
-        // columns (nalgebra's `syger` takes six times the instructions).
-        let (u, v) = (b0.as_slice(), b1.as_slice());
-        for (j, col) in self.j_op.as_mut_slice().chunks_exact_mut(NC).enumerate() {
-            let (uj, vj) = (u[j], v[j]);
-            for ((x, &ui), &vi) in col[j..].iter_mut().zip(&u[j..]).zip(&v[j..]) {
-                *x += ui * uj + vi * vj;
-            }
+        // J += b₀b₀ᵀ + b₁b₁ᵀ, gathered.
+        self.rows.extend_from_slice(b0.as_slice());
+        self.rows.extend_from_slice(b1.as_slice());
+        if self.rows.len() >= ROWS_PER_PRODUCT * NC {
+            self.add_rows();
         }
         self.h_op.axpy(y0, &b0, 1.0);
         self.h_op.axpy(y1, &b1, 1.0);
