@@ -10,32 +10,18 @@
 //! full-size comparison (default plan, 8 τ × 100 runs) is the ignored test
 //! at the end and the source of docs/comparison.md.
 
+mod common;
+
 use sinscal::baseline::{self, SlopeObserver};
 use sinscal::calibration::{calibrate_once, model_noise, CalibrationOptions};
 use sinscal::filter::Posterior;
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
 use sinscal::nav::{run_plan, NavOptions};
-use sinscal::plan::{Plan, DEFAULT_PLAN_TOML};
+use sinscal::plan::Plan;
 use sinscal::sim;
 use sinscal::study::{compare, Study, StudyConfig, StudyResult};
 
-/// The default plan at 100 Hz with 100 s alignments; `ops` keeps the first
-/// operations only.
-fn reduced_plan(ops: usize) -> Plan {
-    let text = DEFAULT_PLAN_TOML
-        .replace("sample_rate_hz = 400.0", "sample_rate_hz = 100.0")
-        .replace("align_s = 300.0", "align_s = 100.0");
-    assert!(
-        !text.contains("400.0") && !text.contains("300.0"),
-        "the default plan changed"
-    );
-    let mut file = Plan::from_toml_str(&text, "reduced").unwrap().to_file();
-    file.operations.truncate(ops);
-    for o in &mut file.operations {
-        o.start_s = None;
-    }
-    Plan::from_file(file, "reduced").unwrap()
-}
+use common::reduced_default_plan as reduced_plan;
 
 /// Largest difference of estimates (in σ) and of σ (relative).
 fn differences(a: &Posterior, b: &Posterior) -> (f64, f64) {

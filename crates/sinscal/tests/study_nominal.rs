@@ -7,29 +7,17 @@
 //! model is evaluated at the true attitude instead of the computed one, a
 //! second-order difference that is measured against the per-run model here.
 
+mod common;
+
 use sinscal::calibration::{filter_setup, model_noise, CalibrationOptions};
 use sinscal::errmodel::ModelBuilder;
 use sinscal::filter::{Posterior, StoredModel};
 use sinscal::imu::{ParamVector, UnitSpec};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
-use sinscal::plan::{Plan, DEFAULT_PLAN_TOML};
 use sinscal::sim;
 use sinscal::study::{Study, StudyConfig, StudyModel, WindowedInformation};
 
-/// The default plan at 100 Hz with 100 s alignments; the first `ops`
-/// operations.
-fn reduced_plan(ops: usize) -> Plan {
-    let text = DEFAULT_PLAN_TOML
-        .replace("sample_rate_hz = 400.0", "sample_rate_hz = 100.0")
-        .replace("align_s = 300.0", "align_s = 100.0");
-    assert!(!text.contains("400.0") && !text.contains("300.0"));
-    let mut file = Plan::from_toml_str(&text, "reduced").unwrap().to_file();
-    file.operations.truncate(ops);
-    for o in &mut file.operations {
-        o.start_s = None;
-    }
-    Plan::from_file(file, "reduced").unwrap()
-}
+use common::reduced_default_plan as reduced_plan;
 
 /// Largest difference of the estimates in σ of `a`, and of σ (relative).
 fn differences(a: &Posterior, b: &Posterior) -> (f64, f64) {

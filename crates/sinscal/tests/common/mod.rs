@@ -7,7 +7,7 @@ pub mod recovery;
 use sinscal::imu::{ParamVector, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
-use sinscal::plan::Plan;
+use sinscal::plan::{Plan, DEFAULT_PLAN_TOML};
 use sinscal::sim::{self, SimRun, Truth};
 
 /// A noise-free unit whose instrument errors are exactly `p` (SI).
@@ -42,4 +42,22 @@ pub fn navigate(plan: &Plan, samples: &[ImuSample]) -> RecordCollector {
     )
     .expect("navigation of a simulated log");
     out
+}
+
+/// The default plan at 100 Hz with 100 s alignments (a study in seconds);
+/// the first `ops` operations.
+pub fn reduced_default_plan(ops: usize) -> Plan {
+    let text = DEFAULT_PLAN_TOML
+        .replace("sample_rate_hz = 400.0", "sample_rate_hz = 100.0")
+        .replace("align_s = 300.0", "align_s = 100.0");
+    assert!(
+        !text.contains("400.0") && !text.contains("300.0"),
+        "the default plan changed"
+    );
+    let mut file = Plan::from_toml_str(&text, "reduced").unwrap().to_file();
+    file.operations.truncate(ops);
+    for o in &mut file.operations {
+        o.start_s = None;
+    }
+    Plan::from_file(file, "reduced").unwrap()
 }
