@@ -3,10 +3,15 @@
 //!
 //! - `R` (a number): the strapdown step alone, the navigator over the
 //!   navigation phase of the default plan's first operation (turn + 10 s,
-//!   6 520 steps) `100 × R` times.
+//!   6 520 steps) `100 × R` times, compiled for the baseline x86-64 (SSE2).
+//! - `avx2 R`: the same loop compiled for AVX2, as `run_plan` runs the step
+//!   on a CPU that has it (the numbers are the same bit for bit).
 //! - `plan R`: `run_plan` over the whole first operation (alignment, turn,
 //!   10 s of rest) `100 × R` times, with an observer that only looks at the
 //!   10 Hz outputs.
+//! - `plan-steps R`: the same with an observer that also asks for every
+//!   step (and so for the attitude matrix before it), as the filter's model
+//!   does in `calibrate` and in the Monte Carlo study.
 //! - `write PATH` once, then `read PATH R` and `navigate PATH R`: the
 //!   default plan (τ = 120 s, 2.4 M samples) as a sinscal binary log; read
 //!   alone (`open_log`, every sample taken) or read and navigated
@@ -23,7 +28,9 @@
 //! B=$(ls -t target/release/deps/strapdown_count-* | grep -v '\.d$' | head -1)
 //! cg() { valgrind --tool=callgrind --callgrind-out-file=/dev/null "$@" 2>&1 | grep -E 'refs|steps|samples'; }
 //! cg $B 1; cg $B 3                      # the step
+//! cg $B avx2 1; cg $B avx2 3            # the step, AVX2
 //! cg $B plan 1; cg $B plan 3            # run_plan
+//! cg $B plan-steps 1; cg $B plan-steps 3
 //! $B write /tmp/dp.bin
 //! cg $B read /tmp/dp.bin 1; cg $B read /tmp/dp.bin 2
 //! cg $B navigate /tmp/dp.bin 1; cg $B navigate /tmp/dp.bin 2
@@ -34,7 +41,7 @@ use std::path::Path;
 
 use sinscal::imu::UnitSpec;
 use sinscal::io::{open_log, BinLogWriter, ImuSample};
-use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord, Navigator};
+use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord, Navigator, StepView};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
@@ -69,7 +76,42 @@ fn first_operation() -> (Plan, Vec<ImuSample>) {
     (plan, samples)
 }
 
-fn steps(repeats: usize) {
+/// Hands each step and 10 Hz record to `black_box`.
+struct SeeSteps;
+
+impl NavObserver for SeeSteps {
+    type Error = NavError;
+    fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
+        black_box(step.attitude_before);
+        Ok(())
+    }
+    fn on_output(&mut self, record: &NavRecord) -> Result<(), NavError> {
+        black_box(record);
+        Ok(())
+    }
+}
+
+#[inline(always)]
+fn step_loop(nav: &mut Navigator, steps: &[ImuSample]) {
+    for s in black_box(steps) {
+        nav.step(s);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn step_loop_avx2(nav: &mut Navigator, steps: &[ImuSample]) {
+    step_loop(nav, steps)
+}
+
+fn steps(repeats: usize, avx2: bool) {
+    #[cfg(target_arch = "x86_64")]
+    assert!(
+        !avx2 || std::arch::is_x86_feature_detected!("avx2"),
+        "no AVX2 here"
+    );
+    #[cfg(not(target_arch = "x86_64"))]
+    assert!(!avx2, "AVX2 is x86-64's");
     let (plan, samples) = first_operation();
     let unit = UnitSpec::preset("nav").unwrap();
     let truth = sim::draw_truth(&plan, &unit, 1);
@@ -83,15 +125,21 @@ fn steps(repeats: usize) {
     let mut v = 0.0;
     for _ in 0..100 * repeats {
         let mut nav = Navigator::new(plan.site, plan.gravity, &attitude);
-        for s in black_box(&steps) {
-            nav.step(s);
+        if avx2 {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the CPU has AVX2 (asserted above).
+            unsafe {
+                step_loop_avx2(&mut nav, &steps)
+            };
+        } else {
+            step_loop(&mut nav, &steps);
         }
         v += nav.v.x;
     }
     println!("{} steps x {}: {v:e}", steps.len(), 100 * repeats);
 }
 
-fn plan_runs(repeats: usize) {
+fn plan_runs<O: NavObserver<Error = NavError>>(repeats: usize, observer: &mut O) {
     let (plan, samples) = first_operation();
     let mut first = plan.clone();
     first.operations.truncate(1);
@@ -100,7 +148,7 @@ fn plan_runs(repeats: usize) {
             &first,
             black_box(&samples).iter().copied().map(Ok),
             NavOptions::default(),
-            &mut Discard,
+            observer,
         )
         .unwrap();
     }
@@ -161,10 +209,12 @@ fn main() {
         .collect();
     let num = |i: usize| -> usize { args.get(i).and_then(|a| a.parse().ok()).unwrap_or(1) };
     match args.first().map(String::as_str) {
-        Some("plan") => plan_runs(num(1)),
+        Some("plan") => plan_runs(num(1), &mut Discard),
+        Some("plan-steps") => plan_runs(num(1), &mut SeeSteps),
+        Some("avx2") => steps(num(1), true),
         Some("write") => write(Path::new(&args[1])),
         Some("read") => read(Path::new(&args[1]), num(2)),
         Some("navigate") => navigate(Path::new(&args[1]), num(2)),
-        _ => steps(num(0)),
+        _ => steps(num(0), false),
     }
 }

@@ -149,9 +149,10 @@ pub fn quaternion_from_dcm(c: &Matrix3<f64>) -> UnitQuaternion<f64> {
 /// on a bench, so sin L, cos L and the radius terms follow Taylor series
 /// about the latitude where they were last evaluated, refreshed once it has
 /// moved by [`LAT_REFRESH_RAD`] (truncation: sin/cos ≤ δ³/6 < 2e-19, the
-/// radius terms < 1e-11 relative); the rotation quaternions use series
-/// ([`rotation_quaternion`]); the attitude quaternion is renormalized by
-/// one Newton step of 1/√|q|² (its norm is off by rounding only).
+/// radius terms < 1e-11 relative); the body's rotation quaternion uses a
+/// series ([`rotation_quaternion`]), the frame's its first order (see the
+/// step); the attitude quaternion is renormalized by one Newton step of
+/// 1/√|q|² (its norm is off by rounding and |ζ|²/8 only).
 #[derive(Debug, Clone)]
 pub struct Navigator {
     pub site: Site,
@@ -172,14 +173,16 @@ pub struct Navigator {
 pub const LAT_REFRESH_RAD: f64 = 1e-6;
 
 /// Latitude-dependent terms of the navigation equations as Taylor series
-/// about `lat0`: sin L and cos L to second order, the radius terms to first
+/// about `lat0`: Ω sin L and Ω cos L to second order, the radius terms to first
 /// order (their second derivatives relative to themselves are below 10, so
 /// the truncation is < 10·δ² < 1e-11 relative at δ = [`LAT_REFRESH_RAD`]).
 #[derive(Debug, Clone, Copy)]
 struct LatitudeTerms {
     lat0: f64,
-    sin0: f64,
-    cos0: f64,
+    /// Ω sin L and Ω cos L at `lat0` (the Earth's rate's up and north
+    /// components).
+    w_sin0: f64,
+    w_cos0: f64,
     /// 1/R_M, 1/R_N, 1/(R_N cos L), tan L/R_N at `lat0` and their
     /// derivatives with respect to L.
     terms: [f64; 4],
@@ -211,13 +214,13 @@ impl LatitudeTerms {
         ];
         LatitudeTerms {
             lat0: lat,
-            sin0,
-            cos0,
+            w_sin0: WGS84_OMEGA * sin0,
+            w_cos0: WGS84_OMEGA * cos0,
             terms,
             slopes,
         }
     }
-    /// (sin L, cos L, [1/R_M, 1/R_N, 1/(R_N cos L), tan L/R_N]) at `lat`.
+    /// (Ω sin L, Ω cos L, [1/R_M, 1/R_N, 1/(R_N cos L), tan L/R_N]) at `lat`.
     #[inline]
     fn eval(&self, lat: f64) -> (f64, f64, [f64; 4]) {
         let d = lat - self.lat0;
@@ -225,8 +228,8 @@ impl LatitudeTerms {
         let t = &self.terms;
         let k = &self.slopes;
         (
-            self.sin0 + self.cos0 * d - self.sin0 * h,
-            self.cos0 - self.sin0 * d - self.cos0 * h,
+            self.w_sin0 + self.w_cos0 * d - self.w_sin0 * h,
+            self.w_cos0 - self.w_sin0 * d - self.w_cos0 * h,
             [
                 t[0] + k[0] * d,
                 t[1] + k[1] * d,
@@ -302,6 +305,7 @@ impl Navigator {
         self.prev = Some((dtheta, dv));
     }
 
+    #[inline(always)]
     pub fn attitude(&self) -> Matrix3<f64> {
         self.q.to_rotation_matrix().into_inner()
     }
@@ -331,25 +335,34 @@ impl Navigator {
     /// component is the same expression, in the same order of operations,
     /// as the vector form (nalgebra's quaternion product and rotation), so
     /// the numbers are those of the vector form to the last bit.
-    #[inline]
+    ///
+    /// Always inlined: [`run_plan`]'s AVX2 loop compiles it for AVX2.
+    #[inline(always)]
     pub fn step(&mut self, s: &ImuSample) {
         let (a, u, dt) = (s.dtheta, s.dv, s.dt);
         let (b, u_prev) = self.prev.unwrap_or((a, u));
         self.prev = Some((a, u));
         const TWELFTH: f64 = 1.0 / 12.0;
         let phi = a + b.cross(&a) * TWELFTH;
-        let dv_b = u + 0.5 * a.cross(&u) + (b.cross(&u) + u_prev.cross(&a)) * TWELFTH;
+        // u + ½ a×u + (b×u + u_prev×a)/12, with ½ a×u + b×u/12 as one
+        // cross product.
+        let dv_b = u + ((a * 6.0 + b).cross(&u) + u_prev.cross(&a)) * TWELFTH;
 
         if (self.lat - self.frame.lat0).abs() > LAT_REFRESH_RAD {
             self.frame = LatitudeTerms::at(self.lat, self.site.height_m);
         }
-        let (sin_l, cos_l, [inv_rm, inv_rn, inv_rn_cos, tan_over_rn]) = self.frame.eval(self.lat);
+        let (wie_z, wie_y, [inv_rm, inv_rn, inv_rn_cos, tan_over_rn]) = self.frame.eval(self.lat);
         let (vx, vy) = (self.v.x, self.v.y);
         // ω_ie = (0, Ω cos L, Ω sin L), ω_en = (−V_N/R_M, V_E/R_N, V_E tan L/R_N).
-        let (wie_y, wie_z) = (WGS84_OMEGA * cos_l, WGS84_OMEGA * sin_l);
         let (wen_x, wen_y, wen_z) = (-vy * inv_rm, vx * inv_rn, vx * tan_over_rn);
-        // ζ = (ω_ie + ω_en)·dt (ω_ie's east component is 0).
-        let (zx, zy, zz) = (wen_x * dt, (wie_y + wen_y) * dt, (wie_z + wen_z) * dt);
+        // ρ = ζ/2 with ζ = (ω_ie + ω_en)·dt (ω_ie's east component is 0);
+        // halving dt is exact, so ρ is ζ/2 to the bit.
+        let half_dt = 0.5 * dt;
+        let (rx, ry, rz) = (
+            wen_x * half_dt,
+            (wie_y + wen_y) * half_dt,
+            (wie_z + wen_z) * half_dt,
+        );
         // C·Δv_b with the quaternion: t = 2 q_v × Δv, C·Δv = w t + q_v × t + Δv.
         let q = self.q.quaternion();
         let (qw, qx, qy, qz) = (q.w, q.i, q.j, q.k);
@@ -359,24 +372,30 @@ impl Navigator {
         let cx = tx * qw + (qy * tz - qz * ty) + dv_b.x;
         let cy = ty * qw + (qz * tx - qx * tz) + dv_b.y;
         let cz = tz * qw + (qx * ty - qy * tx) + dv_b.z;
-        // Δv^n = (I − ½[ζ×])·(C Δv_b), east and north.
-        let dvn_x = cx - 0.5 * (zy * cz - zz * cy);
-        let dvn_y = cy - 0.5 * (zz * cx - zx * cz);
+        // Δv^n = (I − ½[ζ×])·(C Δv_b) = C Δv_b − ρ × C Δv_b, east and north.
+        let dvn_x = cx - (ry * cz - rz * cy);
+        let dvn_y = cy - (rz * cx - rx * cz);
         // Coriolis (2ω_ie + ω_en) × V with V_U = 0: (−Ω_U V_N, Ω_U V_E).
         let om_z = 2.0 * wie_z + wen_z;
-        let vx_new = vx + dvn_x + om_z * vy * dt;
-        let vy_new = vy + dvn_y + -(om_z * vx) * dt;
-        self.lat += 0.5 * (vy + vy_new) * inv_rm * dt;
-        self.lon += 0.5 * (vx + vx_new) * inv_rn_cos * dt;
+        let om_dt = om_z * dt;
+        let vx_new = vx + dvn_x + om_dt * vy;
+        let vy_new = vy + dvn_y - om_dt * vx;
+        self.lat += (vy + vy_new) * (inv_rm * half_dt);
+        self.lon += (vx + vx_new) * (inv_rn_cos * half_dt);
         self.v = Vector3::new(vx_new, vy_new, 0.0);
-        // q ← exp(−ζ/2) ⊗ q ⊗ exp(φ/2).
-        let r = rotation_quaternion(&Vector3::new(-zx, -zy, -zz));
-        let r = r.quaternion();
-        let (rw, rx, ry, rz) = (r.w, r.i, r.j, r.k);
-        let pw = rw * qw - rx * qx - ry * qy - rz * qz;
-        let px = rw * qx + rx * qw + ry * qz - rz * qy;
-        let py = rw * qy - rx * qz + ry * qw + rz * qx;
-        let pz = rw * qz + rx * qy - ry * qx + rz * qw;
+        // q ← exp(−ζ/2) ⊗ q ⊗ exp(φ/2), the frame's rotation to first
+        // order: (1, −ρ) is exp(−ζ/2) scaled by 1/cos(|ζ|/2) and turned by
+        // |ζ|³/12 less (2·atan(|ζ|/2) = |ζ| − |ζ|³/12 + …). The scale
+        // (1 + |ζ|²/8, ≤ 1e-11 for |ζ| ≤ 1e-5 rad: the Earth's rate over
+        // 0.1 s) goes with the renormalization below, whose one Newton step
+        // leaves (3/8)(|ζ|²/4)² ≤ 3e-22 of it; the turn, ≤ 1e-16 rad a
+        // step at that rate (1e-22 at 400 Hz), is far below rounding.
+        let (pw, px, py, pz) = (
+            qw + rx * qx + ry * qy + rz * qz,
+            qx - rx * qw - ry * qz + rz * qy,
+            qy + rx * qz - ry * qw - rz * qx,
+            qz - rx * qy + ry * qx - rz * qw,
+        );
         let e = rotation_quaternion(&phi);
         let e = e.quaternion();
         let (ew, ex, ey, ez) = (e.w, e.i, e.j, e.k);
@@ -585,7 +604,51 @@ struct OpState {
 /// model's intervals are exactly the integrated ones. (The outputs used to
 /// sit at `nav_start + m/output_rate_hz` within a quarter sample, so a
 /// timeline 0.7 ms later at 400 Hz moved every output one sample.)
+///
+/// On x86-64 CPUs with AVX2 the same code (with the strapdown step and
+/// whatever of the observer inlines into it) runs compiled for AVX2: its
+/// three-operand instructions spare most of SSE2's register copies, and
+/// every floating-point operation is the same IEEE operation in the same
+/// order (no fused multiply-add), so the navigation is the same bit for bit
+/// (`nav::tests::avx2_and_baseline_builds_agree_to_the_bit`).
 pub fn run_plan<I, O>(
+    plan: &Plan,
+    samples: I,
+    opts: NavOptions,
+    observer: &mut O,
+) -> Result<(), O::Error>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    O: NavObserver + ?Sized,
+{
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { run_plan_avx2(plan, samples, opts, observer) };
+        }
+    }
+    run_plan_body(plan, samples, opts, observer)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_plan_avx2<I, O>(
+    plan: &Plan,
+    samples: I,
+    opts: NavOptions,
+    observer: &mut O,
+) -> Result<(), O::Error>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    O: NavObserver + ?Sized,
+{
+    run_plan_body(plan, samples, opts, observer)
+}
+
+/// [`run_plan`] as compiled for the baseline x86-64 (SSE2) or for AVX2.
+#[inline(always)]
+fn run_plan_body<I, O>(
     plan: &Plan,
     samples: I,
     opts: NavOptions,
@@ -616,8 +679,18 @@ where
         t0: 0.0,
         last_sample: (Vector3::zeros(), Vector3::zeros()),
     };
-    for s in samples {
-        let s = s.map_err(NavError::from)?;
+    let mut samples = samples.into_iter();
+    // A sample handed back by one of the phase loops below (the first it
+    // did not take), to go through the full checks here.
+    let mut carried: Option<ImuSample> = None;
+    loop {
+        let s = match carried.take() {
+            Some(s) => s,
+            None => match samples.next() {
+                Some(s) => s.map_err(NavError::from)?,
+                None => break,
+            },
+        };
         if k >= ops.len() {
             break;
         }
@@ -656,36 +729,194 @@ where
             state.align.add(&s);
             state.last_sample = (s.dtheta, s.dv);
             state.t0 = s.t;
+            carried = align_phase(&mut samples, k, bounds[k], state, observer)?;
             continue;
         }
         if state.nav.is_none() {
             let nav = start_navigation(plan, k, state, opts, observer)?;
             state.nav = Some(nav);
         }
-        let nav = state.nav.as_mut().expect("navigator started above");
-        let t_nav = s.t - state.t0;
-        if wants_steps {
-            let before = nav.attitude();
-            nav.step(&s);
-            observer.on_step(&StepView {
-                op: k,
-                sample: &s,
-                attitude_before: &before,
-                t_nav,
-            })?;
-        } else {
-            nav.step(&s);
-        }
-        if t_nav >= state.next_out - half {
-            emit(observer, k, s.t, t_nav, nav)?;
-            state.next_out += out_dt;
-        }
+        let mut nav = state.nav.take().expect("navigator started above");
+        let phase = Phase {
+            op: k,
+            bounds: bounds[k],
+            wants_steps,
+            out_dt,
+        };
+        let taken = nav_sample(&phase, &s, state, &mut nav, observer)
+            .and_then(|()| nav_phase(&mut samples, &phase, state, &mut nav, observer));
+        state.nav = Some(nav);
+        carried = taken?;
     }
     while k < ops.len() {
         finish_operation(plan, k, st.take(), observer)?;
         k += 1;
     }
     Ok(())
+}
+
+/// What the phase loops need of the operation they are in.
+struct Phase {
+    op: usize,
+    /// (start, navigation start, end) of the operation.
+    bounds: (f64, f64, f64),
+    wants_steps: bool,
+    out_dt: f64,
+}
+
+/// Whether `s` is the plain next sample of the phase the operation is in:
+/// inside the operation (by its midpoint), no gap after `prev`, and on the
+/// alignment side of the navigation start (`align`) or after it. Exactly
+/// the tests of [`run_plan`]'s loop, so a sample it refuses goes there and
+/// meets the same decision (or error) as it would have.
+#[inline(always)]
+fn in_phase(
+    s: &ImuSample,
+    prev: f64,
+    (op_start, nav_start, end): (f64, f64, f64),
+    align: bool,
+) -> bool {
+    let half = 0.5 * s.dt;
+    let begin = s.t - s.dt;
+    !(s.t > end + half)
+        && !(begin < op_start - half)
+        && !(begin > prev + 0.25 * s.dt)
+        && ((s.t <= nav_start + half) == align)
+}
+
+/// The alignment samples of operation `k` after its first, until one that
+/// is not (returned, for [`run_plan`]'s loop) or the end of the stream.
+#[inline(always)]
+fn align_phase<I, O>(
+    samples: &mut I,
+    k: usize,
+    bounds: (f64, f64, f64),
+    state: &mut OpState,
+    observer: &mut O,
+) -> Result<Option<ImuSample>, O::Error>
+where
+    I: Iterator<Item = Result<ImuSample, LogError>>,
+    O: NavObserver + ?Sized,
+{
+    let Some(prev) = state.last_t else {
+        return Ok(None); // not reached: the loop has just set it
+    };
+    // In locals, written back once: the state's fields would be stored at
+    // every sample.
+    let mut last: Option<ImuSample> = None;
+    let mut prev = prev;
+    let mut covered = state.covered;
+    let mut align = state.align.clone();
+    let mut out = None;
+    let mut result = Ok(());
+    for s in samples.by_ref() {
+        let s = match s {
+            Ok(s) => s,
+            Err(e) => {
+                result = Err(NavError::from(e).into());
+                break;
+            }
+        };
+        if !in_phase(&s, prev, bounds, true) {
+            out = Some(s);
+            break;
+        }
+        if let Err(e) = observer.on_alignment_sample(k, &s) {
+            result = Err(e);
+            break;
+        }
+        align.add(&s);
+        covered += s.dt;
+        prev = s.t;
+        last = Some(s);
+    }
+    if let Some(s) = last {
+        state.last_sample = (s.dtheta, s.dv);
+        state.t0 = s.t;
+        state.last_dt = s.dt;
+        state.last_t = Some(s.t);
+    }
+    state.covered = covered;
+    state.align = align;
+    result.map(|()| out)
+}
+
+/// One navigation sample: the step, the observer's view of it, the output
+/// when one is due.
+#[inline(always)]
+fn nav_sample<O: NavObserver + ?Sized>(
+    phase: &Phase,
+    s: &ImuSample,
+    state: &mut OpState,
+    nav: &mut Navigator,
+    observer: &mut O,
+) -> Result<(), O::Error> {
+    let t_nav = s.t - state.t0;
+    if phase.wants_steps {
+        let before = nav.attitude();
+        nav.step(s);
+        observer.on_step(&StepView {
+            op: phase.op,
+            sample: s,
+            attitude_before: &before,
+            t_nav,
+        })?;
+    } else {
+        nav.step(s);
+    }
+    if t_nav >= state.next_out - 0.5 * s.dt {
+        emit(observer, phase.op, s.t, t_nav, nav)?;
+        state.next_out += phase.out_dt;
+    }
+    Ok(())
+}
+
+/// The navigation samples of an operation after the one [`run_plan`]'s
+/// loop has stepped, until one that is not (returned) or the end of the
+/// stream.
+#[inline(always)]
+fn nav_phase<I, O>(
+    samples: &mut I,
+    phase: &Phase,
+    state: &mut OpState,
+    nav: &mut Navigator,
+    observer: &mut O,
+) -> Result<Option<ImuSample>, O::Error>
+where
+    I: Iterator<Item = Result<ImuSample, LogError>>,
+    O: NavObserver + ?Sized,
+{
+    let Some(mut prev) = state.last_t else {
+        return Ok(None); // not reached: the loop has just set it
+    };
+    let mut covered = state.covered;
+    let mut last_dt = state.last_dt;
+    let mut out = None;
+    let mut result = Ok(());
+    for s in samples.by_ref() {
+        let s = match s {
+            Ok(s) => s,
+            Err(e) => {
+                result = Err(NavError::from(e).into());
+                break;
+            }
+        };
+        if !in_phase(&s, prev, phase.bounds, false) {
+            out = Some(s);
+            break;
+        }
+        last_dt = s.dt;
+        covered += s.dt;
+        prev = s.t;
+        if let Err(e) = nav_sample(phase, &s, state, nav, observer) {
+            result = Err(e);
+            break;
+        }
+    }
+    state.last_t = Some(prev);
+    state.last_dt = last_dt;
+    state.covered = covered;
+    result.map(|()| out)
 }
 
 fn emit<O: NavObserver + ?Sized>(
@@ -890,6 +1121,71 @@ mod tests {
             let got = counted.steps.iter().filter(|&&o| o == k).count();
             assert_eq!(got, expected, "operation {k}");
         }
+    }
+
+    /// The AVX2 build of `run_plan` (taken on this CPU when it has AVX2)
+    /// against the baseline x86-64 build of the same code: every record,
+    /// alignment and the attitude handed to every step are the same bit for
+    /// bit, over the first two operations of the default plan (their turns
+    /// and 30 s of rest each). Without AVX2 both calls take the baseline
+    /// build and the test shows nothing; it says so.
+    #[test]
+    fn avx2_and_baseline_builds_agree_to_the_bit() {
+        #[derive(Default)]
+        struct Everything {
+            inner: RecordCollector,
+            attitudes: Vec<Matrix3<f64>>,
+        }
+        impl NavObserver for Everything {
+            type Error = NavError;
+            fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
+                self.attitudes.push(*step.attitude_before);
+                Ok(())
+            }
+            fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), NavError> {
+                self.inner.on_alignment(op, a)
+            }
+            fn on_output(&mut self, r: &NavRecord) -> Result<(), NavError> {
+                self.inner.on_output(r)
+            }
+        }
+        let mut plan = crate::plan::Plan::default_plan()
+            .with_nav_time(30.0)
+            .unwrap();
+        plan.operations.truncate(2);
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, 5);
+        let mut samples = Vec::new();
+        let run = crate::sim::simulate(&plan, &unit, &truth, 5, |s| {
+            samples.push(*s);
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        let mut fast = Everything::default();
+        run_plan(
+            &run.plan,
+            samples.iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut fast,
+        )
+        .unwrap();
+        let mut base = Everything::default();
+        run_plan_body(
+            &run.plan,
+            samples.iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut base,
+        )
+        .unwrap();
+        #[cfg(target_arch = "x86_64")]
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: both runs took the baseline build");
+        }
+        assert_eq!(fast.inner.alignments.len(), 2);
+        assert!(fast.attitudes.len() > 20_000, "{}", fast.attitudes.len());
+        assert_eq!(fast.inner.records, base.inner.records);
+        assert_eq!(fast.inner.alignments, base.inner.alignments);
+        assert_eq!(fast.attitudes, base.attitudes);
     }
 
     #[test]
