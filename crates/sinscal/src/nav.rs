@@ -331,10 +331,11 @@ impl Navigator {
     ///
     /// Written out in scalars, with the vertical channel's components left
     /// out: V_U is held at 0, so gravity and the vertical components of the
-    /// Coriolis term and of Δv^n never reach the state. Every remaining
-    /// component is the same expression, in the same order of operations,
-    /// as the vector form (nalgebra's quaternion product and rotation), so
-    /// the numbers are those of the vector form to the last bit.
+    /// Coriolis term and of Δv^n never reach the state. The remaining
+    /// components are those of the vector form (nalgebra's quaternion
+    /// product and rotation) but for the frame's rotation to first order
+    /// and the sculling term's two cross products as one, which change the
+    /// numbers at the level of rounding (bounds below).
     ///
     /// Always inlined: [`run_plan`]'s AVX2 loop compiles it for AVX2.
     #[inline(always)]
@@ -1149,18 +1150,21 @@ mod tests {
                 self.inner.on_output(r)
             }
         }
-        let mut plan = crate::plan::Plan::default_plan()
+        let plan = crate::plan::Plan::default_plan()
             .with_nav_time(30.0)
             .unwrap();
-        plan.operations.truncate(2);
         let unit = crate::imu::UnitSpec::preset("nav").unwrap();
         let truth = crate::sim::draw_truth(&plan, &unit, 5);
+        let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
         let mut samples = Vec::new();
-        let run = crate::sim::simulate(&plan, &unit, &truth, 5, |s| {
-            samples.push(*s);
+        let mut run = crate::sim::simulate(&plan, &unit, &truth, 5, |s| {
+            if s.t <= end {
+                samples.push(*s);
+            }
             Ok::<(), ()>(())
         })
         .unwrap();
+        run.plan.operations.truncate(2);
         let mut fast = Everything::default();
         run_plan(
             &run.plan,
