@@ -434,7 +434,7 @@ impl NavObserver for SlopeObserver {
         if step.t_nav - s.dt >= cur.turn_end - tol {
             // First step after the turn: the attitude before it is the
             // attitude at t_r.
-            cur.final_attitude = Some(*step.attitude_before);
+            cur.final_attitude = Some(step.attitude_before());
             return Ok(());
         }
         // The gyro regressors as in the filter's model (errmodel::ModelBuilder):
@@ -443,12 +443,13 @@ impl NavObserver for SlopeObserver {
         // rest before it (measured increments there would put the angle
         // random walk into the regressors). Only the rate part of the
         // sensitivities is used: the specific-force arguments are zero.
+        let attitude = step.attitude_before();
         let dtheta = if step.t_nav >= cur.turn_start - TURN_MARGIN_S {
             s.dtheta
         } else {
-            step.attitude_before.transpose() * self.site.earth_rate_enu() * s.dt
+            attitude.transpose() * self.site.earth_rate_enu() * s.dt
         };
-        let c_mid = step.attitude_before * (Matrix3::identity() + skew(&(0.5 * dtheta)));
+        let c_mid = attitude * (Matrix3::identity() + skew(&(0.5 * dtheta)));
         let zero = Vector3::zeros();
         let (_, jw) = sensitivities::<NC>(
             &c_mid,

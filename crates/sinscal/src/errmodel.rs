@@ -25,7 +25,7 @@
 //! ends each output interval (1.7e-3 rad/s for a MEMS unit at 400 Hz), a
 //! regressor the filter took for information on ρ (docs/model.md §6 (b)).
 
-use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector2, Vector3};
 
 use crate::bench::BenchMotion;
 use crate::nav::skew;
@@ -395,9 +395,10 @@ pub struct ModelBuilder<'a, S: ModelSink<C>, const C: usize = NC> {
     motions: Vec<(BenchMotion, f64)>,
     motion: Option<(BenchMotion, f64)>,
     earth_rate: Vector3<f64>,
-    /// Rest steps not yet added: (Σdt, Σu·dt, Σu²·dt) and the attitude.
+    /// Rest steps not yet added: (Σdt, Σu·dt, Σu²·dt) and the attitude
+    /// before the last of them.
     rest: (f64, f64, f64),
-    rest_attitude: Matrix3<f64>,
+    rest_attitude: UnitQuaternion<f64>,
     was_resting: bool,
 }
 
@@ -449,7 +450,7 @@ impl<'a, S: ModelSink<C>, const C: usize> ModelBuilder<'a, S, C> {
             motion: None,
             earth_rate: plan.site.earth_rate_enu(),
             rest: (0.0, 0.0, 0.0),
-            rest_attitude: Matrix3::identity(),
+            rest_attitude: UnitQuaternion::identity(),
             was_resting: false,
         }
     }
@@ -509,6 +510,28 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
         m.rate_change(t - start - dt, t - start)
     }
 
+    /// A step whose regressor is added on its own (in a turn, or the first
+    /// at rest): kept out of line, so that the rest steps' accumulation
+    /// inlines into the navigator's loop.
+    #[inline(never)]
+    fn regressor_step(&mut self, step: &StepView<'_>, moving: bool, u: f64) {
+        let s = step.sample;
+        self.flush_rest();
+        self.was_resting = !moving;
+        let attitude = step.attitude_before();
+        let dtheta = if moving {
+            s.dtheta
+        } else {
+            attitude.transpose() * self.earth_rate * s.dt
+        };
+        let d_rate = self.nominal_rate_change(s.t, s.dt);
+        let db = self.step_regressor(&attitude, &dtheta, &d_rate, s.dt);
+        self.s[0] += db;
+        self.s[1] += db * u;
+        self.s[2] += db * (u * u);
+        self.s_used = true;
+    }
+
     /// B integrated over one step from the gyro increments used (measured
     /// or nominal), the rate change `d_rate` = ∫ω̇ and the computed attitude
     /// before the step.
@@ -552,7 +575,7 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
         if m0 == 0.0 {
             return None;
         }
-        let c = self.rest_attitude;
+        let c = self.rest_attitude.to_rotation_matrix().into_inner();
         // Evaluated over a nominal 1 ms step (the half-step rotation in
         // `step_regressor` must stay a sample's, not a second's).
         let h = 1e-3;
@@ -642,6 +665,7 @@ where
             .map_err(ModelError::Sink)
     }
 
+    #[inline]
     fn on_step(&mut self, step: &StepView<'_>) -> Result<(), Self::Error> {
         let s = step.sample;
         // Gyro regressors: the measured increments during the turn (its
@@ -662,22 +686,10 @@ where
             self.rest.0 += s.dt;
             self.rest.1 += u * s.dt;
             self.rest.2 += u * u * s.dt;
-            self.rest_attitude = *step.attitude_before;
+            self.rest_attitude = step.quaternion_before;
             return Ok(());
         }
-        self.flush_rest();
-        self.was_resting = !moving;
-        let dtheta = if moving {
-            s.dtheta
-        } else {
-            step.attitude_before.transpose() * self.earth_rate * s.dt
-        };
-        let d_rate = self.nominal_rate_change(s.t, s.dt);
-        let db = self.step_regressor(step.attitude_before, &dtheta, &d_rate, s.dt);
-        self.s[0] += db;
-        self.s[1] += db * u;
-        self.s[2] += db * (u * u);
-        self.s_used = true;
+        self.regressor_step(step, moving, u);
         Ok(())
     }
 

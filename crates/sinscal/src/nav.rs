@@ -448,11 +448,22 @@ pub struct NavRecord {
 pub struct StepView<'a> {
     pub op: usize,
     pub sample: &'a ImuSample,
-    /// C_b^n before the step.
-    pub attitude_before: &'a Matrix3<f64>,
+    /// q_b^n before the step; the matrix C_b^n on demand
+    /// ([`StepView::attitude_before`]), so that an observer that needs it
+    /// only now and then (the error model at rest: once an output) does
+    /// not pay for it on every step.
+    pub quaternion_before: UnitQuaternion<f64>,
     /// Time since the navigation start of the operation (end of sample),
     /// as [`NavRecord::t_nav`].
     pub t_nav: f64,
+}
+
+impl StepView<'_> {
+    /// C_b^n before the step, as [`Navigator::attitude`] gives it.
+    #[inline]
+    pub fn attitude_before(&self) -> Matrix3<f64> {
+        self.quaternion_before.to_rotation_matrix().into_inner()
+    }
 }
 
 /// Hooks into the per-operation run. All have empty defaults. An error
@@ -854,12 +865,12 @@ fn nav_sample<O: NavObserver + ?Sized>(
 ) -> Result<(), O::Error> {
     let t_nav = s.t - state.t0;
     if phase.wants_steps {
-        let before = nav.attitude();
+        let before = nav.quaternion();
         nav.step(s);
         observer.on_step(&StepView {
             op: phase.op,
             sample: s,
-            attitude_before: &before,
+            quaternion_before: before,
             t_nav,
         })?;
     } else {
@@ -1062,7 +1073,7 @@ mod tests {
         fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
             // The attitude handed over is the navigator's before the step:
             // a rotation matrix to rounding.
-            let c = step.attitude_before;
+            let c = step.attitude_before();
             assert!((c * c.transpose() - Matrix3::identity()).abs().max() < 1e-14);
             self.steps.push(step.op);
             Ok(())
@@ -1140,7 +1151,7 @@ mod tests {
         impl NavObserver for Everything {
             type Error = NavError;
             fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
-                self.attitudes.push(*step.attitude_before);
+                self.attitudes.push(step.attitude_before());
                 Ok(())
             }
             fn on_alignment(&mut self, op: usize, a: &Alignment) -> Result<(), NavError> {
