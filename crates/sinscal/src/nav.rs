@@ -779,10 +779,13 @@ fn in_phase(
 ) -> bool {
     let half = 0.5 * s.dt;
     let begin = s.t - s.dt;
-    !(s.t > end + half)
-        && !(begin < op_start - half)
-        && !(begin > prev + 0.25 * s.dt)
-        && ((s.t <= nav_start + half) == align)
+    // The tests on which the loop acts otherwise; a NaN time fails each of
+    // them there and here alike.
+    let refused = s.t > end + half
+        || begin < op_start - half
+        || begin > prev + 0.25 * s.dt
+        || (s.t <= nav_start + half) != align;
+    !refused
 }
 
 /// The alignment samples of operation `k` after its first, until one that
