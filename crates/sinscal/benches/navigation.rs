@@ -2,9 +2,11 @@
 //! the truth simulator and the strapdown navigator (alignment + navigation
 //! of all operations, `run_plan`), on the default 14-operation plan with the
 //! navigation-grade preset at 400 Hz and τ = 120 s (about 2.4 million
-//! samples), plus the strapdown step alone over the navigation phases.
+//! samples), the navigator again with an observer that sees every step (as
+//! the filter's model does), plus the strapdown step alone over the
+//! navigation phases.
 //! Criterion reports elements/s = IMU samples per second, on one core (all
-//! three are sequential).
+//! of them are sequential).
 //!
 //! Goal (issue 12): ≥ 25 million strapdown steps per second per core;
 //! instruction counts per step: `benches/strapdown_count.rs`.
@@ -28,7 +30,7 @@ use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throug
 
 use sinscal::imu::UnitSpec;
 use sinscal::io::{open_log, BinLogWriter, ImuSample};
-use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord, Navigator};
+use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord, Navigator, StepView};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
@@ -41,6 +43,21 @@ impl NavObserver for Discard {
     type Error = NavError;
     fn wants_steps(&self) -> bool {
         false
+    }
+    fn on_output(&mut self, record: &NavRecord) -> Result<(), NavError> {
+        black_box(record);
+        Ok(())
+    }
+}
+
+/// Hands each step's attitude and each 10 Hz record to `black_box`.
+struct SeeSteps;
+
+impl NavObserver for SeeSteps {
+    type Error = NavError;
+    fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
+        black_box(step.attitude_before);
+        Ok(())
     }
     fn on_output(&mut self, record: &NavRecord) -> Result<(), NavError> {
         black_box(record);
@@ -97,6 +114,21 @@ fn benches(c: &mut Criterion) {
                 black_box(&samples).iter().copied().map(Ok),
                 NavOptions::default(),
                 &mut Discard,
+            )
+            .expect("the simulated log navigates")
+        })
+    });
+
+    // The same with an observer that sees every step (and so the attitude
+    // matrix before it), as the filter's model does in `calibrate` and in
+    // the Monte Carlo study.
+    group.bench_function("navigate_seeing_steps", |b| {
+        b.iter(|| {
+            run_plan(
+                &timed_plan,
+                black_box(&samples).iter().copied().map(Ok),
+                NavOptions::default(),
+                &mut SeeSteps,
             )
             .expect("the simulated log navigates")
         })
