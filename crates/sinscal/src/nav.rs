@@ -1195,6 +1195,69 @@ mod tests {
         assert_eq!(fast.attitudes, base.attitudes);
     }
 
+    /// The log's faults are found wherever they fall, now that the
+    /// alignment and the navigation run in loops of their own: a gap inside
+    /// the alignment and inside the navigation (with the times around it),
+    /// a log that stops inside an operation, an operation with no samples.
+    #[test]
+    fn gaps_and_missing_data_are_found_in_either_phase() {
+        let plan = crate::plan::Plan::default_plan()
+            .with_nav_time(5.0)
+            .unwrap();
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, 2);
+        let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
+        let mut samples = Vec::new();
+        let mut run = crate::sim::simulate(&plan, &unit, &truth, 2, |s| {
+            if s.t <= end {
+                samples.push(*s);
+            }
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        run.plan.operations.truncate(2);
+        let plan = run.plan;
+        let run_on = |log: &[ImuSample]| {
+            run_plan(
+                &plan,
+                log.iter().copied().map(Ok),
+                NavOptions::default(),
+                &mut NoObserver,
+            )
+        };
+        run_on(&samples).expect("the whole log navigates");
+        let op = &plan.operations[0];
+        let index_at = |t: f64| samples.iter().position(|s| s.t >= t).unwrap();
+        // Ten samples taken out in the middle of the alignment, then in the
+        // middle of the navigation (after the turn).
+        for t in [op.start + 0.5 * op.align_s, op.end() - 2.0] {
+            let i = index_at(t);
+            let mut log = samples.clone();
+            log.drain(i..i + 10);
+            match run_on(&log) {
+                Err(NavError::Gap { op: 1, from, to }) => {
+                    assert_eq!(from, samples[i - 1].t);
+                    assert_eq!(to, samples[i + 10].t - samples[i + 10].dt);
+                }
+                other => panic!("gap at {t} s: {other:?}"),
+            }
+        }
+        // The log stops 1 s before the end of the first operation.
+        let log = &samples[..index_at(op.end() - 1.0)];
+        assert!(
+            matches!(run_on(log), Err(NavError::Incomplete { op: 1, .. })),
+            "{:?}",
+            run_on(log)
+        );
+        // The log stops before the second operation starts.
+        let log = &samples[..index_at(op.end() + 0.1)];
+        assert!(
+            matches!(run_on(log), Err(NavError::MissingOperation { op: 2, .. })),
+            "{:?}",
+            run_on(log)
+        );
+    }
+
     #[test]
     fn shepperd_round_trips_every_axis_aligned_attitude() {
         let all = axis_aligned();
