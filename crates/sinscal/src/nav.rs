@@ -387,10 +387,10 @@ impl Navigator {
         // q ← exp(−ζ/2) ⊗ q ⊗ exp(φ/2), the frame's rotation to first
         // order: (1, −ρ) is exp(−ζ/2) scaled by 1/cos(|ζ|/2) and turned by
         // |ζ|³/12 less (2·atan(|ζ|/2) = |ζ| − |ζ|³/12 + …). The scale
-        // (1 + |ζ|²/8, ≤ 1e-11 for |ζ| ≤ 1e-5 rad: the Earth's rate over
+        // (1 + |ζ|²/8, ≤ 1.3e-11 for |ζ| ≤ 1e-5 rad: the Earth's rate over
         // 0.1 s) goes with the renormalization below, whose one Newton step
         // leaves (3/8)(|ζ|²/4)² ≤ 3e-22 of it; the turn, ≤ 1e-16 rad a
-        // step at that rate (1e-22 at 400 Hz), is far below rounding.
+        // step at that rate (5e-22 at 400 Hz), is far below rounding.
         let (pw, px, py, pz) = (
             qw + rx * qx + ry * qy + rz * qz,
             qx - rx * qw - ry * qz + rz * qy,
