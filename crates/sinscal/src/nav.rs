@@ -152,7 +152,7 @@ pub fn quaternion_from_dcm(c: &Matrix3<f64>) -> UnitQuaternion<f64> {
 /// radius terms < 1e-11 relative); the body's rotation quaternion uses a
 /// series ([`rotation_quaternion`]), the frame's its first order (see the
 /// step); the attitude quaternion is renormalized by one Newton step of
-/// 1/√|q|² (its norm is off by rounding and |ζ|²/8 only).
+/// 1/√|q|² (the norm before it is off by rounding and |ζ|²/8 only).
 #[derive(Debug, Clone)]
 pub struct Navigator {
     pub site: Site,
