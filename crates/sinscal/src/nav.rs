@@ -152,7 +152,7 @@ pub fn quaternion_from_dcm(c: &Matrix3<f64>) -> UnitQuaternion<f64> {
 /// radius terms < 1e-11 relative); the body's rotation quaternion uses a
 /// series ([`rotation_quaternion`]), the frame's its first order (see the
 /// step); the attitude quaternion is renormalized by one Newton step of
-/// 1/√|q|² (its norm is off by rounding and |ζ|²/8 only).
+/// 1/√|q|² (the norm before it is off by rounding and |ζ|²/8 only).
 #[derive(Debug, Clone)]
 pub struct Navigator {
     pub site: Site,
@@ -387,10 +387,10 @@ impl Navigator {
         // q ← exp(−ζ/2) ⊗ q ⊗ exp(φ/2), the frame's rotation to first
         // order: (1, −ρ) is exp(−ζ/2) scaled by 1/cos(|ζ|/2) and turned by
         // |ζ|³/12 less (2·atan(|ζ|/2) = |ζ| − |ζ|³/12 + …). The scale
-        // (1 + |ζ|²/8, ≤ 1e-11 for |ζ| ≤ 1e-5 rad: the Earth's rate over
+        // (1 + |ζ|²/8, ≤ 1.3e-11 for |ζ| ≤ 1e-5 rad: the Earth's rate over
         // 0.1 s) goes with the renormalization below, whose one Newton step
         // leaves (3/8)(|ζ|²/4)² ≤ 3e-22 of it; the turn, ≤ 1e-16 rad a
-        // step at that rate (1e-22 at 400 Hz), is far below rounding.
+        // step at that rate (5e-22 at 400 Hz), is far below rounding.
         let (pw, px, py, pz) = (
             qw + rx * qx + ry * qy + rz * qz,
             qx - rx * qw - ry * qz + rz * qy,
@@ -790,10 +790,13 @@ fn in_phase(
 ) -> bool {
     let half = 0.5 * s.dt;
     let begin = s.t - s.dt;
-    !(s.t > end + half)
-        && !(begin < op_start - half)
-        && !(begin > prev + 0.25 * s.dt)
-        && ((s.t <= nav_start + half) == align)
+    // The tests on which the loop acts otherwise; a NaN time fails each of
+    // them there and here alike.
+    let refused = s.t > end + half
+        || begin < op_start - half
+        || begin > prev + 0.25 * s.dt
+        || (s.t <= nav_start + half) != align;
+    !refused
 }
 
 /// The alignment samples of operation `k` after its first, until one that
@@ -1201,6 +1204,69 @@ mod tests {
         assert_eq!(fast.inner.records, base.inner.records);
         assert_eq!(fast.inner.alignments, base.inner.alignments);
         assert_eq!(fast.attitudes, base.attitudes);
+    }
+
+    /// The log's faults are found wherever they fall, now that the
+    /// alignment and the navigation run in loops of their own: a gap inside
+    /// the alignment and inside the navigation (with the times around it),
+    /// a log that stops inside an operation, an operation with no samples.
+    #[test]
+    fn gaps_and_missing_data_are_found_in_either_phase() {
+        let plan = crate::plan::Plan::default_plan()
+            .with_nav_time(5.0)
+            .unwrap();
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, 2);
+        let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
+        let mut samples = Vec::new();
+        let mut run = crate::sim::simulate(&plan, &unit, &truth, 2, |s| {
+            if s.t <= end {
+                samples.push(*s);
+            }
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        run.plan.operations.truncate(2);
+        let plan = run.plan;
+        let run_on = |log: &[ImuSample]| {
+            run_plan(
+                &plan,
+                log.iter().copied().map(Ok),
+                NavOptions::default(),
+                &mut NoObserver,
+            )
+        };
+        run_on(&samples).expect("the whole log navigates");
+        let op = &plan.operations[0];
+        let index_at = |t: f64| samples.iter().position(|s| s.t >= t).unwrap();
+        // Ten samples taken out in the middle of the alignment, then in the
+        // middle of the navigation (after the turn).
+        for t in [op.start + 0.5 * op.align_s, op.end() - 2.0] {
+            let i = index_at(t);
+            let mut log = samples.clone();
+            log.drain(i..i + 10);
+            match run_on(&log) {
+                Err(NavError::Gap { op: 1, from, to }) => {
+                    assert_eq!(from, samples[i - 1].t);
+                    assert_eq!(to, samples[i + 10].t - samples[i + 10].dt);
+                }
+                other => panic!("gap at {t} s: {other:?}"),
+            }
+        }
+        // The log stops 1 s before the end of the first operation.
+        let log = &samples[..index_at(op.end() - 1.0)];
+        assert!(
+            matches!(run_on(log), Err(NavError::Incomplete { op: 1, .. })),
+            "{:?}",
+            run_on(log)
+        );
+        // The log stops before the second operation starts.
+        let log = &samples[..index_at(op.end() + 0.1)];
+        assert!(
+            matches!(run_on(log), Err(NavError::MissingOperation { op: 2, .. })),
+            "{:?}",
+            run_on(log)
+        );
     }
 
     #[test]
