@@ -56,7 +56,7 @@ struct SeeSteps;
 impl NavObserver for SeeSteps {
     type Error = NavError;
     fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
-        black_box(step.attitude_before);
+        black_box(step.attitude_before());
         Ok(())
     }
     fn on_output(&mut self, record: &NavRecord) -> Result<(), NavError> {
