@@ -252,23 +252,16 @@ fn simulate_with<E>(
         // models (docs/model.md §3); with knots at j·knot_dt an offset τ
         // would make it the mixture (1 − u)·e_j + u·e_{j+1}, u = τ/knot_dt,
         // whose variance is low by 2u (3% at τ = 1.5 ms).
-        let next_knot = |t: f64| (((t + tau) / knot_dt).floor() + 1.0) * knot_dt - tau;
         // The acceleration between knots, once per knot (the same quotient
         // the interpolation took per call).
         let slopes: Vec<Vector3<f64>> = knots.windows(2).map(|w| (w[1] - w[0]) / knot_dt).collect();
-        // Base velocity (ENU) and acceleration at time t from the op start.
-        let vib = |t: f64| -> (Vector3<f64>, Vector3<f64>) {
-            let s = t + tau;
-            // s ≥ −|τ|: the cast is the floor (0 just below 0, where the
-            // first piece extends), without a call to libm's floor.
-            let m = ((s / knot_dt) as usize).min(n_knots - 2);
-            let u = s / knot_dt - m as f64;
-            let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
-            (v, slopes[m])
-        };
-        let specific_force_n = |t: f64| -> Vector3<f64> {
-            let (v, a) = vib(t);
-            a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
+        let vib = rest::Vibration {
+            knots: &knots,
+            slopes: &slopes,
+            knot_dt,
+            tau,
+            earth_rate: w_ie,
+            gravity: g_true,
         };
         // Breakpoints of all turns, in time order.
         let breaks = motion.breakpoints();
@@ -285,8 +278,8 @@ fn simulate_with<E>(
             for &bp in breaks[first..].iter().take_while(|&&bp| bp < b) {
                 cuts.push(bp);
             }
-            let knot = next_knot(a);
-            if knot > a + 1e-12 && knot < b - 1e-12 {
+            let knot = vib.next_knot(a);
+            if rest::cuts(knot, a, b) {
                 cuts.push(knot);
             }
             cuts.push(b);
@@ -306,7 +299,7 @@ fn simulate_with<E>(
                 let moving = motion.turning(0.5 * (lo + hi));
                 let mut add = |tau: f64, weight: f64| {
                     let kin = motion.kinematics(tau);
-                    let f = kin.attitude.transpose() * specific_force_n(tau);
+                    let f = kin.attitude.transpose() * vib.force_n(tau);
                     int_w += kin.rate * weight;
                     int_f += f * weight;
                     quad.xy += kin.rate.x * kin.rate.y * weight;
@@ -343,72 +336,7 @@ fn simulate_with<E>(
         // The rest phase the last sample fell in, with what the sensors make
         // of its constant motion (once per phase, [`rest::RestPhase::sensors`]).
         let mut phase: Option<(rest::RestPhase, rest::RestSensors)> = None;
-        for i in 1..=n {
-            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
-            if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
-                phase = rest_span(&motion, a, b).map(|span| {
-                    let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
-                    let sensors = p.sensors(&mg, &ma, &errors);
-                    (p, sensors)
-                });
-            }
-            // The white noise of the increment (its own stream, nothing
-            // else draws from it, so drawing it first changes no value).
-            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
-            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
-            let (mut dtheta, mut dv) = match phase.as_ref().filter(|p| p.0.covers(a, b)) {
-                Some((rest, sensors)) => {
-                    // f^n is linear on each side of a knot inside: midpoints.
-                    let knot = next_knot(a);
-                    let int_f_n = if knot > a + 1e-12 && knot < b - 1e-12 {
-                        specific_force_n(0.5 * (a + knot)) * (knot - a)
-                            + specific_force_n(0.5 * (knot + b)) * (b - knot)
-                    } else {
-                        specific_force_n(0.5 * (a + b)) * (b - a)
-                    };
-                    let h = b - a;
-                    let d_rate = rest.rate - w_prev;
-                    w_prev = rest.rate;
-                    // Δω is zero inside a rest, nonzero only on the first
-                    // sample after a turn (the rate at its end is rounded).
-                    let size = if d_rate == Vector3::zeros() {
-                        sensors.size_per_s * h
-                    } else {
-                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &d_rate)
-                    };
-                    (
-                        sensors.gyro_rate * h + bg * dt + noise_w,
-                        sensors.accel_from_nav * int_f_n + ba * dt + size + noise_v,
-                    )
-                }
-                None => {
-                    let gi = integrate(a, b);
-                    let w_end = motion.kinematics(b).rate;
-                    let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
-                    let d_rate = w_end - w_prev;
-                    w_prev = w_end;
-                    let mut dtheta = mg * int_w + bg * dt + noise_w;
-                    let dv = if !extended {
-                        ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v
-                    } else {
-                        dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
-                        let (ai, d_rate_a) = if tau == 0.0 {
-                            (gi, d_rate)
-                        } else {
-                            let (a2, b2) = (a - tau, b - tau);
-                            let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
-                            (integrate(a2, b2), dr)
-                        };
-                        ma * ai.int_f
-                            + ba * dt
-                            + errors.size_effect(&ai.quad, &d_rate_a)
-                            + k2.component_mul(&ai.f2)
-                            + asa.component_mul(&ai.f_abs)
-                            + noise_v
-                    };
-                    (dtheta, dv)
-                }
-            };
+        let mut emit = |b: f64, mut dtheta: Vector3<f64>, mut dv: Vector3<f64>| {
             if let Some((gyro, accel)) = extra.as_mut() {
                 for j in 0..3 {
                     dtheta[j] = gyro[j].apply(dtheta[j], &mut r_extra);
@@ -420,7 +348,78 @@ fn simulate_with<E>(
                 dt,
                 dtheta,
                 dv,
-            })?;
+            })
+        };
+        let (bg_dt, ba_dt) = (bg * dt, ba * dt);
+        let mut i = 1;
+        while i <= n {
+            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
+            if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
+                phase = rest_span(&motion, a, b).map(|span| {
+                    let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
+                    let sensors = p.sensors(&mg, &ma, &errors);
+                    (p, sensors)
+                });
+            }
+            if let Some((rest, sensors)) = phase.filter(|p| p.0.covers(a, b)) {
+                // The samples i..=last of the phase in closed form: per
+                // sample the white noise (its own stream, nothing else
+                // draws from it, so drawing it first changes no value),
+                // ∫f^n by the knot cursor and the phase's constant terms.
+                let last = rest.last_sample(i, n, dt);
+                // Δω is zero inside a rest, nonzero only on the first
+                // sample after a turn (the rate at its end is rounded).
+                let d_rate = rest.rate - w_prev;
+                w_prev = rest.rate;
+                let mut knot = rest::KnotCursor::new();
+                for j in i..=last {
+                    let (a, b) = ((j - 1) as f64 * dt, j as f64 * dt);
+                    let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
+                    let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
+                    let h = b - a;
+                    let size = if j == i && d_rate != Vector3::zeros() {
+                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &d_rate)
+                    } else {
+                        sensors.size_per_s * h
+                    };
+                    let accel = knot.accel_integral(&vib, &sensors.accel_from_nav, a, b);
+                    emit(
+                        b,
+                        sensors.gyro_rate * h + bg_dt + noise_w,
+                        accel + ba_dt + size + noise_v,
+                    )?;
+                }
+                i = last + 1;
+                continue;
+            }
+            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
+            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
+            let gi = integrate(a, b);
+            let w_end = motion.kinematics(b).rate;
+            let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
+            let d_rate = w_end - w_prev;
+            w_prev = w_end;
+            let mut dtheta = mg * int_w + bg_dt + noise_w;
+            let dv = if !extended {
+                ma * int_f + ba_dt + errors.size_effect(&quad, &d_rate) + noise_v
+            } else {
+                dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
+                let (ai, d_rate_a) = if tau == 0.0 {
+                    (gi, d_rate)
+                } else {
+                    let (a2, b2) = (a - tau, b - tau);
+                    let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
+                    (integrate(a2, b2), dr)
+                };
+                ma * ai.int_f
+                    + ba_dt
+                    + errors.size_effect(&ai.quad, &d_rate_a)
+                    + k2.component_mul(&ai.f2)
+                    + asa.component_mul(&ai.f_abs)
+                    + noise_v
+            };
+            emit(b, dtheta, dv)?;
+            i += 1;
         }
         total += n;
     }
