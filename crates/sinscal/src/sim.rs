@@ -579,9 +579,13 @@ pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::
 /// The samples of [`with_stream`] as they arrive from the simulator's
 /// thread, chunk by chunk. A concrete iterator (not a `dyn Iterator`), so
 /// that the consumer's per-sample loop (the navigator) inlines `next`.
+/// A chunk read to the end goes back to the simulator to be filled again.
 pub struct SampleStream {
     rx: std::sync::mpsc::Receiver<Vec<ImuSample>>,
-    chunk: std::vec::IntoIter<ImuSample>,
+    back: std::sync::mpsc::Sender<Vec<ImuSample>>,
+    chunk: Vec<ImuSample>,
+    /// The next sample of `chunk`.
+    pos: usize,
 }
 
 impl Iterator for SampleStream {
@@ -590,11 +594,17 @@ impl Iterator for SampleStream {
     #[inline]
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(s) = self.chunk.next() {
-                return Some(Ok(s));
+            if let Some(s) = self.chunk.get(self.pos) {
+                self.pos += 1;
+                return Some(Ok(*s));
             }
             // The sender is dropped when the simulation is done.
-            self.chunk = self.rx.recv().ok()?.into_iter();
+            let next = self.rx.recv().ok()?;
+            let mut done = std::mem::replace(&mut self.chunk, next);
+            self.pos = 0;
+            done.clear();
+            // The simulator may be done and gone: then the chunk is freed.
+            let _ = self.back.send(done);
         }
     }
 }
@@ -609,18 +619,25 @@ pub fn with_stream<R: Send>(
     seed: u64,
     consume: impl FnOnce(&mut SampleStream) -> R + Send,
 ) -> R {
-    // 1024 samples (64 KiB) a chunk, 8 in flight: small enough to stay in
-    // the cache and below malloc's mmap threshold (128 KiB by default), so
-    // a chunk is not a fresh mapping whose pages fault in one by one.
-    const CHUNK: usize = 1024;
+    // 4096 samples (256 KiB) a chunk, 4 in flight. The chunks are used
+    // again (the consumer sends them back), so a chunk is allocated once,
+    // not a fresh mapping whose pages fault in one by one (malloc maps
+    // blocks above 128 KiB by default). The simulator is faster than the
+    // navigator and waits for room in the channel: once a chunk, so the
+    // larger the chunk the fewer the wake-ups (1024-sample chunks woke it
+    // 21 000 times a run of the default study).
+    const CHUNK: usize = 4096;
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(8);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(4);
+        let (back, used) = std::sync::mpsc::channel::<Vec<ImuSample>>();
         let producer = scope.spawn(move || {
             let mut buf = Vec::with_capacity(CHUNK);
             let run = simulate(plan, unit, truth, seed, |s| {
                 buf.push(*s);
                 if buf.len() == CHUNK {
-                    let full = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK));
+                    let mut next = used.try_recv().unwrap_or_default();
+                    next.reserve(CHUNK);
+                    let full = std::mem::replace(&mut buf, next);
                     // A closed receiver means the consumer stopped early.
                     tx.send(full).map_err(|_| ())?;
                 }
@@ -633,7 +650,9 @@ pub fn with_stream<R: Send>(
         });
         let mut it = SampleStream {
             rx,
-            chunk: Vec::new().into_iter(),
+            back,
+            chunk: Vec::new(),
+            pos: 0,
         };
         let result = consume(&mut it);
         drop(it);

@@ -363,4 +363,33 @@ mod tests {
         // (the closed form multiplies by (I + M_a)·Cᵀ in another order).
         assert!(differ > 0);
     }
+
+    /// The same where the vibration knots fall inside sample intervals:
+    /// the default plan's knots (10 Hz) lie on its 400 Hz grid, so the
+    /// cursor's cut at a knot inside an interval and the pieces on either
+    /// side are met only with a knot rate that does not divide the sample
+    /// rate (7 Hz: 400/7 samples a knot, so nearly every knot falls strictly
+    /// inside an interval). Cutting wrongly there is an error of ~1e-5 m/s.
+    #[test]
+    fn rest_increments_match_the_quadrature_with_knots_inside_samples() {
+        let mut unit = UnitSpec::preset("nav").unwrap();
+        unit.truth = Some(ParamVector::from_fn(|i, _| {
+            10.0 * unit.prior_sigma[i] * if i % 2 == 0 { 1.0 } else { -1.0 }
+        }));
+        let mut plan = plan();
+        plan.output_rate_hz = 7.0;
+        // 400/7 is not a whole number: the knot j/7 s is off the grid.
+        let knot_dt = 1.0 / plan.output_rate_hz;
+        let inside = (1..100)
+            .filter(|&j| {
+                let q = j as f64 * knot_dt * plan.sample_rate_hz;
+                (q - q.round()).abs() > 1e-6
+            })
+            .count();
+        assert!(inside > 80, "{inside} of 99 knots off the grid");
+        let (dth, dv, differ) = compare(&plan, &unit);
+        eprintln!("knots inside: |Δθ| {dth:e} rad, |Δv| {dv:e} m/s, {differ} differ");
+        assert!(dv <= 1e-12, "Δv differs by {dv:e} m/s");
+        assert!(dth <= 1e-15, "Δθ differs by {dth:e} rad");
+    }
 }
