@@ -13,7 +13,9 @@
 //! cargo bench --bench study_run -- nav 1 120   # τ up to 120 s only
 //! ```
 //!
-//! Stages: `sim`, `nav`, `model`, `slopes`, `run`. For instruction counts
+//! Stages: `sim`, `stream` (the simulator on its own thread with the
+//! hand-over to a consumer that only reads the samples), `nav`, `model`,
+//! `slopes`, `run`. For instruction counts
 //! run the binary under `valgrind --tool=callgrind` with one stage.
 
 use std::hint::black_box;
@@ -112,6 +114,17 @@ fn main() {
                 Ok::<(), ()>(())
             })
             .expect("no error");
+            black_box(acc);
+        });
+    }
+    if want("stream") {
+        // The simulator on its own thread as `compare` runs it, with the
+        // hand-over of the samples (`sim::with_stream`) to a consumer that
+        // only reads them.
+        timed("stream", reps, n, || {
+            let acc = sim::with_stream(plan, unit, &truth, seed, |s| {
+                s.map(|r| r.expect("simulated").dv.z).sum::<f64>()
+            });
             black_box(acc);
         });
     }

@@ -336,7 +336,79 @@ fn simulate_with<E>(
         // The rest phase the last sample fell in, with what the sensors make
         // of its constant motion (once per phase, [`rest::RestPhase::sensors`]).
         let mut phase: Option<(rest::RestPhase, rest::RestSensors)> = None;
-        let mut emit = |b: f64, mut dtheta: Vector3<f64>, mut dv: Vector3<f64>| {
+        let (bg_dt, ba_dt) = (bg * dt, ba * dt);
+        // The rest samples first..=last of `phase` (last = 0: none yet):
+        // which samples a phase covers is found once per phase, and per
+        // sample only the noise, ∫f^n by the knot cursor and the phase's
+        // constant terms remain. Δω (`rest_d_rate`) is zero inside a rest,
+        // nonzero only on the first sample after a turn (the rate at its
+        // end is rounded).
+        let (mut first, mut last) = (0, 0);
+        let mut rest_d_rate = Vector3::zeros();
+        let mut knot = rest::KnotCursor::new();
+        for i in 1..=n {
+            let (a, b) = (grid(i - 1, dt), grid(i, dt));
+            if i > last {
+                if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
+                    phase = rest_span(&motion, a, b).map(|span| {
+                        let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
+                        let sensors = p.sensors(&mg, &ma, &errors);
+                        (p, sensors)
+                    });
+                }
+                if let Some((rest, _)) = phase.as_ref().filter(|p| p.0.covers(a, b)) {
+                    (first, last) = (i, rest.last_sample(i, n, dt));
+                    rest_d_rate = rest.rate - w_prev;
+                    w_prev = rest.rate;
+                    knot = rest::KnotCursor::new();
+                }
+            }
+            // The white noise of the increment (its own stream, nothing
+            // else draws from it, so drawing it first changes no value).
+            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
+            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
+            let (mut dtheta, mut dv) = match &phase {
+                Some((rest, sensors)) if i <= last => {
+                    let h = b - a;
+                    let size = if i == first && rest_d_rate != Vector3::zeros() {
+                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &rest_d_rate)
+                    } else {
+                        sensors.size_per_s * h
+                    };
+                    let accel = knot.accel_integral(&vib, &sensors.accel_from_nav, a, b);
+                    (
+                        sensors.gyro_rate * h + bg_dt + noise_w,
+                        accel + ba_dt + size + noise_v,
+                    )
+                }
+                _ => {
+                    let gi = integrate(a, b);
+                    let w_end = motion.kinematics(b).rate;
+                    let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
+                    let d_rate = w_end - w_prev;
+                    w_prev = w_end;
+                    let mut dtheta = mg * int_w + bg_dt + noise_w;
+                    let dv = if !extended {
+                        ma * int_f + ba_dt + errors.size_effect(&quad, &d_rate) + noise_v
+                    } else {
+                        dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
+                        let (ai, d_rate_a) = if tau == 0.0 {
+                            (gi, d_rate)
+                        } else {
+                            let (a2, b2) = (a - tau, b - tau);
+                            let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
+                            (integrate(a2, b2), dr)
+                        };
+                        ma * ai.int_f
+                            + ba_dt
+                            + errors.size_effect(&ai.quad, &d_rate_a)
+                            + k2.component_mul(&ai.f2)
+                            + asa.component_mul(&ai.f_abs)
+                            + noise_v
+                    };
+                    (dtheta, dv)
+                }
+            };
             if let Some((gyro, accel)) = extra.as_mut() {
                 for j in 0..3 {
                     dtheta[j] = gyro[j].apply(dtheta[j], &mut r_extra);
@@ -348,78 +420,7 @@ fn simulate_with<E>(
                 dt,
                 dtheta,
                 dv,
-            })
-        };
-        let (bg_dt, ba_dt) = (bg * dt, ba * dt);
-        let mut i = 1;
-        while i <= n {
-            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
-            if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
-                phase = rest_span(&motion, a, b).map(|span| {
-                    let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
-                    let sensors = p.sensors(&mg, &ma, &errors);
-                    (p, sensors)
-                });
-            }
-            if let Some((rest, sensors)) = phase.filter(|p| p.0.covers(a, b)) {
-                // The samples i..=last of the phase in closed form: per
-                // sample the white noise (its own stream, nothing else
-                // draws from it, so drawing it first changes no value),
-                // ∫f^n by the knot cursor and the phase's constant terms.
-                let last = rest.last_sample(i, n, dt);
-                // Δω is zero inside a rest, nonzero only on the first
-                // sample after a turn (the rate at its end is rounded).
-                let d_rate = rest.rate - w_prev;
-                w_prev = rest.rate;
-                let mut knot = rest::KnotCursor::new();
-                for j in i..=last {
-                    let (a, b) = ((j - 1) as f64 * dt, j as f64 * dt);
-                    let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
-                    let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
-                    let h = b - a;
-                    let size = if j == i && d_rate != Vector3::zeros() {
-                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &d_rate)
-                    } else {
-                        sensors.size_per_s * h
-                    };
-                    let accel = knot.accel_integral(&vib, &sensors.accel_from_nav, a, b);
-                    emit(
-                        b,
-                        sensors.gyro_rate * h + bg_dt + noise_w,
-                        accel + ba_dt + size + noise_v,
-                    )?;
-                }
-                i = last + 1;
-                continue;
-            }
-            let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
-            let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
-            let gi = integrate(a, b);
-            let w_end = motion.kinematics(b).rate;
-            let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
-            let d_rate = w_end - w_prev;
-            w_prev = w_end;
-            let mut dtheta = mg * int_w + bg_dt + noise_w;
-            let dv = if !extended {
-                ma * int_f + ba_dt + errors.size_effect(&quad, &d_rate) + noise_v
-            } else {
-                dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
-                let (ai, d_rate_a) = if tau == 0.0 {
-                    (gi, d_rate)
-                } else {
-                    let (a2, b2) = (a - tau, b - tau);
-                    let dr = motion.kinematics(b2).rate - motion.kinematics(a2).rate;
-                    (integrate(a2, b2), dr)
-                };
-                ma * ai.int_f
-                    + ba_dt
-                    + errors.size_effect(&ai.quad, &d_rate_a)
-                    + k2.component_mul(&ai.f2)
-                    + asa.component_mul(&ai.f_abs)
-                    + noise_v
-            };
-            emit(b, dtheta, dv)?;
-            i += 1;
+            })?;
         }
         total += n;
     }
@@ -543,6 +544,14 @@ impl AxisNoise {
     }
 }
 
+/// The instant j·dt of the sample grid, the same value as `j as f64 * dt`
+/// (j < 2⁵³ converts exactly either way); through i64 it is one conversion
+/// instruction instead of SSE2's sequence for an unsigned integer.
+#[inline]
+fn grid(j: usize, dt: f64) -> f64 {
+    j as i64 as f64 * dt
+}
+
 fn samples_in(op: &crate::plan::Operation, dt: f64) -> usize {
     ((op.end() - op.start) / dt - 1e-9).ceil() as usize
 }
@@ -593,18 +602,35 @@ impl Iterator for SampleStream {
 
     #[inline]
     fn next(&mut self) -> Option<Self::Item> {
+        if self.pos == self.chunk.len() && !self.refill() {
+            return None;
+        }
+        let s = *self.chunk.get(self.pos)?;
+        self.pos += 1;
+        Some(Ok(s))
+    }
+}
+
+impl SampleStream {
+    /// The next chunk in place of the one read to the end (once a chunk,
+    /// out of the consumer's per-sample loop); false when the simulation
+    /// is done.
+    #[cold]
+    #[inline(never)]
+    fn refill(&mut self) -> bool {
         loop {
-            if let Some(s) = self.chunk.get(self.pos) {
-                self.pos += 1;
-                return Some(Ok(*s));
-            }
             // The sender is dropped when the simulation is done.
-            let next = self.rx.recv().ok()?;
+            let Ok(next) = self.rx.recv() else {
+                return false;
+            };
             let mut done = std::mem::replace(&mut self.chunk, next);
             self.pos = 0;
             done.clear();
             // The simulator may be done and gone: then the chunk is freed.
             let _ = self.back.send(done);
+            if !self.chunk.is_empty() {
+                return true;
+            }
         }
     }
 }
