@@ -21,7 +21,10 @@
 //! attitude (a rotation from axis and angle) and its cut points. Since the
 //! sensor errors are linear in them, the products with the unit's matrices
 //! are taken once per phase ([`RestPhase::sensors`]); per sample only ∫f^n
-//! and the noise remain.
+//! and the noise remain. On each piece between two knots f^n is linear in
+//! t, so (I + M_a)·Cᵀ·f^n is two coefficients found once per piece
+//! ([`Vibration::piece`]), and a sample finds its knot and pieces through a
+//! cursor ([`KnotCursor`]) instead of a floor and a division of its own.
 
 use nalgebra::{Matrix3, Vector3};
 
