@@ -81,10 +81,8 @@ impl RestPhase {
             size_per_s: errors.size_effect(&RateProducts::constant(&self.rate, 1.0), &zero),
         }
     }
-}
 
-impl RestPhase {
-    /// The last sample index j in [`first`, `n`] whose interval
+    /// The last sample index j in `first..=n` whose interval
     /// ((j − 1)·dt, j·dt] the phase covers, given that it covers `first`'s:
     /// the same test as [`RestPhase::covers`] (a ≥ span.0 holds for every
     /// later sample since a grows), taken once per phase instead of per
@@ -132,7 +130,7 @@ impl Piece {
 /// knots on the accelerometer's clock, the knot j at j·knot_dt − τ.
 pub(super) struct Vibration<'a> {
     pub knots: &'a [Vector3<f64>],
-    /// (knots[m + 1] − knots[m]) / knot_dt.
+    /// (knots\[m + 1\] − knots\[m\]) / knot_dt.
     pub slopes: &'a [Vector3<f64>],
     pub knot_dt: f64,
     /// The accelerometer's time offset τ (s).
@@ -170,8 +168,8 @@ impl Vibration<'_> {
     }
 
     /// Piece m as the accelerometers of a rest phase see it (`accel` is
-    /// [`RestSensors::accel_from_nav`]): v = knots[m] + v̇·(t − origin), so
-    /// f^n = (v̇ + 2ω × knots[m] + g·U) + 2ω × v̇·(t − origin).
+    /// [`RestSensors::accel_from_nav`]): v = knots\[m\] + v̇·(t − origin), so
+    /// f^n = (v̇ + 2ω × knots\[m\] + g·U) + 2ω × v̇·(t − origin).
     fn piece(&self, m: usize, accel: &Matrix3<f64>) -> Piece {
         let slope = self.slopes[m];
         let at_origin = slope
