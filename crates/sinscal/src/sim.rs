@@ -252,23 +252,16 @@ fn simulate_with<E>(
         // models (docs/model.md §3); with knots at j·knot_dt an offset τ
         // would make it the mixture (1 − u)·e_j + u·e_{j+1}, u = τ/knot_dt,
         // whose variance is low by 2u (3% at τ = 1.5 ms).
-        let next_knot = |t: f64| (((t + tau) / knot_dt).floor() + 1.0) * knot_dt - tau;
         // The acceleration between knots, once per knot (the same quotient
         // the interpolation took per call).
         let slopes: Vec<Vector3<f64>> = knots.windows(2).map(|w| (w[1] - w[0]) / knot_dt).collect();
-        // Base velocity (ENU) and acceleration at time t from the op start.
-        let vib = |t: f64| -> (Vector3<f64>, Vector3<f64>) {
-            let s = t + tau;
-            // s ≥ −|τ|: the cast is the floor (0 just below 0, where the
-            // first piece extends), without a call to libm's floor.
-            let m = ((s / knot_dt) as usize).min(n_knots - 2);
-            let u = s / knot_dt - m as f64;
-            let v = knots[m] * (1.0 - u) + knots[m + 1] * u;
-            (v, slopes[m])
-        };
-        let specific_force_n = |t: f64| -> Vector3<f64> {
-            let (v, a) = vib(t);
-            a + 2.0 * w_ie.cross(&v) + Vector3::new(0.0, 0.0, g_true)
+        let vib = rest::Vibration {
+            knots: &knots,
+            slopes: &slopes,
+            knot_dt,
+            tau,
+            earth_rate: w_ie,
+            gravity: g_true,
         };
         // Breakpoints of all turns, in time order.
         let breaks = motion.breakpoints();
@@ -285,8 +278,8 @@ fn simulate_with<E>(
             for &bp in breaks[first..].iter().take_while(|&&bp| bp < b) {
                 cuts.push(bp);
             }
-            let knot = next_knot(a);
-            if knot > a + 1e-12 && knot < b - 1e-12 {
+            let knot = vib.next_knot(a);
+            if rest::cuts(knot, a, b) {
                 cuts.push(knot);
             }
             cuts.push(b);
@@ -306,7 +299,7 @@ fn simulate_with<E>(
                 let moving = motion.turning(0.5 * (lo + hi));
                 let mut add = |tau: f64, weight: f64| {
                     let kin = motion.kinematics(tau);
-                    let f = kin.attitude.transpose() * specific_force_n(tau);
+                    let f = kin.attitude.transpose() * vib.force_n(tau);
                     int_w += kin.rate * weight;
                     int_f += f * weight;
                     quad.xy += kin.rate.x * kin.rate.y * weight;
@@ -343,53 +336,60 @@ fn simulate_with<E>(
         // The rest phase the last sample fell in, with what the sensors make
         // of its constant motion (once per phase, [`rest::RestPhase::sensors`]).
         let mut phase: Option<(rest::RestPhase, rest::RestSensors)> = None;
+        let (bg_dt, ba_dt) = (bg * dt, ba * dt);
+        // The rest samples first..=last of `phase` (last = 0: none yet):
+        // which samples a phase covers is found once per phase, and per
+        // sample only the noise, ∫f^n by the knot cursor and the phase's
+        // constant terms remain. Δω (`rest_d_rate`) is zero inside a rest,
+        // nonzero only on the first sample after a turn (the rate at its
+        // end is rounded).
+        let (mut first, mut last) = (0, 0);
+        let mut rest_d_rate = Vector3::zeros();
+        let mut knot = rest::KnotCursor::new();
         for i in 1..=n {
-            let (a, b) = ((i - 1) as f64 * dt, i as f64 * dt);
-            if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
-                phase = rest_span(&motion, a, b).map(|span| {
-                    let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
-                    let sensors = p.sensors(&mg, &ma, &errors);
-                    (p, sensors)
-                });
+            let (a, b) = (grid(i - 1, dt), grid(i, dt));
+            if i > last {
+                if analytic && !phase.as_ref().is_some_and(|p| p.0.covers(a, b)) {
+                    phase = rest_span(&motion, a, b).map(|span| {
+                        let p = rest::RestPhase::new(span, &motion.kinematics(0.5 * (a + b)));
+                        let sensors = p.sensors(&mg, &ma, &errors);
+                        (p, sensors)
+                    });
+                }
+                if let Some((rest, _)) = phase.as_ref().filter(|p| p.0.covers(a, b)) {
+                    (first, last) = (i, rest.last_sample(i, n, dt));
+                    rest_d_rate = rest.rate - w_prev;
+                    w_prev = rest.rate;
+                    knot = rest::KnotCursor::new();
+                }
             }
             // The white noise of the increment (its own stream, nothing
             // else draws from it, so drawing it first changes no value).
             let noise_w = Vector3::from_fn(|_, _| sig_w * normal(&mut r_sensor));
             let noise_v = Vector3::from_fn(|_, _| sig_v * normal(&mut r_sensor));
-            let (mut dtheta, mut dv) = match phase.as_ref().filter(|p| p.0.covers(a, b)) {
-                Some((rest, sensors)) => {
-                    // f^n is linear on each side of a knot inside: midpoints.
-                    let knot = next_knot(a);
-                    let int_f_n = if knot > a + 1e-12 && knot < b - 1e-12 {
-                        specific_force_n(0.5 * (a + knot)) * (knot - a)
-                            + specific_force_n(0.5 * (knot + b)) * (b - knot)
-                    } else {
-                        specific_force_n(0.5 * (a + b)) * (b - a)
-                    };
+            let (mut dtheta, mut dv) = match &phase {
+                Some((rest, sensors)) if i <= last => {
                     let h = b - a;
-                    let d_rate = rest.rate - w_prev;
-                    w_prev = rest.rate;
-                    // Δω is zero inside a rest, nonzero only on the first
-                    // sample after a turn (the rate at its end is rounded).
-                    let size = if d_rate == Vector3::zeros() {
-                        sensors.size_per_s * h
+                    let size = if i == first && rest_d_rate != Vector3::zeros() {
+                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &rest_d_rate)
                     } else {
-                        errors.size_effect(&RateProducts::constant(&rest.rate, h), &d_rate)
+                        sensors.size_per_s * h
                     };
+                    let accel = knot.accel_integral(&vib, &sensors.accel_from_nav, a, b);
                     (
-                        sensors.gyro_rate * h + bg * dt + noise_w,
-                        sensors.accel_from_nav * int_f_n + ba * dt + size + noise_v,
+                        sensors.gyro_rate * h + bg_dt + noise_w,
+                        accel + ba_dt + size + noise_v,
                     )
                 }
-                None => {
+                _ => {
                     let gi = integrate(a, b);
                     let w_end = motion.kinematics(b).rate;
                     let (int_w, int_f, quad) = (gi.int_w, gi.int_f, gi.quad);
                     let d_rate = w_end - w_prev;
                     w_prev = w_end;
-                    let mut dtheta = mg * int_w + bg * dt + noise_w;
+                    let mut dtheta = mg * int_w + bg_dt + noise_w;
                     let dv = if !extended {
-                        ma * int_f + ba * dt + errors.size_effect(&quad, &d_rate) + noise_v
+                        ma * int_f + ba_dt + errors.size_effect(&quad, &d_rate) + noise_v
                     } else {
                         dtheta += asg.component_mul(&gi.w_abs) + gs * int_f;
                         let (ai, d_rate_a) = if tau == 0.0 {
@@ -400,7 +400,7 @@ fn simulate_with<E>(
                             (integrate(a2, b2), dr)
                         };
                         ma * ai.int_f
-                            + ba * dt
+                            + ba_dt
                             + errors.size_effect(&ai.quad, &d_rate_a)
                             + k2.component_mul(&ai.f2)
                             + asa.component_mul(&ai.f_abs)
@@ -544,6 +544,14 @@ impl AxisNoise {
     }
 }
 
+/// The instant j·dt of the sample grid, the same value as `j as f64 * dt`
+/// (j < 2⁵³ converts exactly either way); through i64 it is one conversion
+/// instruction instead of SSE2's sequence for an unsigned integer.
+#[inline]
+fn grid(j: usize, dt: f64) -> f64 {
+    j as i64 as f64 * dt
+}
+
 fn samples_in(op: &crate::plan::Operation, dt: f64) -> usize {
     ((op.end() - op.start) / dt - 1e-9).ceil() as usize
 }
@@ -580,9 +588,13 @@ pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::
 /// The samples of [`with_stream`] as they arrive from the simulator's
 /// thread, chunk by chunk. A concrete iterator (not a `dyn Iterator`), so
 /// that the consumer's per-sample loop (the navigator) inlines `next`.
+/// A chunk read to the end goes back to the simulator to be filled again.
 pub struct SampleStream {
     rx: std::sync::mpsc::Receiver<Vec<ImuSample>>,
-    chunk: std::vec::IntoIter<ImuSample>,
+    back: std::sync::mpsc::Sender<Vec<ImuSample>>,
+    chunk: Vec<ImuSample>,
+    /// The next sample of `chunk`.
+    pos: usize,
 }
 
 impl Iterator for SampleStream {
@@ -590,12 +602,35 @@ impl Iterator for SampleStream {
 
     #[inline]
     fn next(&mut self) -> Option<Self::Item> {
+        if self.pos == self.chunk.len() && !self.refill() {
+            return None;
+        }
+        let s = *self.chunk.get(self.pos)?;
+        self.pos += 1;
+        Some(Ok(s))
+    }
+}
+
+impl SampleStream {
+    /// The next chunk in place of the one read to the end (once a chunk,
+    /// out of the consumer's per-sample loop); false when the simulation
+    /// is done.
+    #[cold]
+    #[inline(never)]
+    fn refill(&mut self) -> bool {
         loop {
-            if let Some(s) = self.chunk.next() {
-                return Some(Ok(s));
-            }
             // The sender is dropped when the simulation is done.
-            self.chunk = self.rx.recv().ok()?.into_iter();
+            let Ok(next) = self.rx.recv() else {
+                return false;
+            };
+            let mut done = std::mem::replace(&mut self.chunk, next);
+            self.pos = 0;
+            done.clear();
+            // The simulator may be done and gone: then the chunk is freed.
+            let _ = self.back.send(done);
+            if !self.chunk.is_empty() {
+                return true;
+            }
         }
     }
 }
@@ -610,18 +645,25 @@ pub fn with_stream<R: Send>(
     seed: u64,
     consume: impl FnOnce(&mut SampleStream) -> R + Send,
 ) -> R {
-    // 1024 samples (64 KiB) a chunk, 8 in flight: small enough to stay in
-    // the cache and below malloc's mmap threshold (128 KiB by default), so
-    // a chunk is not a fresh mapping whose pages fault in one by one.
-    const CHUNK: usize = 1024;
+    // 4096 samples (256 KiB) a chunk, 4 in flight. The chunks are used
+    // again (the consumer sends them back), so a chunk is allocated once,
+    // not a fresh mapping whose pages fault in one by one (malloc maps
+    // blocks above 128 KiB by default). The simulator is faster than the
+    // navigator and waits for room in the channel: once a chunk, so the
+    // larger the chunk the fewer the wake-ups (1024-sample chunks woke it
+    // 21 000 times a run of the default study).
+    const CHUNK: usize = 4096;
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(8);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(4);
+        let (back, used) = std::sync::mpsc::channel::<Vec<ImuSample>>();
         let producer = scope.spawn(move || {
             let mut buf = Vec::with_capacity(CHUNK);
             let run = simulate(plan, unit, truth, seed, |s| {
                 buf.push(*s);
                 if buf.len() == CHUNK {
-                    let full = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK));
+                    let mut next = used.try_recv().unwrap_or_default();
+                    next.reserve(CHUNK);
+                    let full = std::mem::replace(&mut buf, next);
                     // A closed receiver means the consumer stopped early.
                     tx.send(full).map_err(|_| ())?;
                 }
@@ -634,7 +676,9 @@ pub fn with_stream<R: Send>(
         });
         let mut it = SampleStream {
             rx,
-            chunk: Vec::new().into_iter(),
+            back,
+            chunk: Vec::new(),
+            pos: 0,
         };
         let result = consume(&mut it);
         drop(it);
