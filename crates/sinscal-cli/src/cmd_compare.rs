@@ -156,6 +156,15 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let elapsed = started.elapsed().as_secs_f64();
 
     print!("{}", compare_tables(&result));
+    if let Some(c) = &result.nominal_check {
+        println!(
+            "nominal model: {:.2} σ RMS from each run's own model on a noise-free check run ({:.2} σ at most, {}; limit {} σ RMS)",
+            c.rms_sigma,
+            c.worst_sigma,
+            c.worst.name(),
+            sinscal::study::NOMINAL_MAX_RMS_SIGMA
+        );
+    }
     let mut outputs = Outputs::new(&crate::refs(&inputs));
     let csv_path = args.out.join("compare.csv");
     outputs.add(&csv_path, compare_csv(&result)?.as_bytes())?;

@@ -49,6 +49,11 @@ fn both_models_run_the_same_study_and_say_which() {
     assert!(text_default.contains("(per-run model)"), "{text_default}");
     assert!(text_per_run.contains("(per-run model)"), "{text_per_run}");
     assert!(text_nominal.contains("(nominal model)"), "{text_nominal}");
+    assert!(text_nominal.contains("nominal model: "), "{text_nominal}");
+    assert!(!text_per_run.contains("nominal model: "), "{text_per_run}");
+    let check = nominal["nominal_check"]["rms_sigma"].as_f64().unwrap();
+    assert!(check < 0.5, "{check}");
+    assert!(default["nominal_check"].is_null());
     assert_eq!(default["model"], "per-run");
     assert_eq!(nominal["model"], "nominal");
     assert_eq!(
@@ -92,5 +97,42 @@ fn an_unknown_model_is_a_usage_error() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("per-run") && err.contains("nominal"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn the_nominal_model_is_refused_where_its_second_order_terms_are_large() {
+    // MEMS errors are large enough that the model's dependence on them is
+    // not an approximation any more (1.5 σ RMS measured): refused, and the
+    // message says what to do.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/default.toml"),
+    )
+    .unwrap()
+    .replace("sample_rate_hz = 400.0", "sample_rate_hz = 50.0")
+    .replace("align_s = 300.0", "align_s = 60.0");
+    let plan = dir.path().join("plan.toml");
+    std::fs::write(&plan, text).unwrap();
+    let out = dir.path().join("cmp");
+    let r = sinscal(&[
+        "compare",
+        "--plan",
+        plan.to_str().unwrap(),
+        "--unit",
+        "mems",
+        "--runs",
+        "2",
+        "--tau",
+        "20",
+        "--model",
+        "nominal",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("the nominal model does not hold"), "{err}");
+    assert!(err.contains("--model per-run"), "{err}");
     assert!(!out.exists());
 }

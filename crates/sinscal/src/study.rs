@@ -67,6 +67,13 @@ pub enum StudyError {
     Baseline(#[from] BaselineError),
     #[error(transparent)]
     Nav(#[from] NavError),
+    #[error("the nominal model does not hold for this unit: on a noise-free run with errors drawn from its prior it moves the filter's estimates by {rms:.2} σ RMS ({worst:.1} σ at most, {param}) from the run's own model, more than the {limit} σ it may; its second-order terms are too large: use the per-run model (--model per-run)")]
+    NominalModelOff {
+        rms: f64,
+        worst: f64,
+        param: &'static str,
+        limit: f64,
+    },
     #[error("run {run} (seed {seed}): {source}")]
     Run {
         run: usize,
@@ -256,6 +263,8 @@ pub struct StudyResult {
     pub unit_name: String,
     /// The model the filter took (a nominal request may have fallen back).
     pub model: StudyModel,
+    /// The nominal model's self-check, when it was taken.
+    pub nominal_check: Option<NominalCheck>,
     pub prior_sigma: ParamVector,
     pub selection: Selection,
     /// τ-major, parameters in state order.
@@ -309,6 +318,12 @@ impl StudyResult {
             "plan": self.plan_name,
             "unit": self.unit_name,
             "model": self.model.name(),
+            "nominal_check": self.nominal_check.as_ref().map(|c| json!({
+                "rms_sigma": c.rms_sigma,
+                "worst_sigma": c.worst_sigma,
+                "worst": c.worst.name(),
+                "limit_rms_sigma": NOMINAL_MAX_RMS_SIGMA,
+            })),
             "prior_sigma": Param::ALL.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": self.prior_sigma[p.index()]})).collect::<Vec<_>>(),
         })
     }
@@ -326,7 +341,28 @@ pub struct Study {
     pub selection: Selection,
     /// The nominal run's filter, when the study takes the nominal model.
     pub nominal: Option<NominalGains>,
+    /// Its check ([`NominalCheck`]), when it does.
+    pub nominal_check: Option<NominalCheck>,
 }
+
+/// How far the nominal model moves the estimates from each run's own: the
+/// self-check of [`StudyModel::Nominal`], on one noise-free run of the
+/// study's plan with the unit's errors drawn from its prior (noise off, so
+/// that the difference is the models' alone), at the longest τ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NominalCheck {
+    /// RMS over the parameters of (nominal − per-run)/σ.
+    pub rms_sigma: f64,
+    /// The largest |nominal − per-run|/σ and its parameter.
+    pub worst_sigma: f64,
+    pub worst: Param,
+}
+
+/// The largest RMS difference the check lets the nominal model make (in
+/// σ): its second-order error on the nav unit is 0.17–0.23 σ RMS
+/// (`tests/study_nominal.rs`); on a MEMS unit 1.5 σ, where it would not be
+/// an approximation of the tool's calibration any more.
+pub const NOMINAL_MAX_RMS_SIGMA: f64 = 0.5;
 
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -366,17 +402,59 @@ impl Study {
         let selection =
             baseline::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
         let fits = nominal_outputs(&timed) * NOMINAL_BYTES_PER_OUTPUT <= NOMINAL_MEMORY_LIMIT;
-        let nominal = if config.model == StudyModel::Nominal && fits {
-            Some(nominal_gains(&timed, &config, &windows)?)
-        } else {
-            None
-        };
-        Ok(Study {
+        let mut study = Study {
             config,
             windows,
             timed,
             selection,
-            nominal,
+            nominal: None,
+            nominal_check: None,
+        };
+        if study.config.model == StudyModel::Nominal && fits {
+            let gains = nominal_gains(&study.timed, &study.config, &study.windows)?;
+            let check = study.check_nominal(&gains)?;
+            if check.rms_sigma > NOMINAL_MAX_RMS_SIGMA {
+                return Err(StudyError::NominalModelOff {
+                    rms: check.rms_sigma,
+                    worst: check.worst_sigma,
+                    param: check.worst.name(),
+                    limit: NOMINAL_MAX_RMS_SIGMA,
+                });
+            }
+            study.nominal = Some(gains);
+            study.nominal_check = Some(check);
+        }
+        Ok(study)
+    }
+
+    /// The nominal model against the per-run one on a noise-free run with
+    /// errors drawn from the prior ([`NominalCheck`]).
+    fn check_nominal(&self, gains: &NominalGains) -> Result<NominalCheck, StudyError> {
+        let mut unit = self.config.unit.clone();
+        unit.noise = false;
+        // A seed of its own, apart from every run's.
+        let seed = splitmix64(self.config.seed ^ 0x6e6f_6d69_6e61_6c21);
+        let truth = sim::draw_truth(&self.timed, &unit, seed);
+        let last = self.windows.taus.len() - 1;
+        let per_run =
+            sim::with_stream(&self.timed, &unit, &truth, seed, |s| self.run_windows_on(s))?;
+        let nominal = sim::with_stream(&self.timed, &unit, &truth, seed, |s| {
+            self.run_windows_nominal_on(gains, s)
+        })?;
+        let (a, b) = (&per_run.kf[last], &nominal.kf[last]);
+        let (mut sum, mut worst, mut which) = (0.0, 0.0f64, Param::ALL[0]);
+        for p in Param::ALL {
+            let i = p.index();
+            let d = (b.estimate[i] - a.estimate[i]) / a.sigma(i).max(f64::MIN_POSITIVE);
+            sum += d * d;
+            if d.abs() > worst {
+                (worst, which) = (d.abs(), p);
+            }
+        }
+        Ok(NominalCheck {
+            rms_sigma: (sum / N_PARAMS as f64).sqrt(),
+            worst_sigma: worst,
+            worst: which,
         })
     }
 
@@ -585,6 +663,7 @@ impl Study {
             plan_name: self.config.plan.name.clone(),
             unit_name: self.config.unit.name.clone(),
             model: self.model(),
+            nominal_check: self.nominal_check.clone(),
             prior_sigma: prior,
             selection: self.selection.clone(),
             rows,
