@@ -364,6 +364,26 @@ pub struct NominalCheck {
 /// an approximation of the tool's calibration any more.
 pub const NOMINAL_MAX_RMS_SIGMA: f64 = 0.5;
 
+impl NominalCheck {
+    /// From the check run's posterior with its own model and the nominal one.
+    fn between(own: &Posterior, nominal: &Posterior) -> NominalCheck {
+        let (mut sum, mut worst, mut which) = (0.0, 0.0f64, Param::ALL[0]);
+        for p in Param::ALL {
+            let i = p.index();
+            let d = (nominal.estimate[i] - own.estimate[i]) / own.sigma(i).max(f64::MIN_POSITIVE);
+            sum += d * d;
+            if d.abs() > worst {
+                (worst, which) = (d.abs(), p);
+            }
+        }
+        NominalCheck {
+            rms_sigma: (sum / N_PARAMS as f64).sqrt(),
+            worst_sigma: worst,
+            worst: which,
+        }
+    }
+}
+
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -411,8 +431,14 @@ impl Study {
             nominal_check: None,
         };
         if study.config.model == StudyModel::Nominal && fits {
-            let gains = nominal_gains(&study.timed, &study.config, &study.windows)?;
-            let check = study.check_nominal(&gains)?;
+            // The nominal run and the check run's own calibration do not
+            // depend on each other: side by side.
+            let (gains, own) = rayon::join(
+                || nominal_gains(&study.timed, &study.config, &study.windows),
+                || study.check_run(None),
+            );
+            let gains = gains?;
+            let check = NominalCheck::between(&own?, &study.check_run(Some(&gains))?);
             if check.rms_sigma > NOMINAL_MAX_RMS_SIGMA {
                 return Err(StudyError::NominalModelOff {
                     rms: check.rms_sigma,
@@ -427,35 +453,21 @@ impl Study {
         Ok(study)
     }
 
-    /// The nominal model against the per-run one on a noise-free run with
-    /// errors drawn from the prior ([`NominalCheck`]).
-    fn check_nominal(&self, gains: &NominalGains) -> Result<NominalCheck, StudyError> {
+    /// The filter's posterior at the longest τ on the nominal model's check
+    /// run ([`NominalCheck`]): a noise-free run with the unit's errors drawn
+    /// from its prior, with the given nominal gains or (`None`) its own
+    /// model.
+    fn check_run(&self, gains: Option<&NominalGains>) -> Result<Posterior, StudyError> {
         let mut unit = self.config.unit.clone();
         unit.noise = false;
         // A seed of its own, apart from every run's.
         let seed = splitmix64(self.config.seed ^ 0x6e6f_6d69_6e61_6c21);
         let truth = sim::draw_truth(&self.timed, &unit, seed);
-        let last = self.windows.taus.len() - 1;
-        let per_run =
-            sim::with_stream(&self.timed, &unit, &truth, seed, |s| self.run_windows_on(s))?;
-        let nominal = sim::with_stream(&self.timed, &unit, &truth, seed, |s| {
-            self.run_windows_nominal_on(gains, s)
+        let r = sim::with_stream(&self.timed, &unit, &truth, seed, |s| match gains {
+            Some(g) => self.run_windows_nominal_on(g, s),
+            None => self.run_windows_on(s),
         })?;
-        let (a, b) = (&per_run.kf[last], &nominal.kf[last]);
-        let (mut sum, mut worst, mut which) = (0.0, 0.0f64, Param::ALL[0]);
-        for p in Param::ALL {
-            let i = p.index();
-            let d = (b.estimate[i] - a.estimate[i]) / a.sigma(i).max(f64::MIN_POSITIVE);
-            sum += d * d;
-            if d.abs() > worst {
-                (worst, which) = (d.abs(), p);
-            }
-        }
-        Ok(NominalCheck {
-            rms_sigma: (sum / N_PARAMS as f64).sqrt(),
-            worst_sigma: worst,
-            worst: which,
-        })
+        Ok(r.kf.last().expect("at least one τ").clone())
     }
 
     /// The model the runs take.
