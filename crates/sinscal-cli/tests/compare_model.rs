@@ -4,14 +4,9 @@
 mod common;
 use common::*;
 
-fn json(path: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-#[test]
-fn both_models_run_the_same_study_and_say_which() {
-    let dir = tempfile::tempdir().unwrap();
-    // The default plan at 50 Hz with 60 s alignments (a few seconds a run).
+/// The default plan at 50 Hz with 60 s alignments (a run in a fraction of
+/// a second), written into `dir`.
+fn reduced_plan(dir: &std::path::Path) -> std::path::PathBuf {
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/default.toml"),
     )
@@ -20,8 +15,19 @@ fn both_models_run_the_same_study_and_say_which() {
         .replace("sample_rate_hz = 400.0", "sample_rate_hz = 50.0")
         .replace("align_s = 300.0", "align_s = 60.0");
     assert_ne!(reduced, text, "the default plan changed");
-    let plan = dir.path().join("plan.toml");
+    let plan = dir.join("plan.toml");
     std::fs::write(&plan, reduced).unwrap();
+    plan
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn both_models_run_the_same_study_and_say_which() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = reduced_plan(dir.path());
     let run = |model: Option<&str>, out: &str| {
         let out = dir.path().join(out);
         let mut args = vec![
@@ -106,14 +112,7 @@ fn the_nominal_model_is_refused_where_its_second_order_terms_are_large() {
     // not an approximation any more (1.5 σ RMS measured): refused, and the
     // message says what to do.
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/default.toml"),
-    )
-    .unwrap()
-    .replace("sample_rate_hz = 400.0", "sample_rate_hz = 50.0")
-    .replace("align_s = 300.0", "align_s = 60.0");
-    let plan = dir.path().join("plan.toml");
-    std::fs::write(&plan, text).unwrap();
+    let plan = reduced_plan(dir.path());
     let out = dir.path().join("cmp");
     let r = sinscal(&[
         "compare",

@@ -14,24 +14,14 @@ mod common;
 
 use sinscal::baseline::{self, SlopeObserver};
 use sinscal::calibration::{calibrate_once, model_noise, CalibrationOptions};
-use sinscal::filter::Posterior;
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
 use sinscal::nav::{run_plan, NavOptions};
 use sinscal::plan::Plan;
 use sinscal::sim;
 use sinscal::study::{compare, Study, StudyConfig, StudyResult};
 
+use common::posterior_differences as differences;
 use common::reduced_default_plan as reduced_plan;
-
-/// Largest difference of estimates (in σ) and of σ (relative).
-fn differences(a: &Posterior, b: &Posterior) -> (f64, f64) {
-    let (mut de, mut ds) = (0.0f64, 0.0f64);
-    for i in 0..a.estimate.len() {
-        de = de.max((a.estimate[i] - b.estimate[i]).abs() / a.sigma(i));
-        ds = ds.max((a.sigma(i) / b.sigma(i) - 1.0).abs());
-    }
-    (de, ds)
-}
 
 #[test]
 fn information_form_gives_the_structured_filter_posterior() {

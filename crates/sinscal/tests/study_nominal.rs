@@ -17,17 +17,8 @@ use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::sim;
 use sinscal::study::{Study, StudyConfig, StudyModel, WindowedInformation};
 
+use common::posterior_differences as differences;
 use common::reduced_default_plan as reduced_plan;
-
-/// Largest difference of the estimates in σ of `a`, and of σ (relative).
-fn differences(a: &Posterior, b: &Posterior) -> (f64, f64) {
-    let (mut de, mut ds) = (0.0f64, 0.0f64);
-    for i in 0..a.estimate.len() {
-        de = de.max((a.estimate[i] - b.estimate[i]).abs() / a.sigma(i));
-        ds = ds.max((a.sigma(i) / b.sigma(i) - 1.0).abs());
-    }
-    (de, ds)
-}
 
 #[test]
 fn the_data_pass_is_the_information_filter_on_the_nominal_model() {

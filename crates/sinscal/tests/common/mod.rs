@@ -61,3 +61,17 @@ pub fn reduced_default_plan(ops: usize) -> Plan {
     }
     Plan::from_file(file, "reduced").unwrap()
 }
+
+/// Largest difference of the estimates (in σ of `a`) and of σ (relative)
+/// between two posteriors of the same constants.
+pub fn posterior_differences(
+    a: &sinscal::filter::Posterior,
+    b: &sinscal::filter::Posterior,
+) -> (f64, f64) {
+    let (mut de, mut ds) = (0.0f64, 0.0f64);
+    for i in 0..a.estimate.len() {
+        de = de.max((a.estimate[i] - b.estimate[i]).abs() / a.sigma(i));
+        ds = ds.max((a.sigma(i) / b.sigma(i) - 1.0).abs());
+    }
+    (de, ds)
+}
