@@ -422,6 +422,15 @@ impl NavObserver for SlopeObserver {
         Ok(())
     }
 
+    fn steps_until(&self, op: usize) -> f64 {
+        // The regressors end with the turn; the step after it gives the
+        // final attitude (a second's margin covers any sample interval).
+        match &self.current {
+            Some((k, cur)) if *k == op => cur.turn_end + 1.0,
+            _ => f64::INFINITY,
+        }
+    }
+
     fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
         let Some((_, cur)) = self.current.as_mut() else {
             return Ok(());

@@ -486,6 +486,14 @@ pub trait NavObserver {
     fn wants_steps(&self) -> bool {
         true
     }
+    /// The navigation time (s since the navigation start of operation `op`,
+    /// as [`StepView::t_nav`]) after which this observer needs no more of
+    /// the operation's steps. Asked when the operation's navigation starts
+    /// (after [`NavObserver::on_alignment`]), of an observer that wants
+    /// steps; the default is all of them.
+    fn steps_until(&self, _op: usize) -> f64 {
+        f64::INFINITY
+    }
     fn on_alignment(&mut self, _op: usize, _alignment: &Alignment) -> Result<(), Self::Error> {
         Ok(())
     }
@@ -515,6 +523,13 @@ where
     type Error = A::Error;
     fn wants_steps(&self) -> bool {
         self.first.wants_steps() || self.second.wants_steps()
+    }
+    fn steps_until(&self, op: usize) -> f64 {
+        let until = |wants: bool, t: f64| if wants { t } else { f64::NEG_INFINITY };
+        until(self.first.wants_steps(), self.first.steps_until(op)).max(until(
+            self.second.wants_steps(),
+            self.second.steps_until(op),
+        ))
     }
     fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), A::Error> {
         self.first.on_alignment_sample(op, s)?;
@@ -752,7 +767,11 @@ where
         let phase = Phase {
             op: k,
             bounds: bounds[k],
-            wants_steps,
+            steps_until: if wants_steps {
+                observer.steps_until(k)
+            } else {
+                f64::NEG_INFINITY
+            },
             out_dt,
         };
         let taken = nav_sample(&phase, &s, state, &mut nav, observer)
@@ -772,7 +791,9 @@ struct Phase {
     op: usize,
     /// (start, navigation start, end) of the operation.
     bounds: (f64, f64, f64),
-    wants_steps: bool,
+    /// The observer sees the steps up to this navigation time
+    /// ([`NavObserver::steps_until`]; −∞: none).
+    steps_until: f64,
     out_dt: f64,
 }
 
@@ -867,7 +888,7 @@ fn nav_sample<O: NavObserver + ?Sized>(
     observer: &mut O,
 ) -> Result<(), O::Error> {
     let t_nav = s.t - state.t0;
-    if phase.wants_steps {
+    if t_nav <= phase.steps_until {
         let before = nav.quaternion();
         nav.step(s);
         observer.on_step(&StepView {
@@ -1136,6 +1157,104 @@ mod tests {
             let got = counted.steps.iter().filter(|&&o| o == k).count();
             assert_eq!(got, expected, "operation {k}");
         }
+    }
+
+    /// An observer that wants the steps up to a navigation time only.
+    #[derive(Default)]
+    struct StepsUntil {
+        until: f64,
+        seen: Vec<(usize, f64)>,
+    }
+
+    impl NavObserver for StepsUntil {
+        type Error = NavError;
+        fn steps_until(&self, _op: usize) -> f64 {
+            self.until
+        }
+        fn on_step(&mut self, step: &StepView<'_>) -> Result<(), NavError> {
+            self.seen.push((step.op, step.t_nav));
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn an_observer_sees_the_steps_up_to_the_time_it_asks_for() {
+        let plan = crate::plan::Plan::default_plan()
+            .with_nav_time(2.0)
+            .unwrap();
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, 3);
+        let mut samples = Vec::new();
+        let run = crate::sim::simulate(&plan, &unit, &truth, 3, |s| {
+            samples.push(*s);
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        let plan = run.plan;
+        let until = 1.5;
+        let mut all = StepsUntil {
+            until: f64::INFINITY,
+            ..Default::default()
+        };
+        run_plan(
+            &plan,
+            samples.iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut all,
+        )
+        .unwrap();
+        let mut part = StepsUntil {
+            until,
+            ..Default::default()
+        };
+        run_plan(
+            &plan,
+            samples.iter().copied().map(Ok),
+            NavOptions::default(),
+            &mut part,
+        )
+        .unwrap();
+        // Exactly the steps at or before the time, in every operation.
+        let expected: Vec<_> = all.seen.iter().copied().filter(|s| s.1 <= until).collect();
+        assert!(!expected.is_empty() && expected.len() < all.seen.len());
+        assert_eq!(part.seen, expected);
+        // A fan-out asks for what either of the observers that want steps asks.
+        let (mut a, mut b) = (
+            StepsUntil {
+                until: 1.0,
+                ..Default::default()
+            },
+            StepsUntil {
+                until: 3.0,
+                ..Default::default()
+            },
+        );
+        let fan = FanOut {
+            first: &mut a,
+            second: &mut b,
+        };
+        assert_eq!(fan.steps_until(0), 3.0);
+        let (mut a, mut none) = (
+            StepsUntil {
+                until: 1.0,
+                ..Default::default()
+            },
+            NoObserver,
+        );
+        let fan = FanOut {
+            first: &mut a,
+            second: &mut none,
+        };
+        assert_eq!(fan.steps_until(0), 1.0);
+        let (mut x, mut y) = (NoObserver, NoObserver);
+        assert_eq!(
+            FanOut {
+                first: &mut x,
+                second: &mut y
+            }
+            .steps_until(0),
+            f64::NEG_INFINITY
+        );
     }
 
     /// The AVX2 build of `run_plan` (taken on this CPU when it has AVX2)
