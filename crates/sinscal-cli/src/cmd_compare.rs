@@ -29,7 +29,7 @@ pub struct CompareArgs {
     pub unit: String,
     /// Monte Carlo runs (each one simulation that serves every τ). The
     /// default sweep (100 runs × 8 τ) needs about 5.5 CPU minutes (under 3
-    /// minutes on 2 free cores; with `--model nominal` 3.5 and under 2).
+    /// minutes on 2 free cores; with `--model nominal` 3.2 and under 2).
     #[arg(long, default_value_t = 100, value_parser = crate::at_least::<2>)]
     pub runs: usize,
     /// Post-turn navigation times to sweep (s), comma separated.
