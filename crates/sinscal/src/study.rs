@@ -411,10 +411,7 @@ impl Study {
         let truth = sim::draw_truth(&shortest, &nominal, 0);
         let mode = config.options.alignment;
         let mut observer = SlopeObserver::whole(&shortest, &config.unit, mode);
-        let nav = NavOptions {
-            mode,
-            check_units: true,
-        };
+        let nav = study_nav_options(mode);
         sim::with_stream(&shortest, &nominal, &truth, 0, |s| {
             run_plan(&shortest, s, nav, &mut observer)
         })?;
@@ -508,10 +505,7 @@ impl Study {
         let mut run = NominalRun::new(nominal, plan.gravity);
         let mut slopes =
             SlopeObserver::new(plan, unit, opts.alignment, self.windows.cutoffs.clone());
-        let nav = NavOptions {
-            mode: opts.alignment,
-            check_units: true,
-        };
+        let nav = study_nav_options(opts.alignment);
         let mut fan = FanOut {
             first: &mut run,
             second: &mut slopes,
@@ -535,10 +529,7 @@ impl Study {
         let setup = filter_setup(plan, unit, opts.gravity_measurement);
         let mut info = WindowedInformation::new(&setup, cutoffs.clone());
         let mut slopes = SlopeObserver::new(plan, unit, opts.alignment, cutoffs);
-        let nav = NavOptions {
-            mode: opts.alignment,
-            check_units: true,
-        };
+        let nav = study_nav_options(opts.alignment);
         {
             let mut builder =
                 ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info);
@@ -685,6 +676,14 @@ impl Study {
     }
 }
 
+/// How the study navigates: the plan's alignment mode, units checked.
+fn study_nav_options(mode: crate::imu::AlignmentMode) -> NavOptions {
+    NavOptions {
+        mode,
+        check_units: true,
+    }
+}
+
 /// The velocity outputs of a plan's navigation (an upper bound of what the
 /// nominal model records).
 fn nominal_outputs(plan: &Plan) -> usize {
@@ -708,10 +707,7 @@ fn nominal_gains(
     let truth = sim::draw_truth(timed, &ideal, 0);
     let setup = filter_setup(timed, unit, opts.gravity_measurement);
     let mut info = WindowedInformation::recording(&setup, windows.cutoffs.clone());
-    let nav = NavOptions {
-        mode: opts.alignment,
-        check_units: true,
-    };
+    let nav = study_nav_options(opts.alignment);
     {
         let mut builder =
             ModelBuilder::new(timed, opts.alignment, model_noise(timed, unit), &mut info);

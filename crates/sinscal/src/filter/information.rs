@@ -149,6 +149,9 @@ impl WindowedInformation {
     /// posterior covariance of every window, for runs on other data with
     /// the same model ([`NominalGains`]). `None` if it was not recording.
     pub fn into_nominal(self) -> Result<Option<NominalGains>, FilterError> {
+        if self.recording.is_none() {
+            return Ok(None);
+        }
         let windows = (0..self.total_j.len())
             .map(|w| {
                 let chol = self.information_cholesky(w)?;
@@ -156,9 +159,7 @@ impl WindowedInformation {
                 Ok((chol, cov))
             })
             .collect::<Result<Vec<_>, FilterError>>()?;
-        let Some(recording) = self.recording else {
-            return Ok(None);
-        };
+        let recording = self.recording.expect("recording (checked above)");
         Ok(Some(NominalGains {
             gravity: self.gravity,
             n_const: self.n_const,
