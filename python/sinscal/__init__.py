@@ -305,6 +305,10 @@ class Calibration:
         #: original algorithm).
         self.correlation = None if corr is None else np.array(corr, dtype=np.float64)
         self.iterations: Optional[int] = data.get("iterations")
+        #: {"envelope", "prior_ratio", "prior_worst", "estimate_ratio",
+        #: "estimate_worst", "passes_enough"}: whether the passes taken were
+        #: enough for the linear model (False: one pass outside the envelope).
+        self.linearization: Optional[Dict[str, Any]] = data.get("linearization")
         #: {"unit", "estimate", "sigma", "prior_sigma"} of δg, when measured.
         self.site_gravity_error: Optional[Dict[str, Any]] = data.get("site_gravity_error")
         #: Weakest directions: [{"ratio", "combination": [{"name", "coefficient"}]}].
@@ -385,7 +389,7 @@ def calibrate(
     plan: Any = None,
     imu: Any = None,
     prior: Any = "nav",
-    iterate: int = 1,
+    iterate: Optional[int] = None,
     *,
     gravity_measurement: bool = True,
     alignment: Optional[str] = None,
@@ -402,28 +406,44 @@ def calibrate(
     tuple ``(t, dtheta, dv[, dt])`` of float64 arrays (s, rad, m/s; dtheta
     and dv of shape (N, 3)), a dict with those keys, or a DataFrame with
     the log's columns. ``prior``: a Unit, preset or unit file.
-    ``iterate``: compensate and recalibrate up to this many times.
+    ``iterate``: compensate and recalibrate, up to this many passes in
+    all, until the estimate converges; 1 = exactly one pass. None (the
+    default): as ``sinscal calibrate`` without ``--iterate``, one pass when
+    the prior and the first estimate lie inside the one-pass envelope
+    (errors up to twice the nav preset's), else up to 10 passes. A single
+    pass outside the envelope gives a warning (``linearization`` of the
+    result: its estimate and σ are not to be trusted).
     ``alignment``: ``"self-align"`` or ``"bench-heading"`` (default: the
     prior's). ``history_stride``: also record σ every that many output
     intervals (one pass only) in ``sigma_history``. ``format``,
     ``log_spec``: how a log file is read (see :func:`read_log`; a PSINS
     log without a rate takes the plan's).
     """
-    if isinstance(iterate, bool) or int(iterate) < 1:
-        raise ValueError(f"argument 'iterate': expected a positive integer, got {iterate!r}")
+    if iterate is not None and (isinstance(iterate, bool) or int(iterate) < 1):
+        raise ValueError(f"argument 'iterate': expected a positive integer or None, got {iterate!r}")
     if history_stride is not None and int(history_stride) < 1:
         raise ValueError(f"argument 'history_stride': expected a positive integer, got {history_stride!r}")
     text, innovation, history = _core.calibrate(
         load_plan(plan),
         load_unit(prior),
         _imu(imu),
-        int(iterate),
+        None if iterate is None else int(iterate),
         bool(gravity_measurement),
         alignment,
         None if history_stride is None else int(history_stride),
         *_log_args(format, log_spec),
     )
-    return Calibration(json.loads(text), history, json.loads(innovation))
+    result = Calibration(json.loads(text), history, json.loads(innovation))
+    lin = result.linearization
+    if lin is not None and not lin.get("passes_enough", True):
+        warnings.warn(
+            f"one pass only: the estimate of {lin['estimate_worst']} or the prior of "
+            f"{lin['prior_worst']} lies outside the one-pass envelope ({lin['envelope']} "
+            "times the nav preset's prior σ): the estimate and its σ are not to be "
+            "trusted; iterate (iterate=None or iterate=N)",
+            stacklevel=2,
+        )
+    return result
 
 
 def analyze(

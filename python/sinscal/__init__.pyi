@@ -190,6 +190,7 @@ class Calibration:
     #: n x n correlation matrix, n = terms (dimensionless).
     correlation: Optional[F64]
     iterations: Optional[int]
+    linearization: Optional[Dict[str, Any]]
     #: δg (m/s^2): {"unit", "estimate", "sigma", "prior_sigma"}.
     site_gravity_error: Optional[Dict[str, Any]]
     #: Weakest directions of the posterior (ratio posterior/prior σ).
@@ -214,7 +215,7 @@ def calibrate(
     plan: PlanLike = None,
     imu: ImuLike = None,
     prior: UnitLike = "nav",
-    iterate: int = 1,
+    iterate: Optional[int] = None,
     *,
     gravity_measurement: bool = True,
     alignment: Optional[str] = None,

@@ -683,13 +683,18 @@ fn timed(plan: &Plan, src: &Source, opts: &LogOptions) -> Result<Plan, Failure> 
 
 fn options(
     unit: &UnitSpec,
-    iterate: usize,
+    iterate: Option<usize>,
     gravity_measurement: bool,
     alignment: Option<&str>,
 ) -> PyResult<CalibrationOptions> {
     let mut opts = CalibrationOptions::for_unit(unit);
     opts.gravity_measurement = gravity_measurement;
-    opts.max_iterations = iterate.max(1);
+    // None: as the command line without --iterate (one pass inside the
+    // one-pass envelope, else iterated).
+    if let Some(n) = iterate {
+        opts.max_iterations = n.max(1);
+        opts.auto_iterate = false;
+    }
     if let Some(a) = alignment {
         opts.alignment = a
             .parse::<AlignmentMode>()
@@ -804,13 +809,13 @@ type History<'py> = Option<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>
 // The Python keyword arguments, one by one.
 #[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (plan, prior, imu, iterate = 1, gravity_measurement = true, alignment = None, history_stride = None, format = None, log_spec = None))]
+#[pyo3(signature = (plan, prior, imu, iterate = None, gravity_measurement = true, alignment = None, history_stride = None, format = None, log_spec = None))]
 fn calibrate<'py>(
     py: Python<'py>,
     plan: &PyPlan,
     prior: &PyUnit,
     imu: &Bound<'py, PyAny>,
-    iterate: usize,
+    iterate: Option<usize>,
     gravity_measurement: bool,
     alignment: Option<&str>,
     history_stride: Option<usize>,
@@ -914,7 +919,7 @@ fn analyze(
     gravity_measurement: bool,
 ) -> PyResult<String> {
     let (plan, unit) = (plan.inner.clone(), prior.inner.clone());
-    let opts = options(&unit, 1, gravity_measurement, None)?;
+    let opts = options(&unit, None, gravity_measurement, None)?;
     py.allow_threads(move || -> Result<String, Failure> {
         let taus: Vec<Option<f64>> = match tau {
             None => vec![None],
@@ -966,7 +971,7 @@ fn design(
 ) -> PyResult<(String, String)> {
     use sinscal::design::{parse_group, Bench, Candidates, DesignOptions, Objective};
     let unit = unit.inner.clone();
-    let calibration = options(&unit, 1, true, None)?;
+    let calibration = options(&unit, None, true, None)?;
     let objective = objective.to_string();
     let exclude = exclude.unwrap_or_default();
     py.allow_threads(move || -> Result<(String, String), Failure> {

@@ -132,7 +132,11 @@ def test_sigma_history_follows_the_term_set():
     """46 parameters: the σ history has 46 columns, never grows (a Kalman
     filter's σ only shrinks) and ends near the final σ."""
     sim = sinscal.simulate(SHORT_PLAN, "mems-46", 2)
-    cal = sinscal.calibrate(sim.plan, sim, "mems-46", history_stride=5)
+    # The σ history is of one pass, and one pass is outside the envelope
+    # of a MEMS prior: the result says so.
+    with pytest.warns(UserWarning, match="one pass only"):
+        cal = sinscal.calibrate(sim.plan, sim, "mems-46", history_stride=5)
+    assert cal.linearization["passes_enough"] is False
     t, sig = cal.sigma_history
     assert cal.terms == 46 and sig.shape == (len(t), 46)
     assert np.all(np.diff(sig, axis=0) <= 1e-12 * sig[:-1])

@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use sinscal::baseline::DEFAULT_MAX_CONDITION;
+use sinscal::calibration::{Linearization, ONE_PASS_ENVELOPE};
 use sinscal::imu::UnitSpec;
 use sinscal::io::Outputs;
 use sinscal::plan::Plan;
@@ -116,6 +117,16 @@ pub fn run(args: CompareArgs) -> Result<()> {
     }
     // A comparison in which the original estimates nothing is refused.
     sinscal::baseline::check_selection(&study.config.plan, &study.selection)?;
+    // Each run's filter is one pass; `calibrate` iterates outside the
+    // one-pass envelope, so the table would not be its accuracy.
+    let (prior_ratio, prior_worst) = Linearization::prior_ratio(&study.config.unit);
+    let one_pass_inside = Linearization::prior_inside(&study.config.unit);
+    if !one_pass_inside {
+        eprintln!(
+            "warning: compare: each run's filter is one linearization pass, and the prior σ of {} is {prior_ratio:.1} times the nav preset's (one pass is validated up to {ONE_PASS_ENVELOPE}): the filter's RMS and σ columns are those of a single pass, not of `calibrate`, which iterates for this unit",
+            prior_worst.name()
+        );
+    }
     let bar = if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(args.runs as u64);
         bar.set_style(
@@ -171,6 +182,13 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let json_path = args.out.join("compare.json");
     let mut doc = result.to_json();
     doc["tool"] = serde_json::json!(sinscal::TOOL);
+    doc["linearization"] = serde_json::json!({
+        "passes": 1,
+        "envelope": ONE_PASS_ENVELOPE,
+        "prior_ratio": prior_ratio,
+        "prior_worst": prior_worst.name(),
+        "prior_inside": one_pass_inside,
+    });
     outputs.add(&json_path, serde_json::to_string_pretty(&doc)?.as_bytes())?;
     let charts = compare_charts(&result);
     for (name, svg) in &charts {

@@ -58,6 +58,18 @@ impl std::fmt::Display for InnovationTestFailed {
 
 impl std::error::Error for InnovationTestFailed {}
 
+/// A one-pass calibration outside the one-pass envelope under `--strict`.
+#[derive(Debug)]
+pub struct OnePassOutsideEnvelope(pub String);
+
+impl std::fmt::Display for OnePassOutsideEnvelope {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} (--strict: no calibration written)", self.0)
+    }
+}
+
+impl std::error::Error for OnePassOutsideEnvelope {}
+
 /// ", N tests at x% each" when the file's tests are one family.
 fn per_test(inn: &InnovationEntry) -> String {
     inn.per_test_significance.map_or(String::new(), |a| {
@@ -138,6 +150,17 @@ pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
             return Err(InnovationTestFailed(f.clone()).into());
         }
         eprintln!("warning: {f}");
+    }
+    if let Some(why) = result
+        .linearization
+        .outside()
+        .filter(|_| result.iterations == 1)
+    {
+        let why = format!("{}: one pass only: {why}", imu.display());
+        if strict {
+            return Err(OnePassOutsideEnvelope(why).into());
+        }
+        eprintln!("warning: {why}");
     }
     let Some(path) = write_calibration(&doc, out, as_json)? else {
         return Ok(());

@@ -90,9 +90,13 @@ enum Command {
         /// The article's pure horizontal model: no |f| measurement at alignment.
         #[arg(long)]
         no_gravity_measurement: bool,
-        /// Compensate and recalibrate up to N times (MEMS units need it).
-        #[arg(long, default_value_t = 1, value_parser = at_least::<1>)]
-        iterate: usize,
+        /// Compensate and recalibrate, up to N passes in all, until the
+        /// estimate converges; 1 = exactly one pass. Without it: one pass
+        /// when the prior and the first estimate lie inside the envelope
+        /// where one is enough (errors up to twice the nav preset's), else
+        /// up to 10 (MEMS units need 3 to 5).
+        #[arg(long, value_parser = at_least::<1>)]
+        iterate: Option<usize>,
         /// Replace samples beyond the sensor range the plan implies (spikes)
         /// by the previous sample's rates, and count them, instead of
         /// failing.
@@ -108,9 +112,11 @@ enum Command {
         /// short-time per-operation algorithm, for comparison).
         #[arg(long, default_value = "telescopic")]
         algorithm: Algorithm,
-        /// Treat a failed innovation test (two-sided χ² at 1%, per
-        /// operation and overall) as an error: exit code 3, no
-        /// calibration file written.
+        /// Treat a failed self-check as an error: exit code 3, no
+        /// calibration file written. The checks: the innovation test
+        /// (two-sided χ² at 1%, per operation and overall) and, with one
+        /// pass, the one-pass envelope (errors up to twice the nav
+        /// preset's).
         #[arg(long)]
         strict: bool,
     },
@@ -491,7 +497,10 @@ fn main() -> ExitCode {
             if let Some(d) = gap_detail(&e) {
                 eprintln!("  {d}");
             }
-            if e.downcast_ref::<commands::InnovationTestFailed>().is_some() {
+            if e.downcast_ref::<commands::InnovationTestFailed>().is_some()
+                || e.downcast_ref::<commands::OnePassOutsideEnvelope>()
+                    .is_some()
+            {
                 return ExitCode::from(3);
             }
             ExitCode::from(1)
@@ -564,7 +573,10 @@ fn run(cli: Cli) -> Result<()> {
             let unit = UnitSpec::load(&prior)?;
             let mut opts = CalibrationOptions::for_unit(&unit);
             opts.gravity_measurement = !no_gravity_measurement;
-            opts.max_iterations = iterate;
+            if let Some(n) = iterate {
+                opts.max_iterations = n;
+                opts.auto_iterate = false;
+            }
             if let Some(a) = alignment {
                 opts.alignment = a;
             }
@@ -584,10 +596,14 @@ fn run(cli: Cli) -> Result<()> {
             configure_log(&plan, Some(&unit), reject_outliers)?;
             Outputs::new(&refs(&inputs)).check_planned(&out.join("calibration.json"))?;
             let passes = match algorithm {
-                Algorithm::Telescopic => iterate,
+                Algorithm::Telescopic => iterate.unwrap_or(1),
                 Algorithm::Original => 1,
             };
             one_pass(&imu, passes, "--iterate")?;
+            if is_stream(&imu) {
+                // Read once: one pass, and the envelope check warns.
+                opts.auto_iterate = false;
+            }
             let plan = timed_for_log(plan, &imu)?;
             let job = commands::CalibrateJob {
                 plan: &plan,

@@ -7,6 +7,7 @@
 pub mod detailed;
 pub mod export;
 pub mod file;
+pub mod linearization;
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
@@ -18,6 +19,7 @@ use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
+pub use linearization::{Linearization, AUTO_MAX_ITERATIONS, ONE_PASS_ENVELOPE};
 
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrationError {
@@ -50,8 +52,15 @@ pub struct CalibrationOptions {
     /// Use |f̄| of each alignment against the site gravity (docs/plan.md).
     pub gravity_measurement: bool,
     pub alignment: AlignmentMode,
-    /// 1 = one pass; more = compensate and recalibrate.
+    /// 1 = one pass; more = compensate and recalibrate, up to this many
+    /// passes, until converged.
     pub max_iterations: usize,
+    /// With `max_iterations` 1: iterate (up to [`AUTO_MAX_ITERATIONS`])
+    /// when the prior or the first pass's estimate lies outside the
+    /// envelope in which one pass is enough ([`Linearization`]), unless
+    /// the first estimate is beyond [`file::MAX_PLAUSIBLE_PRIOR_SIGMAS`]
+    /// prior σ (broken data: compensating with it would not help).
+    pub auto_iterate: bool,
     /// Stop when every parameter changes by less than this fraction of σ.
     pub tolerance_sigma: f64,
     /// In bench-heading alignment, check each operation's orientation in
@@ -65,6 +74,7 @@ impl CalibrationOptions {
             gravity_measurement: true,
             alignment: unit.alignment,
             max_iterations: 1,
+            auto_iterate: true,
             tolerance_sigma: 0.01,
             check_orientation: true,
         }
@@ -99,6 +109,9 @@ pub struct CalibrationResult {
     pub layout: Layout,
     pub prior_sigma: Vec<f64>,
     pub iterations: usize,
+    /// The prior and the estimate against the one-pass envelope: with one
+    /// pass outside it the estimate is not to be trusted.
+    pub linearization: Linearization,
     pub weakest: Vec<WeakDirection>,
     /// Innovations of the last pass (χ² consistency per operation:
     /// [`InnovationStats::chi_square_test`]).
@@ -363,7 +376,16 @@ where
     let mut posterior = None;
     let mut innovations = InnovationStats::default();
     let mut iterations = 0;
-    for it in 0..opts.max_iterations.max(1) {
+    let auto = opts.auto_iterate && opts.max_iterations <= 1;
+    let limit = if auto {
+        AUTO_MAX_ITERATIONS
+    } else {
+        opts.max_iterations.max(1)
+    };
+    // Whether passes after the first are taken: asked for, or (auto) the
+    // prior outside the one-pass envelope; else the first estimate decides.
+    let mut iterate = opts.max_iterations > 1 || (auto && !Linearization::prior_inside(unit));
+    for it in 0..limit {
         iterations = it + 1;
         let mut mean = DVector::zeros(nc);
         for i in 0..np {
@@ -390,11 +412,20 @@ where
             p.estimate[i] = total[i];
         }
         posterior = Some(p);
-        if opts.max_iterations > 1 && change < opts.tolerance_sigma {
+        if it == 0 && auto {
+            // An estimate beyond what any working unit gives (a spike, a
+            // wrong plan or unit) is not one to compensate with: the first
+            // pass stands, with its failed checks.
+            let plausible = (0..np)
+                .all(|i| total[i].abs() <= file::MAX_PLAUSIBLE_PRIOR_SIGMAS * unit.prior_sigma[i]);
+            iterate =
+                plausible && (iterate || !Linearization::check(unit, &total).one_pass_enough());
+        }
+        if !iterate || change < opts.tolerance_sigma {
             break;
         }
-        if opts.max_iterations > 1 && it + 1 == opts.max_iterations {
-            return Err(CalibrationError::NoConvergence(opts.max_iterations));
+        if it + 1 == limit {
+            return Err(CalibrationError::NoConvergence(limit));
         }
     }
     let posterior = posterior.expect("at least one pass");
@@ -405,6 +436,7 @@ where
         layout: setup.layout,
         prior_sigma,
         iterations,
+        linearization: Linearization::check(unit, &total),
         weakest,
         innovations,
     })

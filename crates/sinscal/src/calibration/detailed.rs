@@ -6,13 +6,13 @@ use crate::errmodel::{Interval, ModelSink, OperationStart, NC, NC_31, NC_46};
 use crate::filter::smoother::smooth;
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, StoredModel, TelescopicFilter};
-use crate::imu::{TermSet, UnitSpec};
+use crate::imu::{ParamVector, TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
 use crate::plan::Plan;
 
 use super::{
     build_model, check_prior, filter_setup, weakest_directions, CalibrationError,
-    CalibrationOptions, CalibrationResult,
+    CalibrationOptions, CalibrationResult, Linearization,
 };
 
 /// Posterior σ of each parameter along the calibration (SI).
@@ -155,12 +155,16 @@ where
     let nc = setup.layout.n_const();
     let prior_sigma: Vec<f64> = setup.scaling.const_sigma[..nc].to_vec();
     let weakest = weakest_directions(&posterior.covariance, &prior_sigma, &setup.layout, 3);
+    let np = setup.layout.n_params();
+    let estimate = ParamVector::from_fn(|i, _| if i < np { posterior.estimate[i] } else { 0.0 });
+    let linearization = Linearization::check(unit, &estimate);
     Ok(DetailedCalibration {
         result: CalibrationResult {
             posterior,
             layout: setup.layout,
             prior_sigma,
             iterations: 1,
+            linearization,
             weakest,
             innovations: filter.innovation_stats(),
         },

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{CalibrationOptions, CalibrationResult, WeakDirection};
+use super::{CalibrationOptions, CalibrationResult, Linearization, WeakDirection};
 use crate::baseline::OriginalResult;
 use crate::file_error::FileError;
 use crate::imu::{AlignmentMode, Param, ParamVector, TermSet, UnitSpec, N_MAX, N_PARAMS};
@@ -211,6 +211,9 @@ pub struct CalibrationFile {
     pub weakest: Option<Vec<WeakDirectionEntry>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iterations: Option<usize>,
+    /// Whether the passes taken were enough for the linear model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearization: Option<LinearizationEntry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub options: Option<OptionsEntry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -227,6 +230,36 @@ pub struct CalibrationFile {
     /// The timed plan, as TOML.
     #[serde(default)]
     pub plan: String,
+}
+
+/// The prior and the estimate against the envelope in which one
+/// linearization pass is enough ([`crate::calibration::Linearization`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinearizationEntry {
+    /// The envelope's half-width, in the nav preset's prior σ.
+    pub envelope: f64,
+    /// Largest prior σ over the nav preset's, and its parameter.
+    pub prior_ratio: f64,
+    pub prior_worst: String,
+    /// Largest |estimate| over three of the nav preset's prior σ.
+    pub estimate_ratio: f64,
+    pub estimate_worst: String,
+    /// One pass inside the envelope, or more passes (converged): the
+    /// estimate stands. `false`: one pass outside it, not to be trusted.
+    pub passes_enough: bool,
+}
+
+impl LinearizationEntry {
+    pub fn new(l: &Linearization, iterations: usize) -> Self {
+        LinearizationEntry {
+            envelope: crate::calibration::ONE_PASS_ENVELOPE,
+            prior_ratio: l.prior_ratio,
+            prior_worst: l.prior_worst.name().into(),
+            estimate_ratio: l.estimate_ratio,
+            estimate_worst: l.estimate_worst.name().into(),
+            passes_enough: iterations > 1 || l.one_pass_enough(),
+        }
+    }
 }
 
 /// Family-wise significance of the innovation tests written to the file and
@@ -397,6 +430,7 @@ impl CalibrationFile {
             site_gravity_error: None,
             weakest: None,
             iterations: None,
+            linearization: None,
             options: None,
             prior: None,
             innovations: None,
@@ -447,6 +481,7 @@ impl CalibrationFile {
         });
         f.weakest = Some(weak_entries(&r.weakest));
         f.iterations = Some(r.iterations);
+        f.linearization = Some(LinearizationEntry::new(&r.linearization, r.iterations));
         f.options = Some(OptionsEntry {
             gravity_measurement: opts.gravity_measurement,
             alignment: opts.alignment,

@@ -1,0 +1,84 @@
+//! `calibrate` and the one-pass envelope: with a MEMS prior (gyro bias
+//! prior 500 times the nav unit's) it iterates by itself; a single pass
+//! forced with `--iterate 1` is a warning naming the parameter and
+//! `passes_enough: false` in calibration.json, and with `--strict` exit
+//! code 3 and no calibration file. The library test
+//! (crates/sinscal/tests/linearization.rs) shows why: one pass on the
+//! MEMS preset is 8.65 σ off while its innovation test passes.
+
+mod common;
+use common::*;
+
+fn linearization(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("calibration.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    doc["linearization"].clone()
+}
+
+#[test]
+fn mems_iterates_by_default_and_a_forced_single_pass_is_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.toml");
+    std::fs::write(&plan, short_plan("linearization", 100.0)).unwrap();
+    let run = dir.path().join("run");
+    assert_ok(&sinscal(&[
+        "simulate",
+        "--plan",
+        s(&plan),
+        "--unit",
+        "mems",
+        "--seed",
+        "3",
+        "--out",
+        s(&run),
+    ]));
+    let (timed, imu) = (run.join("plan.toml"), run.join("imu.csv"));
+    let calibrate = |out: &str, extra: &[&str]| {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "calibrate",
+            "--plan",
+            s(&timed),
+            "--imu",
+            s(&imu),
+            "--prior",
+            "mems",
+            "--out",
+        ];
+        args.push(s(&out));
+        args.extend_from_slice(extra);
+        (sinscal(&args), out)
+    };
+
+    let (auto, out) = calibrate("auto", &[]);
+    assert_ok(&auto);
+    let stdout = String::from_utf8_lossy(&auto.stdout);
+    let passes: usize = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("iterations: "))
+        .and_then(|l| l.split(';').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no iteration count in {stdout}"));
+    assert!((2..=10).contains(&passes), "{passes} passes");
+    let stderr = String::from_utf8_lossy(&auto.stderr);
+    assert!(!stderr.contains("one pass only"), "{stderr}");
+    let lin = linearization(&out);
+    assert_eq!(lin["passes_enough"], true, "{lin}");
+    assert_eq!(lin["prior_worst"], "b_gx", "{lin}");
+    assert!(lin["prior_ratio"].as_f64().unwrap() > 100.0, "{lin}");
+
+    let (one, out) = calibrate("one", &["--iterate", "1"]);
+    assert_ok(&one);
+    let stderr = String::from_utf8_lossy(&one.stderr);
+    assert!(
+        stderr.contains("one pass only: the prior σ of b_gx is 500.0 times"),
+        "{stderr}"
+    );
+    assert_eq!(linearization(&out)["passes_enough"], false);
+    assert!(String::from_utf8_lossy(&one.stdout).contains("iterations: 1;"));
+
+    let (strict, out) = calibrate("strict", &["--iterate", "1", "--strict"]);
+    assert_eq!(strict.status.code(), Some(3), "{strict:?}");
+    assert!(String::from_utf8_lossy(&strict.stderr).contains("--strict: no calibration written"));
+    assert!(!out.exists());
+}
