@@ -558,17 +558,31 @@ def apply(
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
     sample_rate_hz: Optional[float] = None,
     force: bool = False,
+    plan: Any = None,
 ) -> Log:
     """The log an error-free unit would have written (as ``sinscal apply``;
     every term the calibration carries, 27, 31 or 46, is inverted):
     ``calibration`` is a :class:`Calibration`, its dict, or a calibration.json
     path; ``imu`` as for :func:`calibrate`; ``format``, ``log_spec``,
     ``sample_rate_hz``: how a log file is read (see :func:`read_log`).
+    ``plan`` (a Plan, path or TOML text; as ``apply --plan``): the size
+    effect's ω̇ is the plan's nominal one, so no gyro noise reaches the
+    compensated accelerometers; without it, the change of the rate tracked
+    at 5 Hz. A plan without operation times is timed on the log.
     Estimates beyond 10 prior σ raise :class:`SinscalError` (a wrong unit or
     a failed calibration), or with ``force=True`` a warning."""
     text, name = _calibration_text(calibration)
     _check_plausible(text, name, force)
-    return Log(*_core.apply(text, _imu(imu), name, _rate(sample_rate_hz), *_log_args(format, log_spec)))
+    return Log(
+        *_core.apply(
+            text,
+            _imu(imu),
+            name,
+            _rate(sample_rate_hz),
+            *_log_args(format, log_spec),
+            None if plan is None else load_plan(plan),
+        )
+    )
 
 
 #: Export formats by file extension, as ``sinscal export`` chooses them.

@@ -262,8 +262,10 @@ def apply(
     log_spec: Optional[PathLike] = None,
     sample_rate_hz: Optional[float] = None,
     force: bool = False,
+    plan: PlanLike = None,
 ) -> Log:
-    """The log compensated with the calibration's estimates (as ``sinscal apply``);
+    """The log compensated with the calibration's estimates (as ``sinscal apply``;
+    with ``plan`` as ``apply --plan``: the size effect's ω̇ from the plan);
     estimates beyond 10 prior σ raise SinscalError unless ``force``."""
 
 def export(

@@ -1192,9 +1192,13 @@ fn singular(name: &str, e: sinscal::imu::SingularCompensation) -> PyErr {
 
 /// Compensates the log with a calibration (as `sinscal apply`):
 /// (t, dtheta, dv, dt) of the error-free unit. A log file is read as the
-/// command line reads it (`sample_rate_hz`, `format`, `log_spec`).
+/// command line reads it (`sample_rate_hz`, `format`, `log_spec`). With a
+/// plan the size effect's ω̇ is the plan's nominal one (as `apply --plan`;
+/// an untimed plan is timed on the log), else the 5 Hz tracked rate's.
+// The Python keyword arguments, one by one.
+#[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (calibration_json, imu, name = "<calibration>", sample_rate_hz = None, format = None, log_spec = None))]
+#[pyo3(signature = (calibration_json, imu, name = "<calibration>", sample_rate_hz = None, format = None, log_spec = None, plan = None))]
 fn apply<'py>(
     py: Python<'py>,
     calibration_json: &str,
@@ -1203,6 +1207,7 @@ fn apply<'py>(
     sample_rate_hz: Option<f64>,
     format: Option<String>,
     log_spec: Option<PathBuf>,
+    plan: Option<PyRef<'py, PyPlan>>,
 ) -> PyResult<SimArrays<'py>> {
     let cal = CalibrationFile::from_json_str(calibration_json, name).map_err(|e| lib_err(&e))?;
     let mut comp = Compensator::try_new(InstrumentErrors::new(cal.estimates()))
@@ -1210,8 +1215,12 @@ fn apply<'py>(
     let opts = LogOptions::with_nominal_dt(rate_dt(sample_rate_hz)?);
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;
+    let plan = plan.map(|p| p.inner.clone());
     let out = py
         .allow_threads(move || -> Result<Vec<ImuSample>, Failure> {
+            if let Some(plan) = plan {
+                comp = comp.with_plan(&timed(&plan, &src, &opts)?);
+            }
             match src {
                 Source::Path(p, spec) => open_path(&p, &spec, &opts)?
                     .map(|s| s.map(|s| comp.apply(&s)).map_err(Failure::from))

@@ -123,6 +123,23 @@ def test_navigate_matches_cli(cli, cli_run, tmp_path):
     assert np.array_equal(data[:, 6:10], nav["q"])
 
 
+def test_apply_with_a_plan_matches_cli(cli, cli_run, tmp_path):
+    """apply --plan: the size effect's ω̇ from the plan, bit for bit as the
+    command line; it differs from the tracked rate's (the two are different
+    compensations of the same lever arms)."""
+    out = tmp_path / "comp.csv"
+    cal, imu, plan = cli_run / "calibration.json", cli_run / "imu.csv", cli_run / "plan.toml"
+    cli("apply", "--calibration", cal, "--imu", imu, "--plan", plan, "--out", out)
+    _, data = load_csv(out)
+    comp = sinscal.apply(cal, imu, plan=plan)
+    assert np.array_equal(data[:, 0], comp.t)
+    assert np.array_equal(data[:, 1:4], comp.dtheta)
+    assert np.array_equal(data[:, 4:7], comp.dv)
+    tracked = sinscal.apply(cal, imu)
+    assert np.array_equal(tracked.dtheta, comp.dtheta)
+    assert not np.array_equal(tracked.dv, comp.dv)
+
+
 def test_apply_matches_cli(cli, cli_run, tmp_path):
     out = tmp_path / "comp.csv"
     cli("apply", "--calibration", cli_run / "calibration.json", "--imu", cli_run / "imu.csv", "--out", out)

@@ -14,11 +14,11 @@
 //! φ(t_r) = L_k p − ∫_0^{t_r} Δω^n dt
 //! ```
 //!
-//! L_k is the alignment link of docs/model.md §3 ([`errmodel::operation_start`]),
+//! L_k is the alignment link of docs/model.md §3 ([`crate::errmodel::operation_start`]),
 //! ∫Δω^n the gyro errors integrated from the navigation start to the end of
 //! the turn on the computed attitude and the measured increments, Δf'^n the
 //! accelerometer error in the attitude after the turn. All three come from
-//! [`errmodel::sensitivities`], the same regressors the filter's model uses.
+//! [`crate::errmodel::sensitivities`], the same regressors the filter's model uses.
 //!
 //! What the short-time model leaves out is exactly what the error model of
 //! docs/model.md §3 adds after the turn, each growing with τ:

@@ -821,7 +821,7 @@ impl Candidates {
     }
 
     /// Parameters (of `included`) that no plan on this bench can determine:
-    /// a share above [`NULL_FRACTION`] of their prior variance lies in the
+    /// a share above `NULL_FRACTION` (1e-3) of their prior variance lies in the
     /// null space of the summed information of all candidates, which no
     /// repetition reduces.
     pub fn undeterminable(&self, included: &[usize]) -> Vec<(usize, f64)> {

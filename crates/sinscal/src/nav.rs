@@ -150,7 +150,7 @@ pub fn quaternion_from_dcm(c: &Matrix3<f64>) -> UnitQuaternion<f64> {
 /// about the latitude where they were last evaluated, refreshed once it has
 /// moved by [`LAT_REFRESH_RAD`] (truncation: sin/cos ≤ δ³/6 < 2e-19, the
 /// radius terms < 1e-11 relative); the body's rotation quaternion uses a
-/// series ([`rotation_quaternion`]), the frame's its first order (see the
+/// series (`rotation_quaternion`), the frame's its first order (see the
 /// step); the attitude quaternion is renormalized by one Newton step of
 /// 1/√|q|² (the norm before it is off by rounding and |ζ|²/8 only).
 #[derive(Debug, Clone)]

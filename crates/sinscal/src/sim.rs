@@ -9,7 +9,7 @@
 //! The ω̇ part of the size effect is integrated exactly as the difference of
 //! the rates at the interval ends. A sample interval wholly at rest (the
 //! alignment, the rests before and after the turn) takes the closed form of
-//! [`rest`] instead, which is the same integral without the pieces.
+//! `sim::rest` instead, which is the same integral without the pieces.
 //!
 //! Extended terms (when the unit has them): the quadratic and asymmetry
 //! terms are integrated at the same quadrature nodes (∫k2·f², ∫as·|f|,

@@ -193,7 +193,7 @@ impl Scaling {
         }
     }
 
-    /// The scaled velocity measurement z = (h_E·x̃[δV_E], h_N·x̃[δV_N]) + r.
+    /// The scaled velocity measurement `z = (h_E·x̃[δV_E], h_N·x̃[δV_N]) + r`.
     pub fn velocity_h(&self) -> [f64; 2] {
         [self.block_scale[DV_E], self.block_scale[DV_N]]
     }

@@ -26,7 +26,7 @@
 //! non-positive `dt` or a time that does not increase is a [`LogError`]
 //! naming the file and the record (numbered from 1).
 //!
-//! [`open_log`] and [`create_log`] choose the format of a path: binary by the
+//! [`super::open_log`] and [`super::LogWriter::create`] choose the format of a path: binary by the
 //! magic (or the `.bin` extension), CSV otherwise.
 
 use std::io::{Read, Seek, SeekFrom, Write};

@@ -2,7 +2,7 @@
 //! ([`super::spec::ColumnMap`]): any delimiter, a header or none, extra
 //! columns (even text) that are ignored, time in s, ms, µs or ns, and
 //! increments or mean rates in the units the map states. The lines are
-//! found by the same reader as the native CSV's ([`super::csv::Lines`]),
+//! found by the same reader as the native CSV's (`csv::Lines`),
 //! the records then go through the same checks ([`super::stream`]) as
 //! every log's.
 

@@ -6,7 +6,7 @@
 //! files, output checks, sets of files committed together).
 //!
 //! Every format is a row source ([`stream::RawSource`]) under the one
-//! [`stream::SampleStream`], which does the checks every log gets.
+//! [`stream::LogReader`], which does the checks every log gets.
 
 use std::fs::File;
 use std::io::{Cursor, Read};

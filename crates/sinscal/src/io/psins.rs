@@ -11,7 +11,7 @@
 //! every record gets it as its dt. The time stamps still place the samples
 //! (operations, gaps) and must increase; a stamp within its float32
 //! rounding of a grid point k·dt is put back on that point (see
-//! [`on_grid`]).
+//! `on_grid`).
 
 use std::io::{Read, Write};
 use std::path::Path;

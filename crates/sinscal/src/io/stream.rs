@@ -46,7 +46,7 @@ pub trait RawSource {
 }
 
 /// Streaming reader of a log in the format of its record source `S`: the
-/// samples after the checks of [`SampleStream`], and the log's report.
+/// samples after the checks of `SampleStream`, and the log's report.
 /// Stops after the first error: a stream cannot resynchronise.
 pub struct LogReader<S: RawSource> {
     stream: SampleStream<S>,

@@ -181,8 +181,8 @@ impl NoiseFit {
 const NC: usize = 4;
 
 /// Precomputed filter moments for every pair of averaging factors:
-/// Cov(s_i, s_j) = Σ_ab w_a w_b · moments[i][j][a][b], with w the component
-/// weights of [`Kernels::weights`].
+/// `Cov(s_i, s_j) = Σ_ab w_a w_b · moments[i][j][a][b]`, with w the
+/// component weights of `Kernels::weights`.
 #[derive(Debug, Clone)]
 pub struct Kernels {
     tau: Vec<f64>,
