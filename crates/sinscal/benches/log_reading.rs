@@ -1,11 +1,27 @@
 //! Log reading throughput: the CSV and binary readers over the same
-//! samples (a default-plan-like stream at 400 Hz), side by side.
+//! samples (a default-plan-like stream at 400 Hz), side by side, and a
+//! foreign CSV read through a log description (rates in deg/s and g, time
+//! in ms, `;`-separated: the column map, the unit conversions and the units
+//! check).
 //!
 //! `cargo bench -p sinscal --bench log_reading -- --warm-up-time 1 --measurement-time 5`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use nalgebra::Vector3;
-use sinscal::io::{open_log, BinLogWriter, ImuCsvReader, ImuCsvWriter, ImuSample};
+use sinscal::io::{
+    open_log, open_log_with, BinLogWriter, ImuCsvReader, ImuCsvWriter, ImuSample, LogOptions,
+    LogSpec, LogWriter,
+};
+
+/// A logger's CSV: mean rates, its own units and column names.
+const MAPPED_SPEC: &str = r#"
+format = "csv"
+samples = "rates"
+delimiter = ";"
+time = { column = "time_ms", unit = "ms" }
+gyro = { columns = ["wx", "wy", "wz"], unit = "deg/s" }
+accel = { columns = ["ax", "ay", "az"], unit = "g" }
+"#;
 
 /// 200 000 samples (500 s at 400 Hz) with realistic magnitudes: the
 /// simulator writes the same shortest round-trip decimals.
@@ -39,8 +55,30 @@ fn bench(c: &mut Criterion) {
     }
     w.commit().expect("commit");
     b.commit().expect("commit");
+    let spec = LogSpec::from_toml_str(MAPPED_SPEC, "bench.toml").expect("spec");
+    let mapped = dir.path().join("logger.csv");
+    let mut m = LogWriter::create_mapped(&mapped, &spec).expect("mapped");
+    for x in &s {
+        m.write(x).expect("write");
+    }
+    m.commit().expect("commit");
     let mut g = c.benchmark_group("log_reading");
     g.sample_size(10);
+    let bytes = std::fs::metadata(&mapped).expect("size").len();
+    g.throughput(Throughput::Bytes(bytes));
+    let opts = LogOptions {
+        spec: Some(spec),
+        ..LogOptions::default()
+    };
+    g.bench_function("mapped_csv", |bch| {
+        bch.iter(|| {
+            open_log_with(&mapped, &opts)
+                .expect("open")
+                .0
+                .map(|r| r.expect("ok").t)
+                .sum::<f64>()
+        })
+    });
     for (name, path) in [("csv", &csv), ("binary", &bin)] {
         let bytes = std::fs::metadata(path).expect("size").len();
         g.throughput(Throughput::Bytes(bytes));

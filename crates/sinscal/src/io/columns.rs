@@ -30,11 +30,32 @@ pub struct MappedRows<R: Read> {
     width: usize,
     has_dt: bool,
     kind: SampleKind,
+    /// The first `width` cells of the current row (byte ranges), reused
+    /// from row to row.
+    spans: Vec<(usize, usize)>,
 }
 
 fn split(line: &[u8], delimiter: u8) -> Vec<&[u8]> {
     let line = line.strip_suffix(b"\r").unwrap_or(line);
     line.split(move |c| *c == delimiter).collect()
+}
+
+/// The byte ranges of the first `width` cells of `line` into `spans`
+/// (fewer when the line has fewer), without allocating.
+fn split_first(line: &[u8], delimiter: u8, width: usize, spans: &mut Vec<(usize, usize)>) {
+    let line = line.strip_suffix(b"\r").unwrap_or(line);
+    spans.clear();
+    let mut start = 0;
+    for end in memchr::memchr_iter(delimiter, line) {
+        if spans.len() == width {
+            return;
+        }
+        spans.push((start, end));
+        start = end + 1;
+    }
+    if spans.len() < width {
+        spans.push((start, line.len()));
+    }
 }
 
 fn clean(cell: &[u8]) -> &[u8] {
@@ -121,15 +142,16 @@ impl<R: Read> MappedRows<R> {
             width,
             has_dt: map.dt.is_some(),
             kind: map.kind,
+            spans: Vec::with_capacity(width),
         })
     }
 
-    fn parse(&self, a: usize, b: usize) -> Result<RawRecord, LogError> {
+    fn parse(&mut self, a: usize, b: usize) -> Result<RawRecord, LogError> {
         let raw = &self.lines.buf[a..b];
-        let cells = split(raw, self.delimiter);
+        split_first(raw, self.delimiter, self.width, &mut self.spans);
         let path = &self.lines.path;
         let line = self.lines.line;
-        if cells.len() < self.width {
+        if self.spans.len() < self.width {
             if std::str::from_utf8(raw).is_err() || raw.contains(&0) {
                 return Err(LogError::NotText {
                     path: path.clone(),
@@ -140,13 +162,14 @@ impl<R: Read> MappedRows<R> {
             return Err(LogError::ColumnCount {
                 path: path.clone(),
                 line,
-                found: cells.len(),
+                found: split(raw, self.delimiter).len(),
                 expected: self.width,
             });
         }
         let mut v = [0.0f64; 8];
         for (k, (&i, &f)) in self.cells.iter().zip(&self.scale).enumerate() {
-            let c = clean(cells[i]);
+            let (from, to) = self.spans[i];
+            let c = clean(&raw[from..to]);
             let x = match fast_float2::parse_partial::<f64, _>(c) {
                 Ok((x, n)) if n == c.len() && n > 0 => x,
                 _ => {
