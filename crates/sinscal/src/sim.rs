@@ -126,6 +126,12 @@ const GL_W: [f64; 4] = [
 ];
 
 /// Simulates the whole plan and hands every sample, in time order, to `sink`.
+///
+/// # Panics
+///
+/// When `truth` was not drawn for a plan with this plan's operations (one
+/// bench heading error per operation): [`draw_truth`] of the same plan
+/// always gives one.
 pub fn simulate<E>(
     plan: &Plan,
     unit: &UnitSpec,
@@ -172,6 +178,12 @@ fn simulate_with<E>(
     integration: Integration,
     mut sink: impl FnMut(&ImuSample) -> Result<(), E>,
 ) -> Result<SimRun, E> {
+    assert!(
+        truth.heading_errors.len() >= plan.operations.len(),
+        "a truth with {} bench heading errors for a plan of {} operations: draw it for this plan (sim::draw_truth)",
+        truth.heading_errors.len(),
+        plan.operations.len()
+    );
     let dt = 1.0 / plan.sample_rate_hz;
     let knot_dt = 1.0 / plan.output_rate_hz;
     let errors = InstrumentErrors::new(truth.params);
@@ -686,4 +698,27 @@ pub fn with_stream<R: Send>(
         let _ = producer.join().expect("simulator thread");
         result
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A truth drawn for a shorter plan is refused with a message that says
+    /// what to do, not an index out of bounds deep in the simulator (API
+    /// misuse: the command line and Python draw the truth for the plan).
+    #[test]
+    #[should_panic(expected = "a truth with 2 bench heading errors for a plan of 14 operations")]
+    fn a_truth_for_another_plan_is_refused_by_name() {
+        let full = timed_plan(&Plan::default_plan());
+        let mut file = full.to_file();
+        file.operations.truncate(2);
+        for o in &mut file.operations {
+            o.start_s = None;
+        }
+        let short = Plan::from_file(file, "short").unwrap();
+        let unit = UnitSpec::preset("nav").unwrap();
+        let truth = draw_truth(&short, &unit, 1);
+        let _ = simulate(&full, &unit, &truth, 1, |_| Ok::<(), ()>(()));
+    }
 }
