@@ -306,8 +306,9 @@ class Calibration:
         self.correlation = None if corr is None else np.array(corr, dtype=np.float64)
         self.iterations: Optional[int] = data.get("iterations")
         #: {"envelope", "prior_ratio", "prior_worst", "estimate_ratio",
-        #: "estimate_worst", "passes_enough"}: whether the passes taken were
-        #: enough for the linear model (False: one pass outside the envelope).
+        #: "estimate_worst", "passes_enough", "implausible_first"}: whether the
+        #: passes taken were enough for the linear model (False: one pass
+        #: outside the envelope).
         self.linearization: Optional[Dict[str, Any]] = data.get("linearization")
         #: {"unit", "estimate", "sigma", "prior_sigma"} of δg, when measured.
         self.site_gravity_error: Optional[Dict[str, Any]] = data.get("site_gravity_error")
@@ -436,11 +437,18 @@ def calibrate(
     result = Calibration(json.loads(text), history, json.loads(innovation))
     lin = result.linearization
     if lin is not None and not lin.get("passes_enough", True):
+        if lin.get("implausible_first"):
+            how = ("it was not iterated on: the first estimate lies beyond 10 prior σ of a "
+                   "parameter, which no working unit gives (a spike, a wrong plan or unit?)")
+        elif history_stride is not None:
+            how = "the σ history (history_stride) is of one pass: calibrate without it to iterate"
+        else:
+            how = "leave iterate=None (iterated by itself outside the envelope) or give iterate=N"
         warnings.warn(
-            f"one pass only: the estimate of {lin['estimate_worst']} or the prior of "
-            f"{lin['prior_worst']} lies outside the one-pass envelope ({lin['envelope']} "
-            "times the nav preset's prior σ): the estimate and its σ are not to be "
-            "trusted; iterate (iterate=None or iterate=N)",
+            f"one pass only: the prior σ of {lin['prior_worst']} is {lin['prior_ratio']:.1f} and "
+            f"the estimate of {lin['estimate_worst']} {lin['estimate_ratio']:.1f} times the nav "
+            f"preset's (over 3 for the estimate; one pass is validated up to {lin['envelope']}): "
+            f"the estimate and its σ are not to be trusted; {how}",
             stacklevel=2,
         )
     return result

@@ -9,9 +9,10 @@ use serde_json::{json, Value};
 use std::io::IsTerminal;
 
 use sinscal::analysis::{analyze_sweep, Analysis};
-use sinscal::calibration::file::{CalibrationFile, InnovationEntry};
+use sinscal::calibration::file::{CalibrationFile, InnovationEntry, LinearizationEntry};
 use sinscal::calibration::{
-    calibrate as run_calibration, calibrate_observed, CalibrationOptions, WeakDirection,
+    calibrate as run_calibration, calibrate_observed, CalibrationOptions, Linearization,
+    WeakDirection,
 };
 use sinscal::earth::WGS84_OMEGA;
 use sinscal::imu::{AlignmentMode, Param, UnitSpec};
@@ -46,29 +47,18 @@ pub fn alignment_warning(plan: &Plan, unit: &UnitSpec, mode: AlignmentMode) -> O
     })
 }
 
-/// A calibration whose innovation test failed under `--strict`.
+/// A calibration whose self-check failed under `--strict` (its innovation
+/// test, or one pass outside the one-pass envelope): exit code 3.
 #[derive(Debug)]
-pub struct InnovationTestFailed(pub String);
+pub struct SelfCheckFailed(pub String);
 
-impl std::fmt::Display for InnovationTestFailed {
+impl std::fmt::Display for SelfCheckFailed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{} (--strict: no calibration written)", self.0)
     }
 }
 
-impl std::error::Error for InnovationTestFailed {}
-
-/// A one-pass calibration outside the one-pass envelope under `--strict`.
-#[derive(Debug)]
-pub struct OnePassOutsideEnvelope(pub String);
-
-impl std::fmt::Display for OnePassOutsideEnvelope {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} (--strict: no calibration written)", self.0)
-    }
-}
-
-impl std::error::Error for OnePassOutsideEnvelope {}
+impl std::error::Error for SelfCheckFailed {}
 
 /// ", N tests at x% each" when the file's tests are one family.
 fn per_test(inn: &InnovationEntry) -> String {
@@ -147,18 +137,21 @@ pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
         .map(innovation_failure);
     if let Some(f) = &failure {
         if strict {
-            return Err(InnovationTestFailed(f.clone()).into());
+            return Err(SelfCheckFailed(f.clone()).into());
         }
         eprintln!("warning: {f}");
     }
-    if let Some(why) = result
-        .linearization
-        .outside()
-        .filter(|_| result.iterations == 1)
-    {
-        let why = format!("{}: one pass only: {why}", imu.display());
+    if let Some(why) = result.linearization.outside() {
+        let advice = if result.linearization.implausible_first {
+            ""
+        } else if crate::is_stream(imu) {
+            "; a pipe can be read only once: save the log to a file, and calibrate leaves --iterate out"
+        } else {
+            "; leave --iterate out (iterated by itself outside the envelope) or give --iterate N"
+        };
+        let why = format!("{}: one pass only: {why}{advice}", imu.display());
         if strict {
-            return Err(OnePassOutsideEnvelope(why).into());
+            return Err(SelfCheckFailed(why).into());
         }
         eprintln!("warning: {why}");
     }
@@ -242,7 +235,7 @@ pub fn analyze(
 /// `calibrate --algorithm original`: the per-operation short-time algorithm
 /// (docs/comparison.md). Parameters it does not estimate are written with
 /// `"estimated": false`, estimate 0 and their prior σ.
-pub fn calibrate_original(job: &CalibrateJob) -> Result<()> {
+pub fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
     let imu = job.imu;
     let reader = crate::open_imu(imu)?;
     // The noise-model check watches the same pass (a pipe is checked too).
@@ -257,7 +250,21 @@ pub fn calibrate_original(job: &CalibrateJob) -> Result<()> {
     if let Some(c) = check {
         crate::cmd_noise::print_noise_check(c.finish(), imu);
     }
-    let doc = CalibrationFile::from_original(job.plan, job.unit, &r, &imu.display().to_string());
+    let mut doc =
+        CalibrationFile::from_original(job.plan, job.unit, &r, &imu.display().to_string());
+    // One pass of linear formulas: the same envelope as the filter's.
+    let lin = Linearization::check(job.unit, &doc.estimates());
+    doc.linearization = Some(LinearizationEntry::new(&lin));
+    if let Some(why) = lin.outside() {
+        let why = format!(
+            "{}: one pass only (the original algorithm): {why}; the telescopic filter (the default algorithm) iterates",
+            imu.display()
+        );
+        if strict {
+            return Err(SelfCheckFailed(why).into());
+        }
+        eprintln!("warning: {why}");
+    }
     let Some(path) = write_calibration(&doc, job.out, job.as_json)? else {
         return Ok(());
     };

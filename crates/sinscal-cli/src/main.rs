@@ -497,10 +497,7 @@ fn main() -> ExitCode {
             if let Some(d) = gap_detail(&e) {
                 eprintln!("  {d}");
             }
-            if e.downcast_ref::<commands::InnovationTestFailed>().is_some()
-                || e.downcast_ref::<commands::OnePassOutsideEnvelope>()
-                    .is_some()
-            {
+            if e.downcast_ref::<commands::SelfCheckFailed>().is_some() {
                 return ExitCode::from(3);
             }
             ExitCode::from(1)
@@ -616,7 +613,7 @@ fn run(cli: Cli) -> Result<()> {
             match algorithm {
                 // The noise check runs on the calibration's own pass.
                 Algorithm::Telescopic => commands::calibrate(&job, strict)?,
-                Algorithm::Original => commands::calibrate_original(&job)?,
+                Algorithm::Original => commands::calibrate_original(&job, strict)?,
             }
             print_log_summary();
             Ok(())

@@ -2,7 +2,8 @@
 //! prior 500 times the nav unit's) it iterates by itself; a single pass
 //! forced with `--iterate 1` is a warning naming the parameter and
 //! `passes_enough: false` in calibration.json, and with `--strict` exit
-//! code 3 and no calibration file. The library test
+//! code 3 and no calibration file; the original algorithm (one pass of
+//! linear formulas) gets the same warning. The library test
 //! (crates/sinscal/tests/linearization.rs) shows why: one pass on the
 //! MEMS preset is 8.65 σ off while its innovation test passes.
 
@@ -79,6 +80,58 @@ fn mems_iterates_by_default_and_a_forced_single_pass_is_flagged() {
 
     let (strict, out) = calibrate("strict", &["--iterate", "1", "--strict"]);
     assert_eq!(strict.status.code(), Some(3), "{strict:?}");
-    assert!(String::from_utf8_lossy(&strict.stderr).contains("--strict: no calibration written"));
+    let stderr = String::from_utf8_lossy(&strict.stderr);
+    // The envelope check, not the innovation test, is what refused it.
+    assert!(
+        stderr.contains("one pass only") && stderr.contains("--strict: no calibration written"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("innovation test failed"), "{stderr}");
     assert!(!out.exists());
+}
+
+#[test]
+fn the_original_algorithm_gets_the_same_check() {
+    // One pass of linear formulas. The short plan gives it nothing to
+    // estimate, so: the default plan at 50 Hz with 60 s alignments.
+    let text = sinscal::plan::DEFAULT_PLAN_TOML
+        .replace("sample_rate_hz = 400.0", "sample_rate_hz = 50.0")
+        .replace("align_s = 300.0", "align_s = 60.0");
+    assert!(!text.contains("400.0") && !text.contains("align_s = 300.0"));
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.toml");
+    std::fs::write(&plan, text).unwrap();
+    let run = dir.path().join("run");
+    assert_ok(&sinscal(&[
+        "simulate",
+        "--plan",
+        s(&plan),
+        "--unit",
+        "mems",
+        "--seed",
+        "3",
+        "--out",
+        s(&run),
+    ]));
+    let out = dir.path().join("original");
+    let original = sinscal(&[
+        "calibrate",
+        "--plan",
+        s(&run.join("plan.toml")),
+        "--imu",
+        s(&run.join("imu.csv")),
+        "--prior",
+        "mems",
+        "--algorithm",
+        "original",
+        "--out",
+        s(&out),
+    ]);
+    assert_ok(&original);
+    let stderr = String::from_utf8_lossy(&original.stderr);
+    assert!(
+        stderr.contains("one pass only (the original algorithm)"),
+        "{stderr}"
+    );
+    assert_eq!(linearization(&out)["passes_enough"], false);
 }

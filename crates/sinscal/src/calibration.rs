@@ -31,7 +31,7 @@ pub enum CalibrationError {
     BadPrior { name: String, value: f64 },
     #[error("plan: {0}")]
     BadPlan(String),
-    #[error("the iteration did not converge in {0} iterations")]
+    #[error("the iteration did not converge in {0} passes: some parameter still changes by more than the tolerance (0.01 σ) from pass to pass; the unit lies far outside the linear model, or the data do not fit it")]
     NoConvergence(usize),
     #[error(transparent)]
     Orientation(#[from] crate::orientation::OrientationError),
@@ -385,6 +385,7 @@ where
     // Whether passes after the first are taken: asked for, or (auto) the
     // prior outside the one-pass envelope; else the first estimate decides.
     let mut iterate = opts.max_iterations > 1 || (auto && !Linearization::prior_inside(unit));
+    let (mut converged, mut implausible_first) = (false, false);
     for it in 0..limit {
         iterations = it + 1;
         let mut mean = DVector::zeros(nc);
@@ -418,10 +419,15 @@ where
             // pass stands, with its failed checks.
             let plausible = (0..np)
                 .all(|i| total[i].abs() <= file::MAX_PLAUSIBLE_PRIOR_SIGMAS * unit.prior_sigma[i]);
-            iterate =
-                plausible && (iterate || !Linearization::check(unit, &total).one_pass_enough());
+            let wanted = iterate || !Linearization::check(unit, &total).one_pass_enough();
+            implausible_first = wanted && !plausible;
+            iterate = wanted && plausible;
         }
-        if !iterate || change < opts.tolerance_sigma {
+        if !iterate {
+            break;
+        }
+        if change < opts.tolerance_sigma {
+            converged = true;
             break;
         }
         if it + 1 == limit {
@@ -436,7 +442,11 @@ where
         layout: setup.layout,
         prior_sigma,
         iterations,
-        linearization: Linearization::check(unit, &total),
+        linearization: Linearization {
+            converged,
+            implausible_first,
+            ..Linearization::check(unit, &total)
+        },
         weakest,
         innovations,
     })

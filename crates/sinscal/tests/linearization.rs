@@ -107,12 +107,38 @@ fn a_nav_prior_with_errors_far_outside_it_iterates() {
     let unit = UnitSpec::preset("nav").unwrap();
     let mut big = unit.clone();
     big.truth = Some(7.0 * unit.prior_sigma);
-    let (plan, _, samples) = run(&common::reduced_default_plan(4), &big, 5);
+    let (plan, truth, samples) = run(&common::reduced_default_plan(4), &big, 5);
     let r = calibrated(&plan, &unit, &CalibrationOptions::for_unit(&unit), &samples);
     assert!(r.iterations >= 2, "{} passes", r.iterations);
+    assert!(r.linearization.converged && r.linearization.outside().is_none());
     assert!(
         r.linearization.estimate_ratio > ONE_PASS_ENVELOPE,
         "{:?}",
         r.linearization
     );
+    // Iterated, the estimate is consistent with its σ; the single pass
+    // for comparison.
+    let mut one = CalibrationOptions::for_unit(&unit);
+    one.auto_iterate = false;
+    let r1 = calibrated(&plan, &unit, &one, &samples);
+    // Over the parameters this short plan determines (posterior σ below
+    // 5 % of the prior): there the prior's pull on a 7σ truth is at most
+    // 7 × 0.05 = 0.35 σ; elsewhere the estimate stays near the prior mean.
+    let determined = |r: &CalibrationResult| {
+        let mut z: f64 = 0.0;
+        for p in unit.terms.params() {
+            let i = p.index();
+            if r.posterior.sigma(i) < 0.05 * unit.prior_sigma[i] {
+                let zi = (r.posterior.estimate[i] - truth.params[i]) / r.posterior.sigma(i);
+                z = z.max(zi.abs());
+            }
+        }
+        z
+    };
+    let (z1, z) = (determined(&r1), determined(&r));
+    eprintln!(
+        "7σ errors, determined parameters: largest normalized error one pass {z1:.2}, {} passes {z:.2}",
+        r.iterations
+    );
+    assert!(z < 4.0, "iterated: largest normalized error {z}");
 }

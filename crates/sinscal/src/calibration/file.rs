@@ -244,20 +244,25 @@ pub struct LinearizationEntry {
     /// Largest |estimate| over three of the nav preset's prior σ.
     pub estimate_ratio: f64,
     pub estimate_worst: String,
-    /// One pass inside the envelope, or more passes (converged): the
+    /// One pass inside the envelope, or passes iterated to convergence: the
     /// estimate stands. `false`: one pass outside it, not to be trusted.
     pub passes_enough: bool,
+    /// The automatic iteration was not taken: the first estimate lies
+    /// beyond 10 prior σ (data no working unit gives).
+    #[serde(default)]
+    pub implausible_first: bool,
 }
 
 impl LinearizationEntry {
-    pub fn new(l: &Linearization, iterations: usize) -> Self {
+    pub fn new(l: &Linearization) -> Self {
         LinearizationEntry {
             envelope: crate::calibration::ONE_PASS_ENVELOPE,
             prior_ratio: l.prior_ratio,
             prior_worst: l.prior_worst.name().into(),
             estimate_ratio: l.estimate_ratio,
             estimate_worst: l.estimate_worst.name().into(),
-            passes_enough: iterations > 1 || l.one_pass_enough(),
+            passes_enough: l.passes_enough(),
+            implausible_first: l.implausible_first,
         }
     }
 }
@@ -481,7 +486,7 @@ impl CalibrationFile {
         });
         f.weakest = Some(weak_entries(&r.weakest));
         f.iterations = Some(r.iterations);
-        f.linearization = Some(LinearizationEntry::new(&r.linearization, r.iterations));
+        f.linearization = Some(LinearizationEntry::new(&r.linearization));
         f.options = Some(OptionsEntry {
             gravity_measurement: opts.gravity_measurement,
             alignment: opts.alignment,

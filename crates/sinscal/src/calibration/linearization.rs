@@ -37,6 +37,14 @@ pub struct Linearization {
     /// its parameter.
     pub estimate_ratio: f64,
     pub estimate_worst: Param,
+    /// The estimate comes from passes iterated to convergence (every
+    /// parameter's last change below the tolerance), which stands whatever
+    /// the ratios.
+    pub converged: bool,
+    /// The automatic iteration was not taken because the first estimate
+    /// lies beyond [`super::file::MAX_PLAUSIBLE_PRIOR_SIGMAS`] prior σ:
+    /// data that no working unit gives, not an estimate to compensate with.
+    pub implausible_first: bool,
 }
 
 /// The nav preset's prior σ of every parameter (46 terms), the reference
@@ -83,6 +91,8 @@ impl Linearization {
             prior_worst,
             estimate_ratio,
             estimate_worst,
+            converged: false,
+            implausible_first: false,
         }
     }
 
@@ -92,9 +102,16 @@ impl Linearization {
         self.prior_ratio <= ONE_PASS_ENVELOPE && self.estimate_ratio <= ONE_PASS_ENVELOPE
     }
 
-    /// Why one pass is not enough, for a warning; `None` when it is.
+    /// Whether the passes taken were enough: iterated to convergence, or
+    /// one pass inside the envelope.
+    pub fn passes_enough(&self) -> bool {
+        self.converged || self.one_pass_enough()
+    }
+
+    /// Why the estimate is not to be trusted (one pass outside the
+    /// envelope), for a warning; `None` when the passes were enough.
     pub fn outside(&self) -> Option<String> {
-        if self.one_pass_enough() {
+        if self.passes_enough() {
             return None;
         }
         let (what, ratio, p) = if self.prior_ratio > ONE_PASS_ENVELOPE {
@@ -107,8 +124,16 @@ impl Linearization {
             )
         };
         Some(format!(
-            "{what} of {} is {ratio:.1} times the nav preset's prior σ (one pass is validated up to {ONE_PASS_ENVELOPE}): the linear model's second-order terms are not negligible, and a one-pass estimate and its σ are not to be trusted; iterate (--iterate N, or leave --iterate out)",
-            p.name()
+            "{what} of {} is {ratio:.1} times the nav preset's prior σ (one pass is validated up to {ONE_PASS_ENVELOPE}): the linear model's second-order terms are not negligible, and a one-pass estimate and its σ are not to be trusted{}",
+            p.name(),
+            if self.implausible_first {
+                format!(
+                    "; it was not iterated on: the first estimate lies beyond {} prior σ of a parameter, which no working unit gives (a spike, a wrong plan or unit?)",
+                    super::file::MAX_PLAUSIBLE_PRIOR_SIGMAS
+                )
+            } else {
+                String::new()
+            }
         ))
     }
 }
@@ -144,5 +169,11 @@ mod tests {
         assert!(!c.one_pass_enough());
         assert_eq!(c.estimate_worst, Param::ALL[0]);
         assert!(c.outside().unwrap().contains(Param::ALL[0].name()));
+        // Iterated to convergence it stands.
+        let iterated = Linearization {
+            converged: true,
+            ..c
+        };
+        assert!(iterated.passes_enough() && iterated.outside().is_none());
     }
 }

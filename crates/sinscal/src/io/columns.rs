@@ -403,3 +403,28 @@ impl MappedCsvWriter {
         self.file.finish()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cells(line: &[u8], width: usize) -> Vec<&[u8]> {
+        let mut spans = Vec::new();
+        split_first(line, b';', width, &mut spans);
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        spans.iter().map(|&(a, b)| &line[a..b]).collect()
+    }
+
+    #[test]
+    fn the_first_cells_are_those_of_a_full_split() {
+        for line in [&b"1;2;3;4"[..], b"1;2;3;4\r", b"1;;3;", b"1;2", b"", b";"] {
+            let all = split(line, b';');
+            for width in 1..=5 {
+                let first = cells(line, width);
+                // As many as asked for or as the line has, the same cells.
+                assert_eq!(first.len(), width.min(all.len()), "{line:?} {width}");
+                assert_eq!(first[..], all[..first.len()], "{line:?} {width}");
+            }
+        }
+    }
+}
