@@ -438,8 +438,8 @@ def calibrate(
     lin = result.linearization
     if lin is not None and not lin.get("passes_enough", True):
         if lin.get("implausible_first"):
-            how = ("it was not iterated on: the first estimate lies beyond 10 prior σ of a "
-                   "parameter, which no working unit gives (a spike, a wrong plan or unit?)")
+            how = ("it was not iterated on: a first estimate exceeds 10 prior σ, which no "
+                   "working unit gives (a spike, a wrong plan or unit?)")
         elif history_stride is not None:
             how = "the σ history (history_stride) is of one pass: calibrate without it to iterate"
         else:

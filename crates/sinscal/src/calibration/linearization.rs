@@ -128,7 +128,7 @@ impl Linearization {
             p.name(),
             if self.implausible_first {
                 format!(
-                    "; it was not iterated on: the first estimate lies beyond {} prior σ of a parameter, which no working unit gives (a spike, a wrong plan or unit?)",
+                    "; it was not iterated on: a first estimate exceeds {} prior σ, which no working unit gives (a spike, a wrong plan or unit?)",
                     super::file::MAX_PLAUSIBLE_PRIOR_SIGMAS
                 )
             } else {
