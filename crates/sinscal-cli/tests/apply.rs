@@ -501,20 +501,7 @@ fn apply_writes_what_the_compensator_computes() {
 #[test]
 fn apply_reads_what_calibrate_writes() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = dir.path().join("plan.toml");
-    std::fs::write(&plan, short_plan()).unwrap();
-    let run = dir.path().join("run");
-    assert_ok(&sinscal(&[
-        "simulate",
-        "--plan",
-        s(&plan),
-        "--unit",
-        "nav",
-        "--seed",
-        "3",
-        "--out",
-        s(&run),
-    ]));
+    let run = simulate_plan(dir.path(), &short_plan(), "nav", "3");
     assert_ok(&sinscal(&[
         "calibrate",
         "--plan",

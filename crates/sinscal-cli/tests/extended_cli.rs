@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{assert_ok, s, short_plan, sinscal};
+use common::{assert_ok, s, short_plan, simulate_plan, sinscal};
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::{open_log, ImuSample};
 
@@ -20,20 +20,7 @@ fn read_all(path: &std::path::Path) -> Vec<ImuSample> {
 #[test]
 fn simulate_and_calibrate_with_31_parameters() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = dir.path().join("plan.toml");
-    std::fs::write(&plan, short_plan("short", 100.0)).unwrap();
-    let run = dir.path().join("run");
-    assert_ok(&sinscal(&[
-        "simulate",
-        "--plan",
-        s(&plan),
-        "--unit",
-        "nav-31",
-        "--seed",
-        "3",
-        "--out",
-        s(&run),
-    ]));
+    let run = simulate_plan(dir.path(), &short_plan("short", 100.0), "nav-31", "3");
     let truth: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("truth.json")).unwrap()).unwrap();
     let names: Vec<&str> = truth["parameters"]

@@ -13,20 +13,7 @@ use common::*;
 #[test]
 fn a_velocity_step_fails_the_innovation_test_and_strict_makes_it_an_error() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = dir.path().join("plan.toml");
-    std::fs::write(&plan, short_plan("innovation", 400.0)).unwrap();
-    let run = dir.path().join("run");
-    assert_ok(&sinscal(&[
-        "simulate",
-        "--plan",
-        s(&plan),
-        "--unit",
-        "nav",
-        "--seed",
-        "5",
-        "--out",
-        s(&run),
-    ]));
+    let run = simulate_plan(dir.path(), &short_plan("innovation", 400.0), "nav", "5");
     let timed = run.join("plan.toml");
     let clean = sinscal(&[
         "calibrate",

@@ -19,20 +19,7 @@ fn linearization(dir: &std::path::Path) -> serde_json::Value {
 #[test]
 fn mems_iterates_by_default_and_a_forced_single_pass_is_flagged() {
     let dir = tempfile::tempdir().unwrap();
-    let plan = dir.path().join("plan.toml");
-    std::fs::write(&plan, short_plan("linearization", 100.0)).unwrap();
-    let run = dir.path().join("run");
-    assert_ok(&sinscal(&[
-        "simulate",
-        "--plan",
-        s(&plan),
-        "--unit",
-        "mems",
-        "--seed",
-        "3",
-        "--out",
-        s(&run),
-    ]));
+    let run = simulate_plan(dir.path(), &short_plan("linearization", 100.0), "mems", "3");
     let (timed, imu) = (run.join("plan.toml"), run.join("imu.csv"));
     let calibrate = |out: &str, extra: &[&str]| {
         let out = dir.path().join(out);
@@ -99,20 +86,7 @@ fn the_original_algorithm_gets_the_same_check() {
         .replace("align_s = 300.0", "align_s = 60.0");
     assert!(!text.contains("400.0") && !text.contains("align_s = 300.0"));
     let dir = tempfile::tempdir().unwrap();
-    let plan = dir.path().join("plan.toml");
-    std::fs::write(&plan, text).unwrap();
-    let run = dir.path().join("run");
-    assert_ok(&sinscal(&[
-        "simulate",
-        "--plan",
-        s(&plan),
-        "--unit",
-        "mems",
-        "--seed",
-        "3",
-        "--out",
-        s(&run),
-    ]));
+    let run = simulate_plan(dir.path(), &text, "mems", "3");
     let out = dir.path().join("original");
     let original = sinscal(&[
         "calibrate",

@@ -30,6 +30,27 @@ pub fn assert_ok(out: &Output) {
     );
 }
 
+/// Writes `plan_text` to `dir/plan.toml` and simulates it with `unit` and
+/// `seed` into `dir/run` (imu.csv, truth.json, the timed plan.toml), which
+/// it returns.
+pub fn simulate_plan(dir: &Path, plan_text: &str, unit: &str, seed: &str) -> PathBuf {
+    let plan = dir.join("plan.toml");
+    std::fs::write(&plan, plan_text).expect("write the plan");
+    let run = dir.join("run");
+    assert_ok(&sinscal(&[
+        "simulate",
+        "--plan",
+        s(&plan),
+        "--unit",
+        unit,
+        "--seed",
+        seed,
+        "--out",
+        s(&run),
+    ]));
+    run
+}
+
 /// Two short operations (align 30 s, nav 10 s; the second tilted so that
 /// accelerometer axes leave the vertical), at `rate_hz`.
 pub fn short_plan(name: &str, rate_hz: f64) -> String {
