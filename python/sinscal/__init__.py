@@ -443,7 +443,8 @@ def calibrate(
         elif history_stride is not None:
             how = "the σ history (history_stride) is of one pass: calibrate without it to iterate"
         else:
-            how = "leave iterate=None (iterated by itself outside the envelope) or give iterate=N"
+            how = ("leave iterate=None (iterated by itself outside the envelope; a log from a "
+                   "pipe is read once) or give iterate=N")
         warnings.warn(
             f"one pass only: the prior σ of {lin['prior_worst']} is {lin['prior_ratio']:.1f} and "
             f"the estimate of {lin['estimate_worst']} {lin['estimate_ratio']:.1f} times the nav "

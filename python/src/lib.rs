@@ -827,7 +827,20 @@ fn calibrate<'py>(
     plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
     let log_opts = plan_log_options(&plan.inner, Some(&prior.inner));
     let unit = prior.inner.clone();
-    let opts = options(&unit, iterate, gravity_measurement, alignment)?;
+    let mut opts = options(&unit, iterate, gravity_measurement, alignment)?;
+    if let Source::Path(p, _) = &src {
+        // A pipe or FIFO is read once (as the command line).
+        if sinscal::io::is_stream(p) {
+            if opts.max_iterations > 1 {
+                return Err(value_err(format!(
+                    "argument 'imu': {} can be read only once (a pipe or FIFO), and iterate={} reads it up to that many times: save the log to a file",
+                    p.display(),
+                    opts.max_iterations
+                )));
+            }
+            opts.auto_iterate = false;
+        }
+    }
     if history_stride.is_some() && opts.max_iterations > 1 {
         return Err(value_err(
             "argument 'history_stride': the σ history is of one pass; use iterate=1".into(),
