@@ -27,23 +27,10 @@ fn assert_fails(out: &Output, fragments: &[&str]) -> String {
     stderr
 }
 
-/// Simulates short_plan() with `unit` into `dir/run`; returns the run folder.
+/// Simulates short_plan() with `unit` and seed 3 into `dir/run`; returns
+/// the run folder.
 fn simulate_short(dir: &Path, unit: &str) -> PathBuf {
-    let plan = dir.join("short.toml");
-    std::fs::write(&plan, short_plan()).unwrap();
-    let run = dir.join("run");
-    assert_ok(&sinscal(&[
-        "simulate",
-        "--plan",
-        s(&plan),
-        "--unit",
-        unit,
-        "--seed",
-        "3",
-        "--out",
-        s(&run),
-    ]));
-    run
+    simulate_plan(dir, &short_plan(), unit, "3")
 }
 
 /// Rewrites `src` into `dst` with data line `line` (1-based file line)

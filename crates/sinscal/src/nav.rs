@@ -1257,6 +1257,28 @@ mod tests {
         );
     }
 
+    /// The default plan with `nav_time` s of navigation, simulated for the
+    /// nav unit with `seed`, cut to its first two operations: the timed plan
+    /// and the samples up to 1 s after the second operation's end.
+    fn first_two_operations(nav_time: f64, seed: u64) -> (crate::plan::Plan, Vec<ImuSample>) {
+        let plan = crate::plan::Plan::default_plan()
+            .with_nav_time(nav_time)
+            .unwrap();
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, seed);
+        let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
+        let mut samples = Vec::new();
+        let mut run = crate::sim::simulate(&plan, &unit, &truth, seed, |s| {
+            if s.t <= end {
+                samples.push(*s);
+            }
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        run.plan.operations.truncate(2);
+        (run.plan, samples)
+    }
+
     /// The AVX2 build of `run_plan` (taken on this CPU when it has AVX2)
     /// against the baseline x86-64 build of the same code: every record,
     /// alignment and the attitude handed to every step are the same bit for
@@ -1283,24 +1305,10 @@ mod tests {
                 self.inner.on_output(r)
             }
         }
-        let plan = crate::plan::Plan::default_plan()
-            .with_nav_time(30.0)
-            .unwrap();
-        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
-        let truth = crate::sim::draw_truth(&plan, &unit, 5);
-        let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
-        let mut samples = Vec::new();
-        let mut run = crate::sim::simulate(&plan, &unit, &truth, 5, |s| {
-            if s.t <= end {
-                samples.push(*s);
-            }
-            Ok::<(), ()>(())
-        })
-        .unwrap();
-        run.plan.operations.truncate(2);
+        let (plan, samples) = first_two_operations(30.0, 5);
         let mut fast = Everything::default();
         run_plan(
-            &run.plan,
+            &plan,
             samples.iter().copied().map(Ok),
             NavOptions::default(),
             &mut fast,
@@ -1308,7 +1316,7 @@ mod tests {
         .unwrap();
         let mut base = Everything::default();
         run_plan_body(
-            &run.plan,
+            &plan,
             samples.iter().copied().map(Ok),
             NavOptions::default(),
             &mut base,
@@ -1331,22 +1339,7 @@ mod tests {
     /// a log that stops inside an operation, an operation with no samples.
     #[test]
     fn gaps_and_missing_data_are_found_in_either_phase() {
-        let plan = crate::plan::Plan::default_plan()
-            .with_nav_time(5.0)
-            .unwrap();
-        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
-        let truth = crate::sim::draw_truth(&plan, &unit, 2);
-        let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
-        let mut samples = Vec::new();
-        let mut run = crate::sim::simulate(&plan, &unit, &truth, 2, |s| {
-            if s.t <= end {
-                samples.push(*s);
-            }
-            Ok::<(), ()>(())
-        })
-        .unwrap();
-        run.plan.operations.truncate(2);
-        let plan = run.plan;
+        let (plan, samples) = first_two_operations(5.0, 2);
         let run_on = |log: &[ImuSample]| {
             run_plan(
                 &plan,
