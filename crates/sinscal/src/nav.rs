@@ -1112,18 +1112,7 @@ mod tests {
 
     #[test]
     fn step_hook_sees_every_navigation_sample_and_changes_nothing() {
-        let plan = crate::plan::Plan::default_plan()
-            .with_nav_time(2.0)
-            .unwrap();
-        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
-        let truth = crate::sim::draw_truth(&plan, &unit, 3);
-        let mut samples = Vec::new();
-        let run = crate::sim::simulate(&plan, &unit, &truth, 3, |s| {
-            samples.push(*s);
-            Ok::<(), ()>(())
-        })
-        .unwrap();
-        let plan = run.plan;
+        let (plan, samples) = simulated_default_plan(2.0, 3, f64::INFINITY);
         let mut plain = RecordCollector::default();
         assert!(!plain.wants_steps() && !NoObserver.wants_steps());
         run_plan(
@@ -1179,18 +1168,7 @@ mod tests {
 
     #[test]
     fn an_observer_sees_the_steps_up_to_the_time_it_asks_for() {
-        let plan = crate::plan::Plan::default_plan()
-            .with_nav_time(2.0)
-            .unwrap();
-        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
-        let truth = crate::sim::draw_truth(&plan, &unit, 3);
-        let mut samples = Vec::new();
-        let run = crate::sim::simulate(&plan, &unit, &truth, 3, |s| {
-            samples.push(*s);
-            Ok::<(), ()>(())
-        })
-        .unwrap();
-        let plan = run.plan;
+        let (plan, samples) = simulated_default_plan(2.0, 3, f64::INFINITY);
         let until = 1.5;
         let mut all = StepsUntil {
             until: f64::INFINITY,
@@ -1257,6 +1235,29 @@ mod tests {
         );
     }
 
+    /// The default plan with `nav_time` s of navigation, the nav unit simulated
+    /// with `seed`: the timed plan and the samples up to time `until`.
+    fn simulated_default_plan(
+        nav_time: f64,
+        seed: u64,
+        until: f64,
+    ) -> (crate::plan::Plan, Vec<ImuSample>) {
+        let plan = crate::plan::Plan::default_plan()
+            .with_nav_time(nav_time)
+            .unwrap();
+        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
+        let truth = crate::sim::draw_truth(&plan, &unit, seed);
+        let mut samples = Vec::new();
+        let run = crate::sim::simulate(&plan, &unit, &truth, seed, |s| {
+            if s.t <= until {
+                samples.push(*s);
+            }
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        (run.plan, samples)
+    }
+
     /// The default plan with `nav_time` s of navigation, simulated for the
     /// nav unit with `seed`, cut to its first two operations: the timed plan
     /// and the samples up to 1 s after the second operation's end.
@@ -1264,19 +1265,10 @@ mod tests {
         let plan = crate::plan::Plan::default_plan()
             .with_nav_time(nav_time)
             .unwrap();
-        let unit = crate::imu::UnitSpec::preset("nav").unwrap();
-        let truth = crate::sim::draw_truth(&plan, &unit, seed);
         let end = crate::sim::timed_plan(&plan).operations[1].end() + 1.0;
-        let mut samples = Vec::new();
-        let mut run = crate::sim::simulate(&plan, &unit, &truth, seed, |s| {
-            if s.t <= end {
-                samples.push(*s);
-            }
-            Ok::<(), ()>(())
-        })
-        .unwrap();
-        run.plan.operations.truncate(2);
-        (run.plan, samples)
+        let (mut plan, samples) = simulated_default_plan(nav_time, seed, end);
+        plan.operations.truncate(2);
+        (plan, samples)
     }
 
     /// The AVX2 build of `run_plan` (taken on this CPU when it has AVX2)
