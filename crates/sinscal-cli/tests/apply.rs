@@ -15,8 +15,8 @@
 //! of compensation is asserted on the systematic part; the raw figures are
 //! printed beside it.
 
-mod common;
-use common::*;
+use crate::common;
+use crate::common::*;
 
 use std::path::Path;
 
@@ -326,7 +326,7 @@ fn compensation_closes_the_loop() {
 }
 
 /// The same figures over several units (truth seeds), for the record:
-/// `cargo test --test apply -- --ignored --nocapture`.
+/// `cargo test --release -p sinscal-cli --test tests -- --ignored --nocapture apply::closed_loop_over_units`.
 #[test]
 #[ignore = "study: 6 calibrations and 108 one-hour navigations, ~2 min on 2 cores"]
 fn closed_loop_over_units() {

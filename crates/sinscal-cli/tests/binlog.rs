@@ -4,8 +4,7 @@
 //! and the record, failed conversions leave nothing behind, and no input
 //! bytes make either reader panic.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::{Path, PathBuf};
 

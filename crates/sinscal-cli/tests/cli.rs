@@ -3,8 +3,8 @@
 //! happy path: an error-free unit on a short plan, simulated and navigated
 //! through the CLI, stays below 1e-5 m/s (docs/model.md §1).
 
-mod common;
-use common::*;
+use crate::common;
+use crate::common::*;
 
 use std::path::{Path, PathBuf};
 use std::process::Output;

@@ -1,8 +1,7 @@
 //! `compare --model`: the per-run model (default) and the nominal one on the
 //! same runs.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 /// The default plan at 50 Hz with 60 s alignments (a run in a fraction of
 /// a second), written into `dir`.

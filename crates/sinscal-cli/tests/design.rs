@@ -2,8 +2,7 @@
 //! that `analyze` reads and agrees with; refusals exit non-zero, name the
 //! cause and write no plan.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 

@@ -3,9 +3,7 @@
 //! calibration.json with 31 parameters, `apply` of a 46-parameter file,
 //! and a unit file with an unknown term.
 
-mod common;
-
-use common::{assert_ok, s, short_plan, simulate_plan, sinscal};
+use crate::common::{assert_ok, s, short_plan, simulate_plan, sinscal};
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::{open_log, ImuSample};
 

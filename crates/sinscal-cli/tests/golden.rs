@@ -10,11 +10,10 @@
 //! the files on purpose and say why in the commit:
 //!
 //! ```sh
-//! SINSCAL_BLESS=1 cargo test --release -p sinscal-cli --test golden
+//! SINSCAL_BLESS=1 cargo test --release -p sinscal-cli --test tests golden::
 //! ```
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::{Path, PathBuf};
 

@@ -7,8 +7,7 @@
 //! test at 1%/m; the seed is fixed, and the library's Monte Carlo checks in
 //! tests/innovations.rs and tests/innovation_rate.rs hold the rates).
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn a_velocity_step_fails_the_innovation_test_and_strict_makes_it_an_error() {

@@ -7,8 +7,7 @@
 //! (crates/sinscal/tests/linearization.rs) shows why: one pass on the
 //! MEMS preset is 8.65 σ off while its innovation test passes.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 fn linearization(dir: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("calibration.json")).unwrap();

@@ -3,8 +3,7 @@
 //! and `calibrate` reading them (`--format`, `--log-spec`, the description
 //! beside the log), and `export` in its three formats.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 

@@ -2,8 +2,7 @@
 //! fragment read back by `simulate --unit` and `calibrate --prior`, the
 //! `--plan` path, bad input, and the noise check of `calibrate`.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 use std::process::Output;

@@ -3,8 +3,7 @@
 //! TOML readers (plans, unit files) with no panic, and a `calibrate` that
 //! fails midway leaving no calibration file and not touching a good one.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 

@@ -3,8 +3,7 @@
 //! and its neighbours, each with its exit code and message fragments.
 //! Table-driven: one row per case, all rows run, all failures reported.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

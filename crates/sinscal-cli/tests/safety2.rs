@@ -2,8 +2,7 @@
 //! folder after a failure; a unit file's stated sensor range is the bound
 //! a sample is checked against. Each case with its exit code and message.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 

@@ -82,7 +82,7 @@ fn neglected_terms_bound_covers_the_error_quick() {
 }
 
 /// Larger version over τ:
-/// cargo test --release -p sinscal --test baseline_sigma -- --ignored --nocapture
+/// cargo test --release -p sinscal --test tests -- --ignored --nocapture baseline_sigma::
 #[test]
 #[ignore = "Monte Carlo: 4 τ × 30 runs, a few minutes on 2 cores"]
 fn neglected_terms_bound_covers_the_error_sweep() {

@@ -10,8 +10,6 @@
 //! full-size comparison (default plan, 8 τ × 100 runs) is the ignored test
 //! at the end and the source of docs/comparison.md.
 
-mod common;
-
 use sinscal::baseline::{self, SlopeObserver};
 use sinscal::calibration::{calibrate_once, model_noise, CalibrationOptions};
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
@@ -20,8 +18,8 @@ use sinscal::plan::Plan;
 use sinscal::sim;
 use sinscal::study::{compare, Study, StudyConfig, StudyResult};
 
-use common::posterior_differences as differences;
-use common::reduced_default_plan as reduced_plan;
+use crate::common::posterior_differences as differences;
+use crate::common::reduced_default_plan as reduced_plan;
 
 #[test]
 fn information_form_gives_the_structured_filter_posterior() {
@@ -250,7 +248,7 @@ fn bit_for_bit_whatever_the_number_of_threads() {
 /// 8 τ × 100 runs (about 8 CPU-minutes at 400 Hz; 2 cores: see
 /// docs/comparison.md for the timing).
 #[test]
-#[ignore = "full comparison, ~5–10 min on 2 cores: cargo test --release --test compare -- --ignored"]
+#[ignore = "full comparison, ~5–10 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored compare::full_comparison_on_the_default_plan"]
 fn full_comparison_on_the_default_plan() {
     let unit = UnitSpec::preset("nav").unwrap();
     let config = StudyConfig::new(

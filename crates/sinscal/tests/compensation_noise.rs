@@ -11,7 +11,7 @@
 //! the same unit without proof-mass offsets gives the accelerometer noise
 //! alone (the noise streams depend on the seed only, checked below).
 
-mod common;
+use crate::common;
 
 use nalgebra::{Matrix3, Vector3};
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};

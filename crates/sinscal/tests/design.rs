@@ -222,7 +222,7 @@ fn nav_design_beats_the_default_plan_small() {
 }
 
 /// The full nav target on the default bench (2025 candidates).
-/// cargo test --release -p sinscal --test design -- --ignored nav_design_beats_the_default_plan_full
+/// cargo test --release -p sinscal --test tests -- --ignored design::nav_design_beats_the_default_plan_full
 #[test]
 #[ignore]
 fn nav_design_beats_the_default_plan_full() {
@@ -240,7 +240,7 @@ fn nav_design_beats_the_default_plan_full() {
 }
 
 /// The full MEMS target (bench-heading alignment, the preset's mode).
-/// cargo test --release -p sinscal --test design -- --ignored mems_design_beats_the_default_plan_full
+/// cargo test --release -p sinscal --test tests -- --ignored design::mems_design_beats_the_default_plan_full
 #[test]
 #[ignore]
 fn mems_design_beats_the_default_plan_full() {
@@ -344,7 +344,7 @@ fn designed_plan_monte_carlo_matches_predicted_sigma_small() {
 }
 
 /// Monte Carlo of the full nav design: 50 runs.
-/// cargo test --release -p sinscal --test design -- --ignored nav_designed_plan_monte_carlo_50
+/// cargo test --release -p sinscal --test tests -- --ignored design::nav_designed_plan_monte_carlo_50
 #[test]
 #[ignore]
 fn nav_designed_plan_monte_carlo_50() {
@@ -364,7 +364,7 @@ fn nav_designed_plan_monte_carlo_50() {
 }
 
 /// Monte Carlo of the full MEMS design: 50 runs, iterated calibration.
-/// cargo test --release -p sinscal --test design -- --ignored mems_designed_plan_monte_carlo_50
+/// cargo test --release -p sinscal --test tests -- --ignored design::mems_designed_plan_monte_carlo_50
 #[test]
 #[ignore]
 fn mems_designed_plan_monte_carlo_50() {

@@ -2,7 +2,7 @@
 //! navigator's own errors (coning, sculling, frame rates, quadrature of the
 //! truth) must stay below 1e-5 m/s and 1e-6 rad (docs/model.md §1).
 
-mod common;
+use crate::common;
 
 use sinscal::imu::UnitSpec;
 use sinscal::nav::attitude_error;

@@ -96,7 +96,7 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> Rate {
 }
 
 /// The rate for each preset over 24 seeds (144 default-plan calibrations):
-/// cargo test --release -p sinscal --test innovation_rate -- --ignored --nocapture
+/// cargo test --release -p sinscal --test tests -- --ignored --nocapture innovation_rate::
 ///
 /// Bounds: with N = 24 the mean of z is N(0, 1/N), |mean| < 3.29/√N at
 /// 99.9%; (N−1)s² ~ χ²(23), whose 0.05% and 99.95% quantiles are 6.92 and

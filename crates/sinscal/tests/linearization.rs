@@ -3,7 +3,7 @@
 //! one pass is wrong by several σ while its innovation test passes, and
 //! the default options iterate until the estimate converges.
 
-mod common;
+use crate::common;
 
 use sinscal::calibration::{
     calibrate, CalibrationOptions, CalibrationResult, AUTO_MAX_ITERATIONS, ONE_PASS_ENVELOPE,

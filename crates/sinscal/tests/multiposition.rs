@@ -8,7 +8,7 @@
 //! and of nav-31, and the compensator's size effect against the
 //! simulator's.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 
@@ -352,9 +352,9 @@ fn monte_carlo_19_positions_small() {
 /// three accelerometer scale factors share one weak common mode with the
 /// site gravity, so their means move together; over seeds 500–599 that
 /// mode came out at −0.26 (2.6 σ of a 100-run mean), over 500–799 at −0.08.
-/// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions
+/// cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_300_runs
 #[test]
-#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored"]
+#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_300_runs"]
 fn monte_carlo_19_positions_300_runs() {
     let (mean, std) = monte_carlo("nav", 300, 500);
     assert_issue_mc(&mean, &std);
@@ -370,9 +370,9 @@ fn monte_carlo_19_positions_31_small() {
 }
 
 /// nav-31 on the 19-position plan, the issue's check with 100 runs.
-/// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_31_100
+/// cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_31_100
 #[test]
-#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_31_100"]
+#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_31_100"]
 fn monte_carlo_19_positions_31_100_runs() {
     let (mean, std) = monte_carlo("nav-31", 100, 7000);
     assert_issue_mc(&mean, &std);
@@ -517,9 +517,8 @@ fn untimed_19_positions_are_segmented_and_calibrate_like_the_timed_plan() {
 }
 
 fn plan_error(text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("sinscal-multiposition-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("bad.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
     std::fs::write(&path, text).unwrap();
     let e = Plan::from_path(&path).unwrap_err().to_string();
     assert!(e.contains("bad.toml"), "{e}");

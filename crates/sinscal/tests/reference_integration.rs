@@ -22,7 +22,7 @@
 //! Δf_size(ω, ω̇). Both start from the navigator's own alignment (the same
 //! initial condition), so what is compared is integration only.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;

@@ -20,7 +20,7 @@
 //!
 //! The expected numbers are derived in the comments of each test.
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use sinscal::earth::WGS84_OMEGA;

@@ -13,7 +13,7 @@
 //!   same for the trapezoid and the raised cosine (so not a θ̈ kink inside
 //!   a sample), and the plan check's bound now covers it at 100 Hz.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

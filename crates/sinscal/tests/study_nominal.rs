@@ -7,8 +7,6 @@
 //! model is evaluated at the true attitude instead of the computed one, a
 //! second-order difference that is measured against the per-run model here.
 
-mod common;
-
 use sinscal::calibration::{filter_setup, model_noise, CalibrationOptions};
 use sinscal::errmodel::ModelBuilder;
 use sinscal::filter::{Posterior, StoredModel};
@@ -17,8 +15,8 @@ use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::sim;
 use sinscal::study::{Study, StudyConfig, StudyModel, WindowedInformation};
 
-use common::posterior_differences as differences;
-use common::reduced_default_plan as reduced_plan;
+use crate::common::posterior_differences as differences;
+use crate::common::reduced_default_plan as reduced_plan;
 
 #[test]
 fn the_data_pass_is_the_information_filter_on_the_nominal_model() {

@@ -1,0 +1,21 @@
+//! The command-line tests, one module per subject, in one binary:
+//! `cargo test --release -p sinscal-cli --test tests <module_or_filter>`, e.g.
+//! `-- --ignored <module>::<test>` for a long one. Without `-p` the filter
+//! runs in both crates' binaries and reuses the build of `cargo test --release`.
+
+mod common;
+
+mod apply;
+mod binlog;
+mod cli;
+mod compare_model;
+mod design;
+mod extended_cli;
+mod golden;
+mod innovation_cli;
+mod linearization_cli;
+mod log_formats_cli;
+mod noise_cli;
+mod robustness;
+mod safety;
+mod safety2;

@@ -1,0 +1,45 @@
+//! The library's integration tests, one module per subject, in one binary:
+//! `cargo test --release -p sinscal --test tests <module_or_filter>`, e.g.
+//! `-- --ignored <module>::<test>` for a long one. Without `-p` the filter
+//! runs in both crates' binaries and reuses the build of `cargo test --release`.
+
+mod common;
+
+mod alignment;
+mod allan;
+mod allan_report;
+mod analysis;
+mod bad_input;
+mod baseline;
+mod baseline_sigma;
+mod compare;
+mod compensation_noise;
+mod consistency;
+mod design;
+mod error_free;
+mod export;
+mod extended;
+mod filters;
+mod innovation_rate;
+mod innovations;
+mod linear_model;
+mod linearization;
+mod log_formats;
+mod log_reading;
+mod multiposition;
+mod noise_check;
+mod noise_rests;
+mod observability;
+mod orientation_check;
+mod orientations;
+mod reference_integration;
+mod report;
+mod safety_commit;
+mod safety_innovation;
+mod safety_timing;
+mod schuler;
+mod segment;
+mod signatures;
+mod smooth_turn;
+mod smoother;
+mod study_nominal;
