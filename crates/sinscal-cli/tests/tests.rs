@@ -6,16 +6,16 @@
 mod common;
 
 mod apply;
+mod bad_input_cli;
 mod binlog;
-mod cli;
 mod compare_model;
 mod design;
 mod extended_cli;
 mod golden;
 mod innovation_cli;
+mod io_safety;
 mod linearization_cli;
 mod log_formats_cli;
+mod malformed_files;
 mod noise_cli;
-mod robustness;
-mod safety;
-mod safety2;
+mod study_folders_and_sensor_range;

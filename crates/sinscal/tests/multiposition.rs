@@ -220,7 +220,7 @@ fn noise_free_19_positions_recover_the_parameters() {
 
 /// Noise-free recovery of a preset's 31 or 46 parameters (at the preset's
 /// own noise levels) on the 19-position plan: the criterion,
-/// shared with tests/extended.rs (`Recovery::undetermined_or_fail`).
+/// shared with tests/extended_model.rs (`Recovery::undetermined_or_fail`).
 fn recovery_19(preset: &str) -> (common::recovery::Recovery, Vec<(String, f64)>) {
     let mut unit = UnitSpec::preset(preset).unwrap();
     unit.truth = Some(common::recovery::alternating_truth(&unit));
@@ -361,7 +361,7 @@ fn monte_carlo_19_positions_300_runs() {
 }
 
 /// nav-31 on the 19-position plan, CI version, 16 runs: χ²(15) 0.05 % and
-/// 99.95 % quantiles 3.11 and 39.7 (as tests/extended.rs), so that 31
+/// 99.95 % quantiles 3.11 and 39.7 (as tests/extended_model.rs), so that 31
 /// parameters pass together by chance ≳ 94 %.
 #[test]
 fn monte_carlo_19_positions_31_small() {

@@ -7,7 +7,7 @@
 //! products of scale factors and misalignments). On the `nav` preset one
 //! pass is within 0.02 σ RMS of the calibration iterated to convergence
 //! (`tests/study_nominal.rs`) and its normalized errors are standard normal
-//! (`tests/consistency.rs`). On the `mems` preset (priors 30 to 500 times
+//! (`tests/filter_consistency.rs`). On the `mems` preset (priors 30 to 500 times
 //! the nav unit's) one pass gives normalized errors of 5 to 9 on some
 //! parameters while its innovation test still passes: the residual it leaves
 //! is absorbed by the parameters, so the innovations cannot show it.
@@ -22,7 +22,7 @@ pub const ONE_PASS_ENVELOPE: f64 = 2.0;
 
 /// The most passes an automatic iteration takes before it fails
 /// ([`super::CalibrationError::NoConvergence`]); the MEMS preset converges
-/// in 3 to 5 (`tests/consistency.rs`).
+/// in 3 to 5 (`tests/filter_consistency.rs`).
 pub const AUTO_MAX_ITERATIONS: usize = 10;
 
 /// Where a unit and an estimate stand against the one-pass envelope.

@@ -150,7 +150,7 @@ fn each_new_term_alone_at_ten_sigma_short_plan() {
     each_new_term_alone(&short_plan());
 }
 
-/// cargo test --release -p sinscal --test tests -- --ignored extended::each_new_term_alone_at_ten_sigma_default_plan_linear
+/// cargo test --release -p sinscal --test tests -- --ignored extended_model::each_new_term_alone_at_ten_sigma_default_plan_linear
 #[test]
 #[ignore = "19 runs of the default plan (~2 min on 2 cores)"]
 fn each_new_term_alone_at_ten_sigma_default_plan_linear() {
@@ -246,7 +246,7 @@ fn monte_carlo_nav_31_small() {
 }
 
 /// The check: ≥ 100 runs, |mean| < 0.25, std in [0.8, 1.25].
-/// cargo test --release -p sinscal --test tests -- --ignored extended::monte_carlo_nav_31_100
+/// cargo test --release -p sinscal --test tests -- --ignored extended_model::monte_carlo_nav_31_100
 #[test]
 #[ignore = "100 default-plan calibrations (~3 min on 2 cores)"]
 fn monte_carlo_nav_31_100_runs() {

@@ -167,7 +167,7 @@ fn mems_calibration_is_continuous_in_sub_sample_shifts() {
 /// Full version: 400 Hz, the default plan's durations, iterated as MEMS
 /// needs (~25 s here). Measured 0.007σ at ±0.4 sample (±1 ms); before the
 /// fix 0.003σ at +0.2 sample and 1.48σ at +0.3 (+0.75 ms).
-/// cargo test --release -p sinscal --test tests -- --ignored safety_timing::
+/// cargo test --release -p sinscal --test tests -- --ignored sub_sample_timing::
 #[test]
 #[ignore = "nine iterated MEMS calibrations at 400 Hz, ~25 s on 2 cores"]
 fn mems_calibration_is_continuous_in_sub_sample_shifts_full() {
