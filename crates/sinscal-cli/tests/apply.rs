@@ -421,17 +421,12 @@ fn apply_writes_what_the_compensator_computes() {
         ("imu.bin", "d.bin"),
     ] {
         let out = dir.path().join(to);
-        let run = sinscal(&[
-            "apply",
-            "--calibration",
-            s(&cal),
-            "--imu",
-            s(&dir.path().join(from)),
-            "--out",
-            s(&out),
-            "--sample-rate-hz",
-            "100",
-        ]);
+        let run = sinscal_apply(
+            &cal,
+            &dir.path().join(from),
+            &["--sample-rate-hz", "100"],
+            &out,
+        );
         assert_ok(&run);
         let got = read_all(&out);
         assert_eq!(got.len(), expected.len(), "{from} -> {to}");
@@ -453,19 +448,12 @@ fn apply_writes_what_the_compensator_computes() {
     let mut comp = Compensator::new(InstrumentErrors::new(read_back)).with_plan(&read_plan);
     let with_plan: Vec<ImuSample> = input.iter().map(|x| comp.apply(x)).collect();
     let out = dir.path().join("p.bin");
-    let run = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&dir.path().join("imu.csv")),
-        "--plan",
-        s(&plan_file),
-        "--out",
-        s(&out),
-        "--sample-rate-hz",
-        "100",
-    ]);
+    let run = sinscal_apply(
+        &cal,
+        &dir.path().join("imu.csv"),
+        &["--plan", s(&plan_file), "--sample-rate-hz", "100"],
+        &out,
+    );
     assert_ok(&run);
     assert!(String::from_utf8_lossy(&run.stdout).contains("ω̇ from the plan"));
     let got = read_all(&out);
@@ -502,26 +490,14 @@ fn apply_writes_what_the_compensator_computes() {
 fn apply_reads_what_calibrate_writes() {
     let dir = tempfile::tempdir().unwrap();
     let run = simulate_plan(dir.path(), &short_plan(), "nav", "3");
-    assert_ok(&sinscal(&[
-        "calibrate",
-        "--plan",
-        s(&run.join("plan.toml")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--out",
-        s(&run),
-        "--json",
-    ]));
+    assert_ok(&sinscal_on_run("calibrate", &run, &["--json"], &run));
     let out = run.join("comp.bin");
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&run.join("calibration.json")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(
+        &run.join("calibration.json"),
+        &run.join("imu.csv"),
+        &[],
+        &out,
+    );
     assert_ok(&r);
     assert!(String::from_utf8_lossy(&r.stdout).contains("compensated"));
     assert_eq!(read_all(&out).len(), read_all(&run.join("imu.csv")).len());
@@ -632,15 +608,7 @@ fn bad_calibration_files_are_refused_naming_file_and_field() {
         edit(&mut doc);
         let cal = dir.path().join("bad.json");
         std::fs::write(&cal, doc.to_string()).unwrap();
-        let r = sinscal(&[
-            "apply",
-            "--calibration",
-            s(&cal),
-            "--imu",
-            s(&imu),
-            "--out",
-            s(&out),
-        ]);
+        let r = sinscal_apply(&cal, &imu, &[], &out);
         let stderr = String::from_utf8_lossy(&r.stderr);
         assert_eq!(r.status.code(), Some(1), "{what}: {stderr}");
         assert!(
@@ -655,37 +623,13 @@ fn bad_calibration_files_are_refused_naming_file_and_field() {
     // Not JSON at all, a missing file, the input as output.
     let cal = dir.path().join("bad.json");
     std::fs::write(&cal, "{\"schema\": ").unwrap();
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&imu),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(&cal, &imu, &[], &out);
     assert!(String::from_utf8_lossy(&r.stderr).contains("not valid JSON"));
     let missing = dir.path().join("none.json");
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&missing),
-        "--imu",
-        s(&imu),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(&missing, &imu, &[], &out);
     assert!(String::from_utf8_lossy(&r.stderr).contains(&format!("{}: cannot read", s(&missing))));
     std::fs::write(&cal, good.to_string()).unwrap();
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&imu),
-        "--out",
-        s(&imu),
-    ]);
+    let r = sinscal_apply(&cal, &imu, &[], &imu);
     assert!(String::from_utf8_lossy(&r.stderr).contains("is the input log itself"));
     // A log that breaks half-way: no output, no temporary, the old file kept.
     std::fs::write(&out, "keep me").unwrap();
@@ -694,15 +638,7 @@ fn bad_calibration_files_are_refused_naming_file_and_field() {
     lines[2000] = "not,a,sample,at,all,here,x";
     let broken = dir.path().join("broken.csv");
     std::fs::write(&broken, lines.join("\n")).unwrap();
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&broken),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(&cal, &broken, &[], &out);
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert!(
         stderr.contains("line 2001") && stderr.contains("compensating"),

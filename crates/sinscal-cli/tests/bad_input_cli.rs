@@ -73,15 +73,7 @@ fn ideal_unit_short_plan_simulate_then_navigate() {
         .all(|p| p["value"].as_f64() == Some(0.0)));
 
     let nav = run.join("nav.csv");
-    assert_ok(&sinscal(&[
-        "navigate",
-        "--plan",
-        s(&run.join("plan.toml")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--out",
-        s(&nav),
-    ]));
+    assert_ok(&sinscal_on_run("navigate", &run, &[], &nav));
     assert!(temporaries(&run).is_empty(), "{:?}", temporaries(&run));
 
     let text = std::fs::read_to_string(&nav).unwrap();

@@ -3,7 +3,9 @@
 //! calibration.json with 31 parameters, `apply` of a 46-parameter file,
 //! and a unit file with an unknown term.
 
-use crate::common::{assert_ok, s, short_plan, simulate_plan, sinscal};
+use crate::common::{
+    assert_ok, s, short_plan, simulate_plan, sinscal, sinscal_apply, sinscal_on_run,
+};
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::{open_log, ImuSample};
 
@@ -30,17 +32,7 @@ fn simulate_and_calibrate_with_31_parameters() {
     assert_eq!(names.len(), 31);
     assert_eq!(&names[27..], ["k2_x", "k2_y", "k2_z", "tau_ga"]);
     let out = dir.path().join("cal");
-    let r = sinscal(&[
-        "calibrate",
-        "--plan",
-        s(&run.join("plan.toml")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--prior",
-        "nav-31",
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_on_run("calibrate", &run, &["--prior", "nav-31"], &out);
     assert_ok(&r);
     let table = String::from_utf8_lossy(&r.stdout);
     assert!(
@@ -116,17 +108,12 @@ fn apply_compensates_every_term_of_a_46_parameter_file() {
     let cal = dir.path().join("calibration.json");
     std::fs::write(&cal, &text).unwrap();
     let out = dir.path().join("compensated.csv");
-    assert_ok(&sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--out",
-        s(&out),
-        "--sample-rate-hz",
-        "100",
-    ]));
+    assert_ok(&sinscal_apply(
+        &cal,
+        &run.join("imu.csv"),
+        &["--sample-rate-hz", "100"],
+        &out,
+    ));
     // Exactly what the library's compensator computes with the estimates
     // as read back from the JSON text.
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();

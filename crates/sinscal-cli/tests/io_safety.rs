@@ -9,28 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 /// Two short operations at 400 Hz (about 35 000 samples).
-const PLAN: &str = r#"name = "safety"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 5.0
-vibration_sigma_m_s = 1e-4
-
-[defaults]
-align_s = 20.0
-nav_s = 10.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-tilt = "N+45"
-turn = { axis = "E", angle_deg = 90.0 }
-"#;
+fn plan_text() -> String {
+    two_operations("safety", 400.0, 20.0)
+}
 
 fn s(p: &Path) -> String {
     p.to_str().expect("UTF-8 temp paths").to_string()
@@ -47,7 +28,7 @@ impl Run {
     fn new() -> Run {
         let dir = tempfile::tempdir().unwrap();
         let root = dir.path().to_path_buf();
-        std::fs::write(root.join("plan-in.toml"), PLAN).unwrap();
+        std::fs::write(root.join("plan-in.toml"), plan_text()).unwrap();
         let r = root.join("r");
         let out = sinscal(&[
             "simulate",
@@ -183,18 +164,19 @@ fn inputs_that_cannot_give_a_good_answer_are_refused() {
     });
     std::fs::write(
         r.path("p1.toml"),
-        PLAN.replace("sample_rate_hz = 400.0", "sample_rate_hz = 1.0")
+        plan_text()
+            .replace("sample_rate_hz = 400.0", "sample_rate_hz = 1.0")
             .replace("output_rate_hz = 10.0", "output_rate_hz = 1.0"),
     )
     .unwrap();
     std::fs::write(
         r.path("p10.toml"),
-        PLAN.replace("sample_rate_hz = 400.0", "sample_rate_hz = 10.0"),
+        plan_text().replace("sample_rate_hz = 400.0", "sample_rate_hz = 10.0"),
     )
     .unwrap();
     std::fs::write(
         r.path("pa.toml"),
-        PLAN.replace("align_s = 20.0", "align_s = 1e12"),
+        plan_text().replace("align_s = 20.0", "align_s = 1e12"),
     )
     .unwrap();
     // A log at 10 Hz given with a 400 Hz plan: every 40th sample, times kept.

@@ -87,19 +87,12 @@ fn the_original_algorithm_gets_the_same_check() {
     let dir = tempfile::tempdir().unwrap();
     let run = simulate_plan(dir.path(), &text, "mems", "3");
     let out = dir.path().join("original");
-    let original = sinscal(&[
+    let original = sinscal_on_run(
         "calibrate",
-        "--plan",
-        s(&run.join("plan.toml")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--prior",
-        "mems",
-        "--algorithm",
-        "original",
-        "--out",
-        s(&out),
-    ]);
+        &run,
+        &["--prior", "mems", "--algorithm", "original"],
+        &out,
+    );
     assert_ok(&original);
     let stderr = String::from_utf8_lossy(&original.stderr);
     assert!(

@@ -99,15 +99,7 @@ fn malformed_calibration_files_are_rejected_with_a_clear_message() {
         edit(&mut doc);
         let cal = dir.path().join("cal.json");
         std::fs::write(&cal, serde_json::to_string(&doc).unwrap()).unwrap();
-        let o = sinscal(&[
-            "apply",
-            "--calibration",
-            cal.to_str().unwrap(),
-            "--imu",
-            log.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = sinscal_apply(&cal, &log, &[], &out);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{what}: {err}");
         assert!(
@@ -122,15 +114,7 @@ fn malformed_calibration_files_are_rejected_with_a_clear_message() {
     // Not JSON at all: the parser's line and column.
     let cal = dir.path().join("cal.json");
     std::fs::write(&cal, "{\n \"schema\": \"sinscal-calibration\",\n oops }").unwrap();
-    let o = sinscal(&[
-        "apply",
-        "--calibration",
-        cal.to_str().unwrap(),
-        "--imu",
-        log.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = sinscal_apply(&cal, &log, &[], &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(err.contains("cal.json") && err.contains("line 3"), "{err}");

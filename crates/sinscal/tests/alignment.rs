@@ -27,45 +27,28 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use sinscal::imu::{AlignmentMode, Param, ParamVector, UnitSpec, N_PARAMS};
-use sinscal::io::ImuSample;
-use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
+use sinscal::nav::{attitude_error, NavOptions};
 use sinscal::plan::Plan;
 use sinscal::sim;
+
+use crate::common;
+use crate::common::plans::{rest, Bench};
 
 /// Short plan: alignment 60 s, no turn, 1 s of navigation, in four
 /// orientations (z up, x up, a generic tilt, y up with a heading offset),
 /// so that every parameter reaches the horizontal or the east gyro somewhere.
-const PLAN: &str = r#"
-name = "alignment-check"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 60.0
-nav_s = 1.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 0.0 }
-
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-turn = { axis = "U", angle_deg = 0.0 }
-
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N+45 E+30"
-turn = { axis = "U", angle_deg = 0.0 }
-
-[[operation]]
-orientation = "E=+z N=+x U=+y"
-tilt = "U+30 E-20"
-turn = { axis = "U", angle_deg = 0.0 }
-"#;
+fn plan() -> Plan {
+    let bench = Bench::at(400.0).still().gap_align_nav_s(1.0, 60.0, 1.0);
+    bench.plan(
+        "alignment-check",
+        &[
+            rest("E=+x N=+y U=+z"),
+            rest("E=+y N=+z U=+x"),
+            rest("E=+x N=+y U=+z").tilt("N+45 E+30"),
+            rest("E=+z N=+x U=+y").tilt("U+30 E-20"),
+        ],
+    )
+}
 
 fn p(v: &ParamVector, q: Param) -> f64 {
     v[q.index()]
@@ -123,20 +106,13 @@ fn run(plan: &Plan, truth_p: ParamVector, mode: AlignmentMode) -> Vec<Case> {
     unit.truth = Some(truth_p);
     unit.noise = false;
     unit.alignment = mode;
-    let truth = sim::draw_truth(plan, &unit, 7);
+    let (run, truth, samples) = common::simulate_to_vec(plan, &unit, 7);
     assert_eq!(truth.params, truth_p);
-    let mut samples: Vec<ImuSample> = Vec::new();
-    let run = sim::simulate(plan, &unit, &truth, 7, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    let mut out = RecordCollector::default();
     let opts = NavOptions {
         mode,
         ..NavOptions::default()
     };
-    run_plan(&run.plan, samples.into_iter().map(Ok), opts, &mut out).unwrap();
+    let out = common::navigate_with(&run.plan, &samples, opts);
     let site = run.plan.site;
     let g = run.plan.gravity;
     let (sin_l, cos_l) = site.lat_rad.sin_cos();
@@ -252,7 +228,7 @@ fn check(label: &str, cases: &[Case], worst_rel: &mut f64, worst_exact: &mut f64
 
 #[test]
 fn each_parameter_alone_at_ten_sigma() {
-    let plan = Plan::from_toml_str(PLAN, "test").unwrap();
+    let plan = plan();
     let sigma = UnitSpec::preset("nav").unwrap().prior_sigma;
     let mut worst_rel: f64 = 0.0;
     let mut worst_exact: f64 = 0.0;
@@ -301,7 +277,7 @@ fn draw(seed: u64, factor: f64) -> ParamVector {
 
 #[test]
 fn all_parameters_together() {
-    let plan = Plan::from_toml_str(PLAN, "test").unwrap();
+    let plan = plan();
     let mut worst_rel: f64 = 0.0;
     let mut worst_exact: f64 = 0.0;
     for seed in [1u64, 2, 3] {
@@ -324,7 +300,7 @@ fn all_parameters_together() {
 
 #[test]
 fn bench_heading_mode_levels_and_keeps_heading() {
-    let plan = Plan::from_toml_str(PLAN, "test").unwrap();
+    let plan = plan();
     let mut worst_rel: f64 = 0.0;
     let mut worst_exact: f64 = 0.0;
     let truth = draw(11, 3.0);

@@ -1,6 +1,7 @@
 //! Allan deviation and noise fit against published reference values and
 //! analytic curves (IEEE Std 952-1997 Annex C).
 
+use crate::common;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -383,22 +384,6 @@ fn motion_in_a_segment_names_the_segment() {
 
 // ------------------------------------------- rests of a calibration log
 
-const FOUR_OPS: &str = r#"name = "four"
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-turn = { axis = "E", angle_deg = 90.0 }
-[[operation]]
-orientation = "E=+z N=+x U=+y"
-turn = { axis = "N", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N+45"
-turn = { axis = "U", angle_deg = -90.0 }
-"#;
-
 const STATIC: &str = r#"name = "static"
 [[operation]]
 orientation = "E=+x N=+y U=+z"
@@ -432,7 +417,7 @@ fn simulated_report(plan_text: &str, seed: u64, rests: bool) -> sinscal::noise::
 /// gap or a turn, or a wrong τ scale, misses by far more.
 #[test]
 fn plan_rests_and_static_log_agree_on_white_noise() {
-    let cal = simulated_report(FOUR_OPS, 21, true);
+    let cal = simulated_report(common::plans::FOUR_OPS, 21, true);
     let stat = simulated_report(STATIC, 22, false);
     assert_eq!(cal.segments.len(), 8);
     for (a, b) in cal.sensors.iter().zip(&stat.sensors) {

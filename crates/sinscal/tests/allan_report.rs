@@ -2,6 +2,7 @@
 //! section of a simulated calibration (plots, tables, the prior check) and
 //! the text that replaces it when the rests are too short.
 
+use crate::common;
 use sinscal::imu::UnitSpec;
 use sinscal::noise::{self, allan, NoiseReport, SegmentInfo, REPORT_MIN_EDF};
 use sinscal::plan::Plan;
@@ -58,22 +59,6 @@ fn rule_threshold_matches_the_sp1065_edf_by_hand() {
     let many_short = noise::adequacy(&report_of(&[1000; 40]));
     assert!(!many_short.enough, "{many_short:?}");
 }
-
-const FOUR_OPS: &str = r#"name = "four"
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-turn = { axis = "E", angle_deg = 90.0 }
-[[operation]]
-orientation = "E=+z N=+x U=+y"
-turn = { axis = "N", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N+45"
-turn = { axis = "U", angle_deg = -90.0 }
-"#;
 
 const SHORT_RESTS: &str = r#"name = "short rests"
 [defaults]
@@ -133,7 +118,7 @@ fn data_with(allan: AllanSection) -> ReportData {
 /// accelerometers more than chance allows.
 #[test]
 fn calibration_rests_give_plots_tables_and_flag_a_wrong_prior() {
-    let s = section(FOUR_OPS, 10.0);
+    let s = section(common::plans::FOUR_OPS, 10.0);
     let AllanOutcome::Shown { report, adequacy } = &s.outcome else {
         panic!("{:?}", s.outcome);
     };

@@ -17,6 +17,8 @@ use sinscal::nav::{run_plan, NavOptions};
 use sinscal::plan::{Plan, DEFAULT_PLAN_TOML};
 use sinscal::sim;
 
+use crate::common::plans::{turn, Bench};
+
 fn plan_100hz(tau: f64) -> Plan {
     let text = DEFAULT_PLAN_TOML.replace("sample_rate_hz = 400.0", "sample_rate_hz = 100.0");
     assert_ne!(
@@ -223,28 +225,8 @@ fn a_plan_with_several_turns_per_operation_is_refused() {
 /// calibration with nothing estimated.
 #[test]
 fn a_plan_whose_slopes_estimate_nothing_is_refused() {
-    let plan = sim::timed_plan(
-        &Plan::from_toml_str(
-            r#"
-name = "one-turn"
-[bench]
-sample_rate_hz = 100.0
-output_rate_hz = 10.0
-gap_s = 10.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 60.0
-nav_s = 30.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-"#,
-            "one-turn",
-        )
-        .unwrap(),
-    );
+    let bench = Bench::at(100.0).gap_align_nav_s(10.0, 60.0, 30.0);
+    let plan = sim::timed_plan(&bench.plan("one-turn", &[turn("E=+x N=+y U=+z", "U", 180.0)]));
     let prior = UnitSpec::preset("nav").unwrap();
     let mut unit = prior.clone();
     unit.noise = false;

@@ -12,6 +12,7 @@
 //! alone (the noise streams depend on the seed only, checked below).
 
 use crate::common;
+use crate::common::plans::{turn, Bench};
 
 use nalgebra::{Matrix3, Vector3};
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
@@ -22,31 +23,12 @@ use sinscal::sim;
 /// 400 Hz, two operations turning about Up and about East (tilted), no base
 /// vibration (the accelerometer noise is then the VRW alone).
 fn plan() -> Plan {
-    let p = Plan::from_toml_str(
-        r#"
-name = "size-effect-noise"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 2.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 10.0
-nav_s = 20.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-tilt = "N+30"
-turn = { axis = "E", angle_deg = 90.0 }
-"#,
-        "size-effect-noise",
-    )
-    .unwrap();
-    sim::timed_plan(&p)
+    let bench = Bench::at(400.0).still().gap_align_nav_s(2.0, 10.0, 20.0);
+    let ops = [
+        turn("E=+x N=+y U=+z", "U", 180.0),
+        turn("E=+y N=+z U=+x", "E", 90.0).tilt("N+30"),
+    ];
+    sim::timed_plan(&bench.plan("size-effect-noise", &ops))
 }
 
 /// MEMS-grade errors drawn from the prior, the six proof-mass offsets at
@@ -77,13 +59,7 @@ fn log(plan: &Plan, p: &ParamVector, noise: bool, seed: u64) -> Vec<ImuSample> {
     unit.noise = noise;
     let mut truth = sim::draw_truth(plan, &unit, seed);
     truth.heading_errors.iter_mut().for_each(|h| *h = 0.0);
-    let mut out = Vec::new();
-    sim::simulate(plan, &unit, &truth, seed, |s| {
-        out.push(*s);
-        Ok::<_, ()>(())
-    })
-    .unwrap();
-    out
+    common::simulate_truth_to_vec(plan, &unit, &truth, seed).1
 }
 
 fn compensate(c: Compensator, log: &[ImuSample]) -> Vec<ImuSample> {

@@ -3,11 +3,12 @@
 //! accuracy targets of issue 13 confirmed by `analyze` on the written plan
 //! file and by Monte Carlo calibration, and the refusals.
 
+use crate::common;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 use sinscal::analysis::analyze;
-use sinscal::calibration::{calibrate, CalibrationOptions};
+use sinscal::calibration::CalibrationOptions;
 use sinscal::design::{
     design, parse_group, Bench, BenchFile, Candidates, Design, DesignError, DesignOptions,
     Objective,
@@ -274,17 +275,8 @@ fn monte_carlo(plan: &Plan, unit: &UnitSpec, runs: u64, iterations: usize) -> Ve
         .into_par_iter()
         .map(|k| {
             let seed = 7000 + k;
-            let truth = sim::draw_truth(&timed, unit, seed);
-            let mut samples = Vec::new();
-            sim::simulate(&timed, unit, &truth, seed, |s| {
-                samples.push(*s);
-                Ok::<(), ()>(())
-            })
-            .unwrap();
-            let r = calibrate(&timed, unit, &opts, || {
-                Ok::<_, sinscal::io::LogError>(samples.iter().copied().map(Ok))
-            })
-            .unwrap();
+            let (_, truth, samples) = common::simulate_to_vec(&timed, unit, seed);
+            let r = common::calibrate_samples(&timed, unit, &opts, &samples).unwrap();
             (0..N_PARAMS)
                 .map(|i| r.posterior.estimate[i] - truth.params[i])
                 .collect()

@@ -13,18 +13,15 @@ use sinscal::io::ImuSample;
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+use crate::common;
+use crate::common::plans::{turn, Bench};
+
 /// A log with turns about three axes (so the size effect acts) from a
 /// MEMS-like unit, and estimates of MEMS size to compensate it with.
 fn log_and_estimates() -> (Vec<ImuSample>, ParamVector) {
     let plan = three_axis_plan();
     let unit = UnitSpec::preset("mems").unwrap();
-    let truth = sim::draw_truth(&plan, &unit, 4);
-    let mut log = Vec::new();
-    sim::simulate(&plan, &unit, &truth, 4, |s| {
-        log.push(*s);
-        Ok::<_, ()>(())
-    })
-    .unwrap();
+    let (_, truth, log) = common::simulate_to_vec(&plan, &unit, 4);
     // Estimates near (not equal to) the truth, with proof-mass offsets of
     // centimetres so that the size effect is well above rounding.
     let mut p = truth.params;
@@ -39,32 +36,13 @@ fn log_and_estimates() -> (Vec<ImuSample>, ParamVector) {
 
 /// Turns about three axes, one of them with the unit tilted.
 fn three_axis_plan() -> Plan {
-    Plan::from_toml_str(
-        r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 1.0
-nav_s = 1.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-tilt = "N+30"
-turn = { axis = "E", angle_deg = 90.0 }
-[[operation]]
-orientation = "E=+z N=+x U=+y"
-turn = { axis = "N", angle_deg = 135.0 }
-"#,
-        "export-test",
-    )
-    .unwrap()
+    let bench = Bench::at(400.0).gap_align_nav_s(1.0, 1.0, 1.0);
+    let ops = [
+        turn("E=+x N=+y U=+z", "U", 180.0),
+        turn("E=+y N=+z U=+x", "E", 90.0).tilt("N+30"),
+        turn("E=+z N=+x U=+y", "N", 135.0),
+    ];
+    bench.plan("export-test", &ops)
 }
 
 fn mat(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
@@ -547,12 +525,7 @@ fn psins_own_compensation_with_the_extended_terms_matches_apply() {
     }
     set(p, "tau_ga", 1.5e-3);
     let p = truth.params;
-    let mut log = Vec::new();
-    sim::simulate(&plan, &unit, &truth, 11, |s| {
-        log.push(*s);
-        Ok::<_, ()>(())
-    })
-    .unwrap();
+    let (_, log) = common::simulate_truth_to_vec(&plan, &unit, &truth, 11);
     let e = CompensationExport::from_estimates(&p, "cal.json").unwrap();
     let text = e.to_psins_text();
     let psins = PsinsFile::parse(&text);

@@ -21,128 +21,41 @@
 //! Long versions are `#[ignore]`d with their command.
 
 use crate::common;
+use crate::common::linear_model::each_alone_at_ten_sigma;
+use crate::common::monte_carlo::{
+    assert_standard_normal_100, assert_standard_normal_small, normalized_error_stats,
+};
+use crate::common::plans::{turn, Bench};
 
-use rayon::prelude::*;
-use sinscal::calibration::{build_model, calibrate_once, filter_setup, CalibrationOptions};
-use sinscal::errmodel::{Vec7, VecC, NC_31, NC_46};
+use sinscal::calibration::{filter_setup, CalibrationOptions};
+use sinscal::errmodel::{NC_31, NC_46};
 use sinscal::filter::dense::DenseFilter;
 use sinscal::filter::sequential::SequentialFilter;
 use sinscal::filter::structured::StructuredFilter;
-use sinscal::filter::{Posterior, StoredModel, TelescopicFilter};
+use sinscal::filter::TelescopicFilter;
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
 use sinscal::io::ImuSample;
-use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
 /// A short plan with the default plan's kinds of turns (vertical and
 /// horizontal axes, tilted start), for the quick checks.
-const SHORT_PLAN: &str = r#"
-name = "short-3"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 10.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 60.0
-nav_s = 30.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N-45"
-turn = { axis = "E", angle_deg = 90.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-turn = { axis = "N", angle_deg = 135.0 }
-"#;
-
 fn short_plan() -> Plan {
-    Plan::from_toml_str(SHORT_PLAN, "short-3").unwrap()
-}
-
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Plan, sim::Truth, Vec<ImuSample>) {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut samples = Vec::new();
-    let run = sim::simulate(plan, unit, &truth, seed, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    (run.plan, truth, samples)
+    let bench = Bench::at(400.0).gap_align_nav_s(10.0, 60.0, 30.0);
+    let ops = [
+        turn("E=+x N=+y U=+z", "U", 180.0),
+        turn("E=+x N=+y U=+z", "E", 90.0).tilt("N-45"),
+        turn("E=+y N=+z U=+x", "N", 135.0),
+    ];
+    bench.plan("short-3", &ops)
 }
 
 // ---------------------------------------------------------------------
 // Linear model against the nonlinear chain.
 
-/// Worst relative mismatch over operations, max |V_lin − V_nav| / peak
-/// |V_nav| (as tests/linear_model.rs, with C constants).
-fn mismatch<const C: usize>(plan: &Plan, model_unit: &UnitSpec, p: ParamVector) -> (f64, usize) {
-    let unit = common::unit_with_errors(p);
-    let (timed, _, samples) = simulate(plan, &unit, 0);
-    let mut nav = RecordCollector::default();
-    run_plan(
-        &timed,
-        samples.iter().copied().map(Ok),
-        NavOptions::default(),
-        &mut nav,
-    )
-    .unwrap();
-    let opts = CalibrationOptions::for_unit(model_unit);
-    let mut model = StoredModel::<C>::default();
-    let c = VecC::<C>::from_fn(|i, _| if i < C - 1 { p[i] } else { 0.0 });
-    build_model::<C, _, _>(
-        &timed,
-        model_unit,
-        &opts,
-        samples.iter().copied().map(Ok),
-        &mut model,
-        Some(c),
-    )
-    .unwrap();
-    let mut worst: f64 = 0.0;
-    let mut worst_op = 0;
-    for (k, (start, ints)) in model.starts.iter().zip(&model.intervals).enumerate() {
-        let mut x: Vec7 = start.link * c;
-        let recs: Vec<_> = nav
-            .records
-            .iter()
-            .filter(|r| r.op == k && r.t_nav > 0.0)
-            .collect();
-        assert_eq!(recs.len(), ints.len());
-        let peak = recs.iter().map(|r| r.v_e.hypot(r.v_n)).fold(0.0, f64::max);
-        let mut err: f64 = 0.0;
-        for (m, r) in ints.iter().zip(&recs) {
-            x = m.phi * x + m.g * c;
-            err = err.max((x[2] - r.v_e).hypot(x[3] - r.v_n));
-        }
-        // As in tests/linear_model.rs: 1e-5 m/s is the navigator's floor.
-        let rel = err / peak.max(1e-5);
-        if rel > worst {
-            worst = rel;
-            worst_op = k;
-        }
-    }
-    (worst, worst_op)
-}
-
 fn each_new_term_alone(plan: &Plan) {
     let unit = UnitSpec::preset("nav-46").unwrap();
-    let mut failures = Vec::new();
-    for &param in &Param::EXTENDED[27..] {
-        let mut p = ParamVector::zeros();
-        p[param.index()] = 10.0 * unit.prior_sigma[param.index()];
-        let (w, k) = mismatch::<NC_46>(plan, &unit, p);
-        eprintln!("{:8} worst {:.4} (op {})", param.name(), w, k + 1);
-        if w > 0.03 {
-            failures.push((param.name(), w, k + 1));
-        }
-    }
-    assert!(failures.is_empty(), "{failures:?}");
+    each_alone_at_ten_sigma::<NC_46>(plan, &unit, &Param::EXTENDED[27..]);
 }
 
 #[test]
@@ -193,38 +106,9 @@ fn recovery_46_default_plan() {
 // ---------------------------------------------------------------------
 // Monte Carlo with noise, nav-31.
 
-/// Normalized errors of the 31 parameters of one noisy run.
-fn mc_run(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<f64> {
-    let timed = sim::timed_plan(plan);
-    let truth = sim::draw_truth(&timed, unit, seed);
-    let opts = CalibrationOptions::for_unit(unit);
-    let post = sim::with_stream(&timed, unit, &truth, seed, |s| {
-        calibrate_once(&timed, unit, &opts, s, None)
-    })
-    .unwrap();
-    (0..unit.terms.n_params())
-        .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
-        .collect()
-}
-
 fn monte_carlo(plan: &Plan, runs: u64) -> (Vec<f64>, Vec<f64>) {
     let unit = UnitSpec::preset("nav-31").unwrap();
-    let z: Vec<Vec<f64>> = (0..runs)
-        .into_par_iter()
-        .map(|s| mc_run(plan, &unit, 5000 + s))
-        .collect();
-    let n = runs as f64;
-    let np = unit.terms.n_params();
-    let mean: Vec<f64> = (0..np)
-        .map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n)
-        .collect();
-    let std: Vec<f64> = (0..np)
-        .map(|i| (z.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
-        .collect();
-    for (i, p) in unit.terms.params().iter().enumerate() {
-        eprintln!("{:12} mean {:+.3} std {:.3}", p.name(), mean[i], std[i]);
-    }
-    (mean, std)
+    normalized_error_stats(&sim::timed_plan(plan), &unit, runs, 5000)
 }
 
 /// CI version, 16 runs of the default plan (~40 s on 2 cores): the bounds
@@ -234,15 +118,8 @@ fn monte_carlo(plan: &Plan, runs: u64) -> (Vec<f64>, Vec<f64>) {
 /// pass together by chance with ≳ 94%.
 #[test]
 fn monte_carlo_nav_31_small() {
-    let runs = 16;
-    let (mean, std) = monte_carlo(&Plan::default_plan(), runs);
-    let n = runs as f64;
-    let (lo, hi) = ((3.11 / (n - 1.0)).sqrt(), (39.7 / (n - 1.0)).sqrt());
-    for i in 0..mean.len() {
-        let name = Param::EXTENDED[i].name();
-        assert!(mean[i].abs() < 3.29 / n.sqrt(), "{name}: mean {}", mean[i]);
-        assert!(std[i] > lo && std[i] < hi, "{name}: std {}", std[i]);
-    }
+    let (mean, std) = monte_carlo(&Plan::default_plan(), 16);
+    assert_standard_normal_small(&mean, &std, 16, 3.11, 39.7);
 }
 
 /// The issue's check: ≥ 100 runs, |mean| < 0.25, std in [0.8, 1.25].
@@ -251,11 +128,7 @@ fn monte_carlo_nav_31_small() {
 #[ignore = "100 default-plan calibrations (~3 min on 2 cores)"]
 fn monte_carlo_nav_31_100_runs() {
     let (mean, std) = monte_carlo(&Plan::default_plan(), 100);
-    for i in 0..mean.len() {
-        let name = Param::EXTENDED[i].name();
-        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
-        assert!(std[i] > 0.8 && std[i] < 1.25, "{name}: std {}", std[i]);
-    }
+    assert_standard_normal_100(&mean, &std);
 }
 
 // ---------------------------------------------------------------------
@@ -278,8 +151,9 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     let p = ParamVector::from_fn(|i, _| {
         3.0 * nav46.prior_sigma[i] * if i % 3 == 0 { -1.0 } else { 1.0 }
     });
-    let (timed, _, raw) = simulate(&plan, &common::unit_with_errors(p), 0);
-    let (_, _, ideal) = simulate(&plan, &common::unit_with_errors(ParamVector::zeros()), 0);
+    let (timed, raw) = common::simulated_log(&plan, &common::unit_with_errors(p), 0);
+    let (_, ideal) =
+        common::simulated_log(&plan, &common::unit_with_errors(ParamVector::zeros()), 0);
     // The size effect's ω̇ from the plan (as apply --plan and the iteration).
     let mut comp = Compensator::new(InstrumentErrors::new(p)).with_plan(&timed);
     let compensated: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
@@ -303,7 +177,7 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     eprintln!(
         "max |ΔV| vs error-free unit: raw {raw_err:.3e}, 27 compensated {partial_err:.3e}, all compensated {comp_err:.3e} m/s"
     );
-    let (_, _, raw27) = simulate(&plan, &common::unit_with_errors(base_only), 0);
+    let (_, raw27) = common::simulated_log(&plan, &common::unit_with_errors(base_only), 0);
     let mut c27 = Compensator::new(InstrumentErrors::new(base_only)).with_plan(&timed);
     let comp27: Vec<ImuSample> = raw27.iter().map(|s| c27.apply(s)).collect();
     let base_err = diff(&velocities(&timed, &comp27));
@@ -320,7 +194,7 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
                 0.0
             }
         });
-        let (_, _, raw) = simulate(&plan, &common::unit_with_errors(one), 0);
+        let (_, raw) = common::simulated_log(&plan, &common::unit_with_errors(one), 0);
         let mut comp = Compensator::new(InstrumentErrors::new(one)).with_plan(&timed);
         let c: Vec<ImuSample> = raw.iter().map(|s| comp.apply(s)).collect();
         let (r, e) = (
@@ -358,36 +232,12 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
 // ---------------------------------------------------------------------
 // Filters agree with 32 and 47 constants.
 
-fn compare(a: &Posterior, b: &Posterior) -> (f64, f64) {
-    let n = a.estimate.len();
-    let mut de: f64 = 0.0;
-    let mut dp: f64 = 0.0;
-    for i in 0..n {
-        let s = a.sigma(i);
-        de = de.max((a.estimate[i] - b.estimate[i]).abs() / s);
-        for j in 0..n {
-            dp = dp.max((a.covariance[(i, j)] - b.covariance[(i, j)]).abs() / (s * a.sigma(j)));
-        }
-    }
-    (de, dp)
-}
-
 fn filters_agree<const C: usize>(preset: &str) {
     let plan = short_plan();
     let unit = UnitSpec::preset(preset).unwrap();
     assert_eq!(unit.terms.n_params() + 1, C);
-    let (timed, _, samples) = simulate(&plan, &unit, 5);
-    let opts = CalibrationOptions::for_unit(&unit);
-    let mut model = StoredModel::<C>::default();
-    build_model::<C, _, _>(
-        &timed,
-        &unit,
-        &opts,
-        samples.into_iter().map(Ok),
-        &mut model,
-        None,
-    )
-    .unwrap();
+    let (timed, samples) = common::simulated_log(&plan, &unit, 5);
+    let model = common::stored_model::<C>(&timed, &unit, &samples);
     let setup = filter_setup(&timed, &unit, true);
     let mut structured = StructuredFilter::<C>::new(setup.clone());
     model.replay(&mut structured).unwrap();
@@ -402,7 +252,7 @@ fn filters_agree<const C: usize>(preset: &str) {
     );
     assert_eq!(s.estimate.len(), C);
     for (name, other) in [("sequential", &q), ("dense", &d)] {
-        let (de, dp) = compare(&s, other);
+        let (de, dp) = common::estimate_and_covariance_differences(&s, other);
         eprintln!("{preset}: structured vs {name}: estimate {de:.1e} σ, covariance {dp:.1e}");
         // Same tolerance as tests/filters.rs: rounding of different orders.
         assert!(de < 1e-9 && dp < 1e-9, "{name}: {de:e} {dp:e}");

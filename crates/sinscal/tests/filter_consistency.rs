@@ -5,58 +5,61 @@
 //! trustworthy.
 
 use rayon::prelude::*;
-use sinscal::calibration::{calibrate_once, CalibrationOptions};
+use sinscal::calibration::CalibrationOptions;
+use sinscal::filter::Posterior;
 use sinscal::imu::{UnitSpec, N_PARAMS};
 use sinscal::plan::Plan;
-use sinscal::sim;
+use sinscal::sim::{self, Truth};
 
-/// Normalized errors of the 27 parameters and the NEES over p (27 dof).
-fn run(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Vec<f64>, f64) {
-    let timed = sim::timed_plan(plan);
-    let truth = sim::draw_truth(&timed, unit, seed);
-    let opts = CalibrationOptions::for_unit(unit);
-    let post = sim::with_stream(&timed, unit, &truth, seed, |s| {
-        calibrate_once(&timed, unit, &opts, s, None)
-    })
-    .unwrap();
-    let z: Vec<f64> = (0..N_PARAMS)
-        .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
-        .collect();
+use crate::common;
+use crate::common::monte_carlo::{
+    assert_standard_normal_100, assert_standard_normal_small, calibrated_once, mean_and_std,
+    normalized,
+};
+
+/// One calibration: the normalized errors of the 27 parameters, the NEES
+/// over them (27 dof) and the number of passes.
+struct Outcome {
+    z: Vec<f64>,
+    nees: f64,
+    passes: usize,
+}
+
+fn outcome(post: &Posterior, truth: &Truth, passes: usize) -> Outcome {
     let e = nalgebra::DVector::from_fn(N_PARAMS, |i, _| post.estimate[i] - truth.params[i]);
     let p = post
         .covariance
         .view((0, 0), (N_PARAMS, N_PARAMS))
         .into_owned();
     let nees = (e.transpose() * p.cholesky().expect("posterior is PD").solve(&e))[0];
-    (z, nees)
+    Outcome {
+        z: normalized(post, truth, N_PARAMS),
+        nees,
+        passes,
+    }
+}
+
+/// One pass of the filter on a simulated log of `plan`.
+fn run(plan: &Plan, unit: &UnitSpec, seed: u64) -> Outcome {
+    let (truth, post) = calibrated_once(&sim::timed_plan(plan), unit, seed);
+    outcome(&post, &truth, 1)
 }
 
 struct Stats {
     mean: Vec<f64>,
     std: Vec<f64>,
     nees: f64,
+    passes: usize,
 }
 
-fn monte_carlo(plan: &Plan, unit: &UnitSpec, runs: u64) -> Stats {
-    let results: Vec<(Vec<f64>, f64)> = (0..runs)
-        .into_par_iter()
-        .map(|s| run(plan, unit, 1000 + s))
-        .collect();
-    let n = runs as f64;
-    let mean: Vec<f64> = (0..N_PARAMS)
-        .map(|i| results.iter().map(|r| r.0[i]).sum::<f64>() / n)
-        .collect();
-    let std: Vec<f64> = (0..N_PARAMS)
-        .map(|i| {
-            (results
-                .iter()
-                .map(|r| (r.0[i] - mean[i]).powi(2))
-                .sum::<f64>()
-                / (n - 1.0))
-                .sqrt()
-        })
-        .collect();
-    let nees = results.iter().map(|r| r.1).sum::<f64>() / n;
+/// Per parameter the mean and std of the normalized errors, the mean NEES
+/// and the most passes over `runs` outcomes of `run` (seeds from `seed0`).
+fn monte_carlo(runs: u64, seed0: u64, run: impl Fn(u64) -> Outcome + Sync) -> Stats {
+    let results: Vec<Outcome> = (0..runs).into_par_iter().map(|s| run(seed0 + s)).collect();
+    let z: Vec<Vec<f64>> = results.iter().map(|r| r.z.clone()).collect();
+    let (mean, std) = mean_and_std(&z);
+    let nees = results.iter().map(|r| r.nees).sum::<f64>() / runs as f64;
+    let passes = results.iter().map(|r| r.passes).max().unwrap_or(0);
     for i in 0..N_PARAMS {
         eprintln!(
             "{:12} mean {:+.3} std {:.3}",
@@ -65,8 +68,20 @@ fn monte_carlo(plan: &Plan, unit: &UnitSpec, runs: u64) -> Stats {
             std[i]
         );
     }
-    eprintln!("mean NEES {nees:.2} (dof {N_PARAMS}, runs {runs})");
-    Stats { mean, std, nees }
+    eprintln!("mean NEES {nees:.2} (dof {N_PARAMS}), at most {passes} passes, runs {runs}");
+    Stats {
+        mean,
+        std,
+        nees,
+        passes,
+    }
+}
+
+/// The mean NEES of N runs: N·mean ~ χ²(27N); its 99% band by the normal
+/// approximation, 27 ± 2.576·√(2·27/N).
+fn assert_mean_nees_in_band(nees: f64, runs: u64) {
+    let half = 2.576 * (2.0 * 27.0 / runs as f64).sqrt();
+    assert!((nees - 27.0).abs() < half, "mean NEES {nees}");
 }
 
 /// CI version: 24 runs. With N runs the sample mean of a N(0,1) variable has
@@ -77,20 +92,10 @@ fn normalized_errors_are_standard_normal_small() {
     let plan = Plan::default_plan();
     let unit = UnitSpec::preset("nav").unwrap();
     let runs = 24;
-    let s = monte_carlo(&plan, &unit, runs);
-    let n = runs as f64;
-    let mean_bound = 3.29 / n.sqrt();
+    let s = monte_carlo(runs, 1000, |seed| run(&plan, &unit, seed));
     // χ²(23) 0.05% and 99.95% quantiles: 7.53 and 51.2 (tables).
-    let (lo, hi) = ((7.53 / (n - 1.0)).sqrt(), (51.2 / (n - 1.0)).sqrt());
-    for i in 0..N_PARAMS {
-        let name = sinscal::imu::Param::ALL[i].name();
-        assert!(s.mean[i].abs() < mean_bound, "{name}: mean {}", s.mean[i]);
-        assert!(s.std[i] > lo && s.std[i] < hi, "{name}: std {}", s.std[i]);
-    }
-    // Mean NEES of N runs: N·mean ~ χ²(27N); 99% band by the normal
-    // approximation 27 ± 2.576·√(2·27/N).
-    let half = 2.576 * (2.0 * 27.0 / n).sqrt();
-    assert!((s.nees - 27.0).abs() < half, "mean NEES {}", s.nees);
+    assert_standard_normal_small(&s.mean, &s.std, runs, 7.53, 51.2);
+    assert_mean_nees_in_band(s.nees, runs);
 }
 
 /// The full check: ≥ 200 runs, |mean| < 0.25, std in [0.8, 1.25].
@@ -100,85 +105,26 @@ fn normalized_errors_are_standard_normal_200_runs() {
     let plan = Plan::default_plan();
     let unit = UnitSpec::preset("nav").unwrap();
     let runs = 200;
-    let s = monte_carlo(&plan, &unit, runs);
-    for i in 0..N_PARAMS {
-        let name = sinscal::imu::Param::ALL[i].name();
-        assert!(s.mean[i].abs() < 0.25, "{name}: mean {}", s.mean[i]);
-        assert!(
-            s.std[i] >= 0.8 && s.std[i] <= 1.25,
-            "{name}: std {}",
-            s.std[i]
-        );
-    }
-    // 99% band of the mean NEES over 200 runs: 27 ± 2.576·√(2·27/200).
-    let half = 2.576 * (2.0 * 27.0 / runs as f64).sqrt();
-    assert!((s.nees - 27.0).abs() < half, "mean NEES {}", s.nees);
+    let s = monte_carlo(runs, 1000, |seed| run(&plan, &unit, seed));
+    assert_standard_normal_100(&s.mean, &s.std);
+    assert_mean_nees_in_band(s.nees, runs);
 }
 
 /// MEMS preset: bench-heading alignment and iteration (compensate, then
-/// recalibrate). Returns normalized errors and the iteration count.
-fn run_mems(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Vec<f64>, f64, usize) {
-    use sinscal::calibration::calibrate;
+/// recalibrate).
+fn run_mems(plan: &Plan, unit: &UnitSpec, seed: u64) -> Outcome {
     let timed = sim::timed_plan(plan);
-    let truth = sim::draw_truth(&timed, unit, seed);
-    let mut samples = Vec::new();
-    sim::simulate(&timed, unit, &truth, seed, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
+    let (_, truth, samples) = common::simulate_to_vec(&timed, unit, seed);
     let mut opts = CalibrationOptions::for_unit(unit);
     opts.max_iterations = 5;
-    let r = calibrate(&timed, unit, &opts, || {
-        Ok::<_, sinscal::io::LogError>(samples.iter().copied().map(Ok))
-    })
-    .unwrap();
-    let z: Vec<f64> = (0..N_PARAMS)
-        .map(|i| (r.posterior.estimate[i] - truth.params[i]) / r.posterior.sigma(i))
-        .collect();
-    let e = nalgebra::DVector::from_fn(N_PARAMS, |i, _| r.posterior.estimate[i] - truth.params[i]);
-    let p = r
-        .posterior
-        .covariance
-        .view((0, 0), (N_PARAMS, N_PARAMS))
-        .into_owned();
-    let nees = (e.transpose() * p.cholesky().expect("posterior is PD").solve(&e))[0];
-    (z, nees, r.iterations)
+    let r = common::calibrate_samples(&timed, unit, &opts, &samples).unwrap();
+    outcome(&r.posterior, &truth, r.iterations)
 }
 
-fn mems_monte_carlo(runs: u64) -> (Vec<f64>, Vec<f64>, f64, usize) {
+fn mems_monte_carlo(runs: u64) -> Stats {
     let plan = Plan::default_plan();
     let unit = UnitSpec::preset("mems").unwrap();
-    let results: Vec<_> = (0..runs)
-        .into_par_iter()
-        .map(|s| run_mems(&plan, &unit, 5000 + s))
-        .collect();
-    let n = runs as f64;
-    let mean: Vec<f64> = (0..N_PARAMS)
-        .map(|i| results.iter().map(|r| r.0[i]).sum::<f64>() / n)
-        .collect();
-    let std: Vec<f64> = (0..N_PARAMS)
-        .map(|i| {
-            (results
-                .iter()
-                .map(|r| (r.0[i] - mean[i]).powi(2))
-                .sum::<f64>()
-                / (n - 1.0))
-                .sqrt()
-        })
-        .collect();
-    let nees = results.iter().map(|r| r.1).sum::<f64>() / n;
-    let iterations = results.iter().map(|r| r.2).max().unwrap_or(0);
-    for i in 0..N_PARAMS {
-        eprintln!(
-            "{:12} mean {:+.3} std {:.3}",
-            sinscal::imu::Param::ALL[i].name(),
-            mean[i],
-            std[i]
-        );
-    }
-    eprintln!("MEMS: mean NEES {nees:.2}, max iterations {iterations}, runs {runs}");
-    (mean, std, nees, iterations)
+    monte_carlo(runs, 5000, |seed| run_mems(&plan, &unit, seed))
 }
 
 /// MEMS, CI version (8 runs): the iteration converges within 5 passes and
@@ -188,7 +134,12 @@ fn mems_monte_carlo(runs: u64) -> (Vec<f64>, Vec<f64>, f64, usize) {
 #[test]
 fn mems_iteration_converges_and_is_consistent_small() {
     let runs = 8;
-    let (mean, std, _nees, iterations) = mems_monte_carlo(runs);
+    let Stats {
+        mean,
+        std,
+        passes: iterations,
+        ..
+    } = mems_monte_carlo(runs);
     assert!(iterations <= 5, "iterations {iterations}");
     let m = mean.iter().sum::<f64>() / N_PARAMS as f64;
     let var = std.iter().map(|s| s * s).sum::<f64>() / N_PARAMS as f64
@@ -219,13 +170,13 @@ fn mems_iteration_converges_and_is_consistent_small() {
 #[ignore = "long Monte Carlo (200 MEMS runs with iteration, ~15 min on 2 cores): cargo test --release -p sinscal --test tests -- --ignored filter_consistency::mems_iteration_converges_and_is_consistent_200_runs"]
 fn mems_iteration_converges_and_is_consistent_200_runs() {
     let runs = 200;
-    let (mean, std, nees, iterations) = mems_monte_carlo(runs);
+    let Stats {
+        mean,
+        std,
+        nees,
+        passes: iterations,
+    } = mems_monte_carlo(runs);
     assert!(iterations <= 5);
-    for i in 0..N_PARAMS {
-        let name = sinscal::imu::Param::ALL[i].name();
-        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
-        assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
-    }
-    let half = 2.576 * (2.0 * 27.0 / runs as f64).sqrt();
-    assert!((nees - 27.0).abs() < half, "mean NEES {nees}");
+    assert_standard_normal_100(&mean, &std);
+    assert_mean_nees_in_band(nees, runs);
 }

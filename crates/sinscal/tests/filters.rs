@@ -8,54 +8,22 @@
 //! prior spans ~10 orders of magnitude in SI but is O(1) scaled, so
 //! differences of ~1e-10 of σ are rounding.)
 
-use sinscal::calibration::{build_model, filter_setup, CalibrationOptions};
+use sinscal::calibration::filter_setup;
 use sinscal::filter::dense::DenseFilter;
 use sinscal::filter::sequential::SequentialFilter;
 use sinscal::filter::structured::StructuredFilter;
-use sinscal::filter::{Posterior, StoredModel, TelescopicFilter};
+use sinscal::filter::{StoredModel, TelescopicFilter};
 use sinscal::imu::UnitSpec;
-use sinscal::io::ImuSample;
 use sinscal::plan::Plan;
-use sinscal::sim;
 
-fn compare(a: &Posterior, b: &Posterior) -> (f64, f64) {
-    let n = a.estimate.len();
-    let mut de: f64 = 0.0;
-    let mut dp: f64 = 0.0;
-    for i in 0..n {
-        // Estimates relative to their σ scale, covariances relative to σ_iσ_j.
-        let s = a.sigma(i);
-        de = de.max((a.estimate[i] - b.estimate[i]).abs() / s);
-        for j in 0..n {
-            let sij = s * a.sigma(j);
-            dp = dp.max((a.covariance[(i, j)] - b.covariance[(i, j)]).abs() / sij);
-        }
-    }
-    (de, dp)
-}
+use crate::common;
 
 #[test]
 fn structured_dense_and_sequential_agree_on_the_default_plan() {
     let plan = Plan::default_plan();
     let unit = UnitSpec::preset("nav").unwrap();
-    let truth = sim::draw_truth(&plan, &unit, 5);
-    let mut samples: Vec<ImuSample> = Vec::new();
-    let run = sim::simulate(&plan, &unit, &truth, 5, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    let opts = CalibrationOptions::for_unit(&unit);
-    let mut model: StoredModel = StoredModel::default();
-    build_model(
-        &run.plan,
-        &unit,
-        &opts,
-        samples.into_iter().map(Ok),
-        &mut model,
-        None,
-    )
-    .unwrap();
+    let (run, truth, samples) = common::simulate_to_vec(&plan, &unit, 5);
+    let model: StoredModel = common::stored_model(&run.plan, &unit, &samples);
     let setup = filter_setup(&run.plan, &unit, true);
     let t0 = std::time::Instant::now();
     let mut structured = StructuredFilter::new(setup.clone());
@@ -74,8 +42,8 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
         t3 - t2
     );
     let s = structured.posterior();
-    let (e1, p1) = compare(&s, &sequential.posterior());
-    let (e2, p2) = compare(&s, &dense.posterior());
+    let (e1, p1) = common::estimate_and_covariance_differences(&s, &sequential.posterior());
+    let (e2, p2) = common::estimate_and_covariance_differences(&s, &dense.posterior());
     eprintln!("structured vs sequential: estimate {e1:.2e}, covariance {p1:.2e}");
     eprintln!("structured vs dense:      estimate {e2:.2e}, covariance {p2:.2e}");
     // The whole telescopic state, blocks included (scaled coordinates).
@@ -131,7 +99,7 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
     model.replay(&mut s27).unwrap();
     let mut q27 = SequentialFilter::new(setup27);
     model.replay(&mut q27).unwrap();
-    let (e3, p3) = compare(&s27.posterior(), &q27.posterior());
+    let (e3, p3) = common::estimate_and_covariance_differences(&s27.posterior(), &q27.posterior());
     eprintln!("no gravity measurement, structured vs sequential: {e3:.2e}, {p3:.2e}");
     assert_eq!(s27.posterior().estimate.len(), 27);
     assert!(e3 < 1e-9 && p3 < 1e-9, "{e3} {p3}");

@@ -16,6 +16,9 @@ use sinscal::imu::{Param, UnitSpec};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+use crate::common;
+use crate::common::plans::{turn, Bench};
+
 /// z of the overall NIS, overall test passed, failed operations, operations
 /// tested.
 type RunTest = (f64, bool, usize, usize);
@@ -143,24 +146,6 @@ fn clean_data_innovation_test_rate_27_31_46() {
     assert!(bad.is_empty(), "{bad:?}");
 }
 
-/// A one-operation plan with a long rest before its turn.
-const REST_PLAN: &str = r#"
-name = "rest-600"
-[bench]
-sample_rate_hz = 200.0
-output_rate_hz = 10.0
-gap_s = 10.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 600.0
-nav_s = 10.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 90.0 }
-"#;
-
 /// The cause of the low NIS of the 31 and 46 terms: the simulator's base
 /// vibration must be, at the instants where the accelerometer samples the
 /// velocity, the white noise of σ_vib that the filter's velocity
@@ -174,21 +159,16 @@ turn = { axis = "U", angle_deg = 90.0 }
 /// correlation 0.11.
 #[test]
 fn the_vibration_is_white_at_the_accelerometer_sampling_instants() {
-    let plan = Plan::from_toml_str(REST_PLAN, "rest-600").unwrap();
-    let plan = sim::timed_plan(&plan);
+    // One operation with a long rest before its turn.
+    let bench = Bench::at(200.0).gap_align_nav_s(10.0, 600.0, 10.0);
+    let plan = sim::timed_plan(&bench.plan("rest-600", &[turn("E=+x N=+y U=+z", "U", 90.0)]));
     let mut unit = UnitSpec::preset("nav-31").unwrap();
     unit.vrw = 0.0;
     unit.arw = 0.0;
     let mut p = sinscal::imu::ParamVector::zeros();
     p[Param::TauGa.index()] = 0.01;
     unit.truth = Some(p);
-    let truth = sim::draw_truth(&plan, &unit, 3);
-    let mut samples = Vec::new();
-    let run = sim::simulate(&plan, &unit, &truth, 3, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
+    let (run, _, samples) = common::simulate_to_vec(&plan, &unit, 3);
     let op = &run.plan.operations[0];
     let per_output = (plan.sample_rate_hz / plan.output_rate_hz).round() as usize;
     let sigma2 = plan.vibration_sigma.powi(2);

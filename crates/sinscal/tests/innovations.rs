@@ -4,29 +4,16 @@
 //! fails in about a fraction α of the operations; a 1000 m/s spike in one
 //! navigation sample of one operation makes that operation fail.
 
-use sinscal::calibration::{calibrate, CalibrationOptions, CalibrationResult};
+use crate::common;
+use sinscal::calibration::{CalibrationOptions, CalibrationResult};
 use sinscal::imu::UnitSpec;
-use sinscal::io::{ImuSample, LogError};
+use sinscal::io::ImuSample;
 use sinscal::plan::Plan;
 use sinscal::sim;
 
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Plan, Vec<ImuSample>) {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut samples = Vec::new();
-    let run = sim::simulate(plan, unit, &truth, seed, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    (run.plan, samples)
-}
-
 fn calibrated(plan: &Plan, unit: &UnitSpec, samples: &[ImuSample]) -> CalibrationResult {
     let opts = CalibrationOptions::for_unit(unit);
-    calibrate(plan, unit, &opts, || {
-        Ok::<_, LogError>(samples.iter().copied().map(Ok))
-    })
-    .unwrap()
+    common::calibrate_samples(plan, unit, &opts, samples).unwrap()
 }
 
 /// Per-operation failures of the χ² test at `alpha` over `runs` clean runs.
@@ -35,7 +22,7 @@ fn clean_failures(runs: u64, alpha: f64, nav_s: f64) -> (usize, usize) {
     let plan = sim::timed_plan(&Plan::default_plan().with_nav_time(nav_s).unwrap());
     let (mut failed, mut tested) = (0, 0);
     for seed in 0..runs {
-        let (timed, samples) = simulate(&plan, &unit, 100 + seed);
+        let (timed, samples) = common::simulated_log(&plan, &unit, 100 + seed);
         let r = calibrated(&timed, &unit, &samples);
         let test = r.innovations.chi_square_test(alpha);
         for (op, t) in &test.per_operation {
@@ -86,7 +73,7 @@ fn clean_data_failure_rate_over_many_runs() {
 fn a_velocity_spike_fails_its_operation() {
     let unit = UnitSpec::preset("nav").unwrap();
     let plan = sim::timed_plan(&Plan::default_plan().with_nav_time(30.0).unwrap());
-    let (timed, mut samples) = simulate(&plan, &unit, 7);
+    let (timed, mut samples) = common::simulated_log(&plan, &unit, 7);
     // One sample 10 s into the navigation of operation 6 (index 5) gets a
     // Δv of 1000 m/s on its x axis.
     let k = 5;

@@ -23,33 +23,24 @@ use sinscal::io::{
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+use crate::common;
+use crate::common::plans::{turn, Bench};
+use crate::common::tables::check_table;
+
 const DEG: f64 = std::f64::consts::PI / 180.0;
 const G0: f64 = 9.806_65;
 
 /// Three operations with the default plan's turn profile (30 °/s,
 /// 100 °/s²) about U, E and N, short rests, no base vibration.
-const PLAN: &str = r#"
-name = "three-turns"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 2.0
-nav_s = 2.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-turn = { axis = "E", angle_deg = 90.0 }
-[[operation]]
-orientation = "E=+z N=+x U=+y"
-turn = { axis = "N", angle_deg = 135.0 }
-"#;
+fn three_turns() -> Plan {
+    let bench = Bench::at(400.0).still().gap_align_nav_s(1.0, 2.0, 2.0);
+    let ops = [
+        turn("E=+x N=+y U=+z", "U", 180.0),
+        turn("E=+y N=+z U=+x", "E", 90.0),
+        turn("E=+z N=+x U=+y", "N", 135.0),
+    ];
+    bench.plan("three-turns", &ops)
+}
 
 fn read_all(path: &Path, opts: &LogOptions) -> Result<Vec<ImuSample>, String> {
     let (s, _) = open_log_with(path, opts).map_err(|e| e.to_string())?;
@@ -69,16 +60,8 @@ fn read_all(path: &Path, opts: &LogOptions) -> Result<Vec<ImuSample>, String> {
 /// sample (0.4 % and 0.07 % of a sample's increment in the coast).
 #[test]
 fn rate_samples_in_deg_s_g_ms_give_the_simulators_increments() {
-    let plan = Plan::from_toml_str(PLAN, "three-turns").unwrap();
     let unit = UnitSpec::preset("ideal").unwrap();
-    let truth = sim::draw_truth(&plan, &unit, 1);
-    let mut exact = Vec::new();
-    let run = sim::simulate(&plan, &unit, &truth, 1, |s| {
-        exact.push(*s);
-        Ok::<_, ()>(())
-    })
-    .unwrap();
-    let plan = run.plan;
+    let (plan, exact) = common::simulated_log(&three_turns(), &unit, 1);
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("rates.csv");
     let mut f = std::io::BufWriter::new(std::fs::File::create(&log).unwrap());
@@ -255,27 +238,6 @@ fn float32_layout_calibrates_like_the_csv_within_float32_precision() {
 }
 
 // ---- bad input -------------------------------------------------------
-
-/// Runs every case; collects accepted inputs, panics and messages that miss
-/// a fragment, and fails once with all of them (as tests/bad_input.rs).
-fn check_table<C>(cases: &[C], name: impl Fn(&C) -> String, f: impl Fn(&C) -> Vec<String>) {
-    let mut failures = Vec::new();
-    for c in cases {
-        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(c))) {
-            Ok(problems) => {
-                failures.extend(problems.into_iter().map(|p| format!("{}: {p}", name(c))))
-            }
-            Err(_) => failures.push(format!("{}: PANICKED", name(c))),
-        }
-    }
-    assert!(
-        failures.is_empty(),
-        "{} of {} cases failed:\n{}",
-        failures.len(),
-        cases.len(),
-        failures.join("\n")
-    );
-}
 
 struct Case {
     what: &'static str,

@@ -16,6 +16,8 @@ use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+use crate::common::plans::{turn, Bench};
+
 const HEADER: &str = "t,dtheta_x,dtheta_y,dtheta_z,dv_x,dv_y,dv_z";
 
 /// Rows at 400 Hz at rest (z up): line i + 2 holds sample i + 1.
@@ -371,23 +373,8 @@ fn a_spike_is_replaced_and_counted_when_asked() {
 fn the_default_plan_bounds_pass_real_logs_of_both_presets() {
     // A MEMS log of the default turns (noise on) lies within the bounds
     // that navigate uses (the mems noise).
-    let text = r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 2.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 5.0
-nav_s = 5.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-tilt = "N+45"
-turn = { axis = "E", angle_deg = 180.0 }
-"#;
-    let plan = Plan::from_toml_str(text, "t").unwrap();
+    let bench = Bench::at(400.0).gap_align_nav_s(2.0, 5.0, 5.0);
+    let plan = bench.plan("t", &[turn("E=+y N=+z U=+x", "E", 180.0).tilt("N+45")]);
     for preset in ["nav", "mems"] {
         let unit = UnitSpec::preset(preset).unwrap();
         let truth = sim::draw_truth(&plan, &unit, 3);
@@ -509,24 +496,12 @@ fn sample_rates_too_low_for_the_turns_are_refused_with_the_minimum() {
 /// Largest horizontal velocity of an error-free, noise-free unit over a
 /// one-turn plan at `rate` Hz: the navigator's own error.
 fn nav_error(rate: f64, axis: &str, w: f64, a: f64, angle: f64) -> (f64, Plan) {
-    let text = format!(
-        r#"[bench]
-sample_rate_hz = {rate:?}
-output_rate_hz = 5.0
-gap_s = 1.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 2.0
-nav_s = 5.0
-rate_deg_s = {w:?}
-accel_deg_s2 = {a:?}
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N+30"
-turn = {{ axis = "{axis}", angle_deg = {angle:?} }}
-"#
-    );
-    let plan = sim::timed_plan(&Plan::from_toml_str(&text, "t").unwrap());
+    let bench = Bench::at(rate)
+        .gap_align_nav_s(1.0, 2.0, 5.0)
+        .turn_rate_accel(w, a)
+        .output_rate_hz(5.0);
+    let plan =
+        sim::timed_plan(&bench.plan("t", &[turn("E=+x N=+y U=+z", axis, angle).tilt("N+30")]));
     let unit = UnitSpec::preset("ideal").unwrap();
     let truth = sim::draw_truth(&plan, &unit, 0);
     // An ideal unit aligns exactly, so only the strapdown error is left.

@@ -3,22 +3,12 @@
 //! (measured: it passes with the orientation check off, seed 1, MEMS,
 //! τ = 30 s); the direct orientation check refuses it every time.
 
-use sinscal::calibration::{calibrate, CalibrationOptions};
+use crate::common;
+use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::UnitSpec;
-use sinscal::io::{ImuSample, LogError};
+use sinscal::io::ImuSample;
 use sinscal::plan::Plan;
 use sinscal::sim;
-
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Plan, Vec<ImuSample>) {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut samples = Vec::new();
-    let run = sim::simulate(plan, unit, &truth, seed, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    (run.plan, samples)
-}
 
 /// Failed operations and whether the overall test failed, at α = 0.01.
 fn innovation_failures(
@@ -27,10 +17,7 @@ fn innovation_failures(
     opts: &CalibrationOptions,
     samples: &[ImuSample],
 ) -> (Vec<usize>, bool) {
-    let r = calibrate(plan, unit, opts, || {
-        Ok::<_, LogError>(samples.iter().copied().map(Ok))
-    })
-    .unwrap_or_else(|e| panic!("{e}"));
+    let r = common::calibrate_samples(plan, unit, opts, samples).unwrap_or_else(|e| panic!("{e}"));
     let t = r.innovations.chi_square_test(0.01);
     let overall = t.overall.as_ref().is_some_and(|o| !o.passed());
     (t.failed_operations(), overall)
@@ -44,7 +31,7 @@ fn a_10_hz_log_fails_the_innovation_test_every_time() {
     let plan = sim::timed_plan(&Plan::from_file(file, "10 Hz").unwrap());
     let opts = CalibrationOptions::for_unit(&unit);
     for seed in 1..=4 {
-        let (timed, samples) = simulate(&plan, &unit, seed);
+        let (timed, samples) = common::simulated_log(&plan, &unit, seed);
         let (failed, overall) = innovation_failures(&timed, &unit, &opts, &samples);
         eprintln!(
             "seed {seed}: {} operations failed, overall failed: {overall}",
@@ -66,18 +53,16 @@ fn a_90_degree_heading_mislabel_is_refused_every_time() {
     file.operations[0].orientation = "E=+y N=-x U=+z".into();
     let opts = CalibrationOptions::for_unit(&unit);
     for seed in 1..=4 {
-        let (timed, samples) = simulate(&truth_plan, &unit, seed);
+        let (timed, samples) = common::simulated_log(&truth_plan, &unit, seed);
         let starts: Vec<f64> = timed.operations.iter().map(|o| o.start).collect();
         let wrong = Plan::from_file(file.clone(), "mislabelled")
             .unwrap()
             .with_start_times(&starts)
             .unwrap();
-        let e = calibrate(&wrong, &unit, &opts, || {
-            Ok::<_, LogError>(samples.iter().copied().map(Ok))
-        })
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+        let e = common::calibrate_samples(&wrong, &unit, &opts, &samples)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("operation 1"), "seed {seed}: {e}");
         if seed == 1 {
             // What the innovation test alone says (not asserted: it passes).

@@ -9,17 +9,19 @@
 //! simulator's.
 
 use crate::common;
+use crate::common::linear_model::linear_model_mismatch;
+use crate::common::monte_carlo::{
+    assert_standard_normal_100, assert_standard_normal_small, normalized_error_stats,
+};
 
 use std::path::PathBuf;
 
 use rayon::prelude::*;
 use sinscal::analysis::{analyze, analyze_step_by_step};
-use sinscal::calibration::{build_model, calibrate_once, CalibrationOptions};
-use sinscal::errmodel::{Vec7, VecC};
-use sinscal::filter::StoredModel;
+use sinscal::calibration::{calibrate_once, CalibrationOptions};
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
 use sinscal::io::ImuSample;
-use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
+use sinscal::nav::attitude_error;
 use sinscal::plan::Plan;
 use sinscal::sim;
 
@@ -37,42 +39,12 @@ fn plan19() -> Plan {
 /// 2.2e-5 m/s, falling as h² (5.4e-6 at 200 Hz): the second-order rotation
 /// term of the two-sample update, which `Plan::sample_rate_limit` bounds
 /// (tests/smooth_turn.rs).
-const BODY_TURNS: &str = r#"
-name = "body-turns"
-reference_on_axes = true
-[site]
-lat_deg = 34.0
-lon_deg = 108.9
-height_m = 380.0
-[bench]
-sample_rate_hz = 200.0
-output_rate_hz = 10.0
-gap_s = 10.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 30.0
-nav_s = 15.0
-rate_deg_s = 30.0
-accel_deg_s2 = 40.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-[[operation.step]]
-turn = { axis = "+y", angle_deg = 90.0, duration_s = 9.0, profile = "smooth" }
-[[operation.step]]
-turn = { axis = "+x", angle_deg = 90.0, duration_s = 9.0, profile = "smooth" }
-[[operation.step]]
-turn = { axis = [0.0, 0.6, 0.8], frame = "body", angle_deg = -120.0, profile = "smooth" }
-rest_s = 20.0
-[[operation]]
-attitude = { pitch_deg = 30.0, roll_deg = -20.0, yaw_deg = 45.0 }
-[[operation.step]]
-turn = { axis = "-z", angle_deg = 90.0, duration_s = 9.0 }
-[[operation.step]]
-turn = { axis = "U", angle_deg = 180.0, profile = "smooth" }
-"#;
+fn body_turns() -> String {
+    common::plans::body_axis_turns(200.0, "trapezoid")
+}
 
 fn body_plan() -> Plan {
-    Plan::from_toml_str(BODY_TURNS, "body-turns").unwrap()
+    Plan::from_toml_str(&body_turns(), "body-turns").unwrap()
 }
 
 #[test]
@@ -277,67 +249,10 @@ fn noise_free_19_positions_46_parameters() {
     assert!(weak_direction_holds(&r, &["gs_xx", "gs_yy", "gs_zz"]));
 }
 
-/// Normalized errors of the unit's parameters of one noisy run.
-fn normalized_errors(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<f64> {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let opts = CalibrationOptions::for_unit(unit);
-    let post = sim::with_stream(plan, unit, &truth, seed, |s| {
-        calibrate_once(plan, unit, &opts, s, None)
-    })
-    .unwrap();
-    (0..unit.terms.n_params())
-        .map(|i| (post.estimate[i] - truth.params[i]) / post.sigma(i))
-        .collect()
-}
-
 /// Mean and std of the normalized errors over `runs` seeds from `seed0`.
 fn monte_carlo(preset: &str, runs: u64, seed0: u64) -> (Vec<f64>, Vec<f64>) {
     let plan = sim::timed_plan(&plan19());
-    let unit = UnitSpec::preset(preset).unwrap();
-    let z: Vec<Vec<f64>> = (0..runs)
-        .into_par_iter()
-        .map(|s| normalized_errors(&plan, &unit, seed0 + s))
-        .collect();
-    let n = runs as f64;
-    let np = unit.terms.n_params();
-    let mean: Vec<f64> = (0..np)
-        .map(|i| z.iter().map(|r| r[i]).sum::<f64>() / n)
-        .collect();
-    let std: Vec<f64> = (0..np)
-        .map(|i| (z.iter().map(|r| (r[i] - mean[i]).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
-        .collect();
-    for i in 0..np {
-        eprintln!(
-            "{preset} {:12} mean {:+.3} std {:.3}",
-            Param::EXTENDED[i].name(),
-            mean[i],
-            std[i]
-        );
-    }
-    (mean, std)
-}
-
-/// The small Monte Carlo's bounds at the 99.9 % level of N(0, 1)
-/// statistics: mean 3.29/√N; std from (N−1)s² ~ χ²(N−1), whose 0.05 % and
-/// 99.95 % quantiles (`chi2_lo`, `chi2_hi`, from the regularized
-/// incomplete gamma function) are given by the caller.
-fn assert_small_mc(mean: &[f64], std: &[f64], runs: u64, chi2_lo: f64, chi2_hi: f64) {
-    let n = runs as f64;
-    let (lo, hi) = ((chi2_lo / (n - 1.0)).sqrt(), (chi2_hi / (n - 1.0)).sqrt());
-    for i in 0..mean.len() {
-        let name = Param::EXTENDED[i].name();
-        assert!(mean[i].abs() < 3.29 / n.sqrt(), "{name}: mean {}", mean[i]);
-        assert!(std[i] > lo && std[i] < hi, "{name}: std {}", std[i]);
-    }
-}
-
-/// The issue's bounds for ≥ 100 runs.
-fn assert_issue_mc(mean: &[f64], std: &[f64]) {
-    for i in 0..mean.len() {
-        let name = Param::EXTENDED[i].name();
-        assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
-        assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
-    }
+    normalized_error_stats(&plan, &UnitSpec::preset(preset).unwrap(), runs, seed0)
 }
 
 /// CI version, 10 runs: χ²(9) 0.05 % and 99.95 % quantiles 0.97 and
@@ -345,7 +260,7 @@ fn assert_issue_mc(mean: &[f64], std: &[f64]) {
 #[test]
 fn monte_carlo_19_positions_small() {
     let (mean, std) = monte_carlo("nav", 10, 500);
-    assert_small_mc(&mean, &std, 10, 0.97, 29.67);
+    assert_standard_normal_small(&mean, &std, 10, 0.97, 29.67);
 }
 
 /// The issue's check (≥ 100 runs), with 300 (~1.5 min on 2 cores): the
@@ -357,7 +272,7 @@ fn monte_carlo_19_positions_small() {
 #[ignore = "long Monte Carlo: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_300_runs"]
 fn monte_carlo_19_positions_300_runs() {
     let (mean, std) = monte_carlo("nav", 300, 500);
-    assert_issue_mc(&mean, &std);
+    assert_standard_normal_100(&mean, &std);
 }
 
 /// nav-31 on the 19-position plan, CI version, 16 runs: χ²(15) 0.05 % and
@@ -366,7 +281,7 @@ fn monte_carlo_19_positions_300_runs() {
 #[test]
 fn monte_carlo_19_positions_31_small() {
     let (mean, std) = monte_carlo("nav-31", 16, 7000);
-    assert_small_mc(&mean, &std, 16, 3.11, 39.7);
+    assert_standard_normal_small(&mean, &std, 16, 3.11, 39.7);
 }
 
 /// nav-31 on the 19-position plan, the issue's check with 100 runs.
@@ -375,61 +290,13 @@ fn monte_carlo_19_positions_31_small() {
 #[ignore = "long Monte Carlo: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_31_100"]
 fn monte_carlo_19_positions_31_100_runs() {
     let (mean, std) = monte_carlo("nav-31", 100, 7000);
-    assert_issue_mc(&mean, &std);
+    assert_standard_normal_100(&mean, &std);
 }
 
 /// Worst relative mismatch of the linear model against simulator +
-/// navigator (pattern of tests/linear_model.rs).
+/// navigator (`linear_model_mismatch`).
 fn mismatch(plan: &Plan, p: ParamVector) -> f64 {
-    let mut unit = UnitSpec::preset("ideal").unwrap();
-    unit.truth = Some(p);
-    let truth = sim::draw_truth(plan, &unit, 0);
-    let mut samples: Vec<ImuSample> = Vec::new();
-    let run = sim::simulate(plan, &unit, &truth, 0, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    let mut nav = RecordCollector::default();
-    run_plan(
-        &run.plan,
-        samples.iter().copied().map(Ok),
-        NavOptions::default(),
-        &mut nav,
-    )
-    .unwrap();
-    let nominal = UnitSpec::preset("nav").unwrap();
-    let opts = CalibrationOptions::for_unit(&nominal);
-    let mut model: StoredModel = StoredModel::default();
-    let c: VecC = VecC::from_fn(|i, _| if i < N_PARAMS { p[i] } else { 0.0 });
-    build_model(
-        &run.plan,
-        &nominal,
-        &opts,
-        samples.iter().copied().map(Ok),
-        &mut model,
-        Some(c),
-    )
-    .unwrap();
-    let mut worst: f64 = 0.0;
-    for (k, (start, ints)) in model.starts.iter().zip(&model.intervals).enumerate() {
-        let mut x: Vec7 = start.link * c;
-        let recs: Vec<_> = nav
-            .records
-            .iter()
-            .filter(|r| r.op == k && r.t_nav > 0.0)
-            .collect();
-        assert_eq!(recs.len(), ints.len());
-        let peak = recs.iter().map(|r| r.v_e.hypot(r.v_n)).fold(0.0, f64::max);
-        let mut err: f64 = 0.0;
-        for (m, r) in ints.iter().zip(&recs) {
-            x = m.phi * x + m.g * c;
-            err = err.max((x[2] - r.v_e).hypot(x[3] - r.v_n));
-        }
-        // 1e-5 m/s: the navigator's own error floor (docs/model.md §1).
-        worst = worst.max(err / peak.max(1e-5));
-    }
-    worst
+    linear_model_mismatch::<28>(plan, &UnitSpec::preset("nav").unwrap(), p).0
 }
 
 #[test]
@@ -456,7 +323,7 @@ fn linear_model_matches_on_body_axis_turns() {
 #[test]
 fn closed_form_rests_between_turns_equal_step_by_step() {
     for on_axes in [true, false] {
-        let text = BODY_TURNS.replace(
+        let text = body_turns().replace(
             "reference_on_axes = true",
             &format!("reference_on_axes = {on_axes}"),
         );
@@ -527,32 +394,32 @@ fn plan_error(text: &str) -> String {
 
 #[test]
 fn bad_axis_and_negative_rest_name_file_and_field() {
-    let e = plan_error(&BODY_TURNS.replace("[0.0, 0.6, 0.8]", "[0.0, 0.6, 0.9]"));
+    let e = plan_error(&body_turns().replace("[0.0, 0.6, 0.8]", "[0.0, 0.6, 0.9]"));
     assert!(
         e.contains("field 'operation[1].step[3].turn.axis'") && e.contains("unit vector"),
         "{e}"
     );
-    let e = plan_error(&BODY_TURNS.replace("rest_s = 20.0", "rest_s = -5.0"));
+    let e = plan_error(&body_turns().replace("rest_s = 20.0", "rest_s = -5.0"));
     assert!(
         e.contains("field 'operation[1].step[3].rest_s'") && e.contains("got -5"),
         "{e}"
     );
     // A rest between turns may be 0, not negative.
-    let text = BODY_TURNS.replacen(
+    let text = body_turns().replacen(
         "profile = \"smooth\" }\n[[operation.step]]",
         "profile = \"smooth\" }\nrest_s = -1.0\n[[operation.step]]",
         1,
     );
     let e = plan_error(&text);
     assert!(e.contains("field 'operation[1].step[1].rest_s'"), "{e}");
-    let e = plan_error(&BODY_TURNS.replace("frame = \"body\", ", ""));
+    let e = plan_error(&body_turns().replace("frame = \"body\", ", ""));
     assert!(e.contains("step[3].turn.frame"), "{e}");
-    let e = plan_error(&BODY_TURNS.replace("axis = \"+x\"", "axis = \"+w\""));
+    let e = plan_error(&body_turns().replace("axis = \"+x\"", "axis = \"+w\""));
     assert!(
         e.contains("step[2].turn.axis") && e.contains("x, y or z"),
         "{e}"
     );
-    let e = plan_error(&BODY_TURNS.replace("profile = \"smooth\"", "profile = \"sine\""));
+    let e = plan_error(&body_turns().replace("profile = \"smooth\"", "profile = \"sine\""));
     assert!(
         e.contains("turn.profile") && e.contains("trapezoid or smooth"),
         "{e}"

@@ -5,28 +5,17 @@
 //! results must be equal, not merely close. The original algorithm's pass
 //! carries the same check.
 
+use crate::common;
 use sinscal::baseline::calibrate_original_observed;
 use sinscal::calibration::{calibrate_observed, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
-use sinscal::io::ImuSample;
 use sinscal::noise::{self, WhiteNoiseCheck};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
-fn log(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<ImuSample> {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut out = Vec::new();
-    sim::simulate(plan, unit, &truth, seed, |s| {
-        out.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    out
-}
-
 fn both_ways(unit: &UnitSpec, prior: &UnitSpec, mode: AlignmentMode) {
     let plan = sim::timed_plan(&Plan::default_plan().with_nav_time(20.0).unwrap());
-    let samples = log(&plan, unit, 4);
+    let samples = common::simulated_samples(&plan, unit, 4);
     let read = noise::check_white_noise(&plan, prior, samples.iter().copied().map(Ok), "log")
         .expect("the alignments are long enough");
     let mut check = WhiteNoiseCheck::new(&plan, prior, "log");

@@ -7,9 +7,10 @@
 //! heading check needs them for a MEMS unit: σ_δ ≈ 7° at 300 s, 16° at
 //! 60 s, which is beyond the check's limit) and 10 s of navigation.
 
-use sinscal::calibration::{calibrate, CalibrationError, CalibrationOptions};
+use crate::common;
+use sinscal::calibration::{CalibrationError, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
-use sinscal::io::{ImuSample, LogError};
+use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::orientation::{check, verify, OrientationError};
 use sinscal::plan::Plan;
@@ -20,17 +21,6 @@ fn short_plan() -> Plan {
     file.bench.sample_rate_hz = 100.0;
     file.defaults.nav_s = 10.0;
     sim::timed_plan(&Plan::from_file(file, "orientation-check").unwrap())
-}
-
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> Vec<ImuSample> {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut v = Vec::new();
-    sim::simulate(plan, unit, &truth, seed, |s| {
-        v.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    v
 }
 
 /// The plan with operation `k` (from 0) given another orientation.
@@ -62,7 +52,7 @@ fn clean_mems_logs_pass_and_every_heading_is_checked() {
     let plan = short_plan();
     let unit = mems();
     for seed in [1, 2, 3] {
-        let samples = simulate(&plan, &unit, seed);
+        let samples = common::simulated_samples(&plan, &unit, seed);
         let checks = check(&plan, &unit, &alignments(&plan, &samples));
         for c in &checks {
             let h = c.heading_deg.expect("14 operations of 300 s determine b_g");
@@ -100,7 +90,7 @@ fn the_gyro_g_sensitivity_of_46_terms_is_in_the_heading_sigma() {
         p[i] = 2.0 * unit.prior_sigma[i];
     }
     unit.truth = Some(p);
-    let samples = simulate(&plan, &unit, 6);
+    let samples = common::simulated_samples(&plan, &unit, 6);
     let checks = check(&plan, &unit, &alignments(&plan, &samples));
     for c in &checks {
         eprintln!(
@@ -116,7 +106,7 @@ fn the_gyro_g_sensitivity_of_46_terms_is_in_the_heading_sigma() {
 fn a_90_degree_heading_slip_is_caught_and_names_the_operation() {
     let plan = short_plan();
     let unit = mems();
-    let samples = simulate(&plan, &unit, 4);
+    let samples = common::simulated_samples(&plan, &unit, 4);
     // Operation 3 is "E=+x N=+y U=+z"; labelled as turned 90° about U.
     assert_eq!(plan.to_file().operations[2].orientation, "E=+x N=+y U=+z");
     let wrong = relabel(&plan, 2, "E=-y N=+x U=+z");
@@ -130,10 +120,7 @@ fn a_90_degree_heading_slip_is_caught_and_names_the_operation() {
     // Through the calibration: an error naming operation 3.
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.alignment = AlignmentMode::BenchHeading;
-    let err = calibrate(&wrong, &unit, &opts, || {
-        Ok::<_, LogError>(samples.iter().map(|s| Ok(*s)))
-    })
-    .unwrap_err();
+    let err = common::calibrate_samples(&wrong, &unit, &opts, &samples).unwrap_err();
     let msg = err.to_string();
     eprintln!("{msg}");
     assert!(
@@ -153,7 +140,7 @@ fn a_90_degree_heading_slip_is_caught_and_names_the_operation() {
 fn a_wrong_up_axis_is_caught_at_its_alignment() {
     let plan = short_plan();
     let unit = mems();
-    let samples = simulate(&plan, &unit, 5);
+    let samples = common::simulated_samples(&plan, &unit, 5);
     // Operation 4 is mounted x up; the plan says z up.
     assert_eq!(plan.to_file().operations[3].orientation, "E=+y N=+z U=+x");
     let wrong = relabel(&plan, 3, "E=+x N=+y U=+z");
@@ -164,10 +151,7 @@ fn a_wrong_up_axis_is_caught_at_its_alignment() {
     );
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.alignment = AlignmentMode::BenchHeading;
-    let err = calibrate(&wrong, &unit, &opts, || {
-        Ok::<_, LogError>(samples.iter().map(|s| Ok(*s)))
-    })
-    .unwrap_err();
+    let err = common::calibrate_samples(&wrong, &unit, &opts, &samples).unwrap_err();
     assert!(err.to_string().contains("operation 4"), "{err}");
 }
 
@@ -177,7 +161,7 @@ fn a_navigation_grade_unit_is_held_to_a_tight_heading() {
     let plan = short_plan();
     let mut unit = UnitSpec::preset("nav").unwrap();
     unit.alignment = AlignmentMode::BenchHeading;
-    let samples = simulate(&plan, &unit, 6);
+    let samples = common::simulated_samples(&plan, &unit, 6);
     let ok = check(&plan, &unit, &alignments(&plan, &samples));
     assert!(ok.iter().all(|c| c.passed()), "{ok:?}");
     assert!(ok.iter().all(|c| c.heading_bound_deg < 2.0), "{ok:?}");

@@ -16,10 +16,12 @@ use nalgebra::Matrix3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sinscal::imu::{AlignmentMode, UnitSpec};
-use sinscal::io::ImuSample;
-use sinscal::nav::{run_plan, NavOptions, RecordCollector};
+use sinscal::nav::NavOptions;
 use sinscal::plan::Plan;
 use sinscal::sim;
+
+use crate::common;
+use crate::common::plans::{rest, Bench, Op};
 
 /// The 24 axis-aligned attitudes as orientation strings "E=±a N=±b U=±c".
 fn axis_aligned() -> Vec<String> {
@@ -56,21 +58,15 @@ fn axis_aligned() -> Vec<String> {
 
 /// A plan of one operation per (orientation, tilt), no turns.
 fn plan_of(cases: &[(String, Option<String>)], nav_s: f64) -> Plan {
-    let mut text = String::from(
-        "name = \"orientations\"\n[bench]\nsample_rate_hz = 100.0\noutput_rate_hz = 10.0\n\
-         gap_s = 1.0\nvibration_sigma_m_s = 0.0\n[defaults]\nalign_s = 2.0\n",
-    );
-    text.push_str(&format!(
-        "nav_s = {nav_s}\nrate_deg_s = 30.0\naccel_deg_s2 = 100.0\n"
-    ));
-    for (orientation, tilt) in cases {
-        text.push_str(&format!("[[operation]]\norientation = \"{orientation}\"\n"));
-        if let Some(t) = tilt {
-            text.push_str(&format!("tilt = \"{t}\"\n"));
-        }
-        text.push_str("turn = { axis = \"U\", angle_deg = 0.0 }\n");
-    }
-    Plan::from_toml_str(&text, "orientations").unwrap()
+    let ops: Vec<Op> = cases
+        .iter()
+        .map(|(orientation, tilt)| match tilt {
+            Some(t) => rest(orientation).tilt(t),
+            None => rest(orientation),
+        })
+        .collect();
+    let bench = Bench::at(100.0).still().gap_align_nav_s(1.0, 2.0, nav_s);
+    bench.plan("orientations", &ops)
 }
 
 /// Angle of the rotation between two attitudes, valid at every size
@@ -86,19 +82,12 @@ fn run(plan: &Plan, mode: AlignmentMode) -> (Vec<f64>, Vec<f64>) {
     let mut unit = UnitSpec::preset("ideal").unwrap();
     unit.noise = false;
     unit.alignment = mode;
-    let truth = sim::draw_truth(plan, &unit, 1);
-    let mut samples: Vec<ImuSample> = Vec::new();
-    let r = sim::simulate(plan, &unit, &truth, 1, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    let mut out = RecordCollector::default();
+    let (r, truth, samples) = common::simulate_to_vec(plan, &unit, 1);
     let opts = NavOptions {
         mode,
         ..NavOptions::default()
     };
-    run_plan(&r.plan, samples.into_iter().map(Ok), opts, &mut out).unwrap();
+    let out = common::navigate_with(&r.plan, &samples, opts);
     let n = r.plan.operations.len();
     let mut phi = vec![f64::NAN; n];
     let mut v = vec![0.0f64; n];

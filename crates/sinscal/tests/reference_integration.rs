@@ -23,6 +23,7 @@
 //! initial condition), so what is compared is integration only.
 
 use crate::common;
+use crate::common::plans::{turn, Bench};
 
 use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
@@ -37,28 +38,21 @@ use sinscal::sim;
 /// Two turning operations: a 180° turn about the vertical of a generically
 /// tilted unit and a 135° turn about North; θ̈ = 97 °/s² puts the profile's
 /// breakpoints between samples (0.3093 s ramps).
-const PLAN: &str = r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 30.0
-nav_s = 40.0
-rate_deg_s = 30.0
-accel_deg_s2 = 97.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N+30 E+20"
-pre_s = 2.0
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-tilt = "U+25 E-15"
-pre_s = 2.0
-turn = { axis = "N", angle_deg = 135.0 }
-"#;
+fn plan() -> Plan {
+    let bench = Bench::at(400.0)
+        .still()
+        .gap_align_nav_s(1.0, 30.0, 40.0)
+        .turn_rate_accel(30.0, 97.0);
+    let ops = [
+        turn("E=+x N=+y U=+z", "U", 180.0)
+            .tilt("N+30 E+20")
+            .pre_s(2.0),
+        turn("E=+y N=+z U=+x", "N", 135.0)
+            .tilt("U+25 E-15")
+            .pre_s(2.0),
+    ];
+    bench.plan("test", &ops)
+}
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
@@ -214,7 +208,7 @@ impl Reference<'_> {
 
 #[test]
 fn navigator_matches_rk4_reference_through_turns() {
-    let plan = Plan::from_toml_str(PLAN, "test").unwrap();
+    let plan = plan();
     // All 27 errors at 10× a draw from the nav prior: large enough that the
     // velocity error reaches ~1 m/s and the attitude error ~1e-2 rad, so
     // that the comparison exercises the nonlinear equations.

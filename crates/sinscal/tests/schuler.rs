@@ -36,24 +36,15 @@ use sinscal::nav::Navigator;
 use sinscal::plan::Plan;
 use sinscal::sim;
 
+use crate::common::plans::{rest, Bench};
+
 /// Ideal unit at rest, z up, sampled at 50 Hz (at rest the increments are
 /// exact at any rate and the navigator has no coning or sculling to do),
 /// navigating 24 h.
-const PLAN: &str = r#"
-[bench]
-sample_rate_hz = 50.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 1.0
-nav_s = 86400.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-turn = { axis = "U", angle_deg = 0.0 }
-"#;
+fn plan() -> Plan {
+    let bench = Bench::at(50.0).still().gap_align_nav_s(1.0, 1.0, 86400.0);
+    bench.plan("test", &[rest("E=+x N=+y U=+z")])
+}
 
 /// (t since navigation start, V_E, V_N) every 0.1 s.
 fn navigate_with_tilt(plan: &Plan, phi0: Vector3<f64>) -> Vec<(f64, f64, f64)> {
@@ -192,7 +183,7 @@ fn fit_frequency(ts: &[f64], ys: &[f64], w0: f64, slow: &[f64], side: &[f64]) ->
 }
 
 fn check(label: &str, phi0: Vector3<f64>, along_north: bool) {
-    let plan = Plan::from_toml_str(PLAN, "test").unwrap();
+    let plan = plan();
     let two_pi = 2.0 * std::f64::consts::PI;
     let os = WGS84_OMEGA * plan.site.lat_rad.sin();
     let rec = navigate_with_tilt(&plan, phi0);

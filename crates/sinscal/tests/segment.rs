@@ -6,6 +6,7 @@
 //! navigator must run on the segmented plan. Plans that do not match the
 //! data must be refused with a message that says what did not match.
 
+use crate::common;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -14,7 +15,6 @@ use sinscal::io::{ImuSample, LogError};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::segment::{segment, SegmentError};
-use sinscal::sim;
 
 /// Five short operations at 100 Hz: turns about U, E, N of 180°, 90°,
 /// −135° and 90° from several mountings (one tilted), one with a pre-turn
@@ -74,19 +74,6 @@ fn jittered(plan: &Plan, seed: u64) -> Plan {
         t += op.end() - op.start + r.gen_range(5.0..40.0);
     }
     plan.with_start_times(&starts).unwrap()
-}
-
-/// Simulates `plan` into memory; returns the samples and the timed plan
-/// (the simulator's true start times on its sample grid).
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Vec<ImuSample>, Plan) {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut v = Vec::new();
-    let run = sim::simulate(plan, unit, &truth, seed, |s| {
-        v.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    (v, run.plan)
 }
 
 /// As the CSV reader would deliver them: dt is the time since the previous
@@ -194,7 +181,7 @@ fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64)
 fn jittered_timing_nav_unit() {
     let unit = UnitSpec::preset("nav").unwrap();
     for seed in [1, 2, 3] {
-        let (samples, timed) = simulate(&jittered(&plan(), seed), &unit, seed);
+        let (timed, samples) = common::simulated_log(&jittered(&plan(), seed), &unit, seed);
         check(&unit, &samples, &timed, 1.0);
     }
 }
@@ -208,7 +195,7 @@ fn jittered_timing_mems_unit() {
     // 20σ and still below the one-sample error of the threshold alone.
     let unit = UnitSpec::preset("mems").unwrap();
     for seed in [4, 5] {
-        let (samples, timed) = simulate(&jittered(&plan(), seed), &unit, seed);
+        let (timed, samples) = common::simulated_log(&jittered(&plan(), seed), &unit, seed);
         check(&unit, &samples, &timed, 0.5);
     }
 }
@@ -216,7 +203,7 @@ fn jittered_timing_mems_unit() {
 #[test]
 fn missing_samples_at_the_edges() {
     let unit = UnitSpec::preset("nav").unwrap();
-    let (samples, timed) = simulate(&jittered(&plan(), 11), &unit, 11);
+    let (timed, samples) = common::simulated_log(&jittered(&plan(), 11), &unit, 11);
     // First samples missing in operations 1, 2, 5; last ones in 1, 3, 4, 5.
     let head = [3, 5, 0, 0, 7];
     let tail = [4, 0, 6, 3, 2];
@@ -237,7 +224,7 @@ fn segment_error(plan_text: &str, samples: &[ImuSample]) -> String {
 #[test]
 fn mismatches_say_what_did_not_match() {
     let unit = UnitSpec::preset("nav").unwrap();
-    let (samples, _) = simulate(&jittered(&plan(), 21), &unit, 21);
+    let (_, samples) = common::simulated_log(&jittered(&plan(), 21), &unit, 21);
     let cases: [(&str, &str, &str); 6] = [
         (
             "angle_deg = 90.0 }\n\n[[operation]]\norientation = \"E=+z",
@@ -308,17 +295,9 @@ fn untimed_against_timed(
     seed: u64,
 ) -> (Vec<f64>, f64) {
     use sinscal::calibration::{calibrate, CalibrationOptions};
-    let mut file = Plan::default_plan().to_file();
-    file.bench.sample_rate_hz = rate_hz;
-    file.defaults.accel_deg_s2 = accel_deg_s2;
-    file.defaults.align_s = align_s;
-    file.defaults.nav_s = nav_s;
-    for o in &mut file.operations {
-        o.start_s = None;
-    }
-    let plan = Plan::from_file(file, "mems-accel").unwrap();
+    let plan = common::default_geometry(rate_hz, accel_deg_s2, align_s, nav_s);
     let unit = UnitSpec::preset("mems").unwrap();
-    let (samples, timed) = simulate(&plan, &unit, seed);
+    let (timed, samples) = common::simulated_log(&plan, &unit, seed);
     let seg =
         segment(&timed.without_times().unwrap(), ok(&samples)).unwrap_or_else(|e| panic!("{e}"));
     let start_error = seg

@@ -123,42 +123,7 @@ fn the_raised_cosine_profile_is_the_closed_form_integral() {
 /// at `rate` Hz; the second operation's first turn, about body −z from
 /// pitch 30°, roll −20°, with the profile `profile`.
 fn body_plan(rate: f64, profile: &str) -> Plan {
-    let text = format!(
-        r#"
-name = "body-turns"
-reference_on_axes = true
-[site]
-lat_deg = 34.0
-lon_deg = 108.9
-height_m = 380.0
-[bench]
-sample_rate_hz = {rate:?}
-output_rate_hz = 10.0
-gap_s = 10.0
-vibration_sigma_m_s = 1e-4
-[defaults]
-align_s = 30.0
-nav_s = 15.0
-rate_deg_s = 30.0
-accel_deg_s2 = 40.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-[[operation.step]]
-turn = {{ axis = "+y", angle_deg = 90.0, duration_s = 9.0, profile = "smooth" }}
-[[operation.step]]
-turn = {{ axis = "+x", angle_deg = 90.0, duration_s = 9.0, profile = "smooth" }}
-[[operation.step]]
-turn = {{ axis = [0.0, 0.6, 0.8], frame = "body", angle_deg = -120.0, profile = "smooth" }}
-rest_s = 20.0
-[[operation]]
-attitude = {{ pitch_deg = 30.0, roll_deg = -20.0, yaw_deg = 45.0 }}
-[[operation.step]]
-turn = {{ axis = "-z", angle_deg = 90.0, duration_s = 9.0, profile = "{profile}" }}
-[[operation.step]]
-turn = {{ axis = "U", angle_deg = 180.0, profile = "smooth" }}
-"#
-    );
-    Plan::from_toml_str(&text, "body-turns").unwrap()
+    Plan::from_toml_str(&common::plans::body_axis_turns(rate, profile), "body-turns").unwrap()
 }
 
 /// Per turn (op, step): the navigator's velocity change over it (from

@@ -2,46 +2,24 @@
 //! truth (the navigator's attitude against the simulator's) within its own
 //! σ, and its velocity residuals are at the measurement-noise level.
 
-use sinscal::calibration::{build_model, filter_setup, CalibrationOptions};
+use sinscal::calibration::filter_setup;
 use sinscal::errmodel::PHI_E;
 use sinscal::filter::smoother::smooth;
 use sinscal::filter::StoredModel;
 use sinscal::imu::UnitSpec;
-use sinscal::io::ImuSample;
-use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
+use sinscal::nav::attitude_error;
 use sinscal::plan::Plan;
 use sinscal::sim;
+
+use crate::common;
 
 #[test]
 fn smoothed_attitude_history_matches_the_truth() {
     let plan = sim::timed_plan(&Plan::default_plan());
     let unit = UnitSpec::preset("nav").unwrap();
-    let truth = sim::draw_truth(&plan, &unit, 9);
-    let mut samples: Vec<ImuSample> = Vec::new();
-    sim::simulate(&plan, &unit, &truth, 9, |s| {
-        samples.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    let opts = CalibrationOptions::for_unit(&unit);
-    let mut model: StoredModel = StoredModel::default();
-    build_model(
-        &plan,
-        &unit,
-        &opts,
-        samples.iter().copied().map(Ok),
-        &mut model,
-        None,
-    )
-    .unwrap();
-    let mut nav = RecordCollector::default();
-    run_plan(
-        &plan,
-        samples.iter().copied().map(Ok),
-        NavOptions::default(),
-        &mut nav,
-    )
-    .unwrap();
+    let (_, truth, samples) = common::simulate_to_vec(&plan, &unit, 9);
+    let model: StoredModel = common::stored_model(&plan, &unit, &samples);
+    let nav = common::navigate(&plan, &samples);
     let (_filter, hist) = smooth(&filter_setup(&plan, &unit, true), &model).unwrap();
     let mut z2 = 0.0;
     let mut count = 0.0;

@@ -7,6 +7,7 @@
 //! model is evaluated at the true attitude instead of the computed one, a
 //! second-order difference that is measured against the per-run model here.
 
+use crate::common;
 use sinscal::calibration::{filter_setup, model_noise, CalibrationOptions};
 use sinscal::errmodel::ModelBuilder;
 use sinscal::filter::{Posterior, StoredModel};
@@ -212,13 +213,7 @@ fn the_nominal_model_differs_from_the_runs_own_in_second_order() {
                     truth.heading_errors.iter_mut().for_each(|h| *h = 0.0);
                     truth.gravity_error = 0.0;
                 }
-                let mut log = Vec::new();
-                sim::simulate(timed, &u, &truth, seed, |x| {
-                    log.push(*x);
-                    Ok::<(), ()>(())
-                })
-                .unwrap();
-                log
+                common::simulate_truth_to_vec(timed, &u, &truth, seed).1
             })
             .collect()
     };

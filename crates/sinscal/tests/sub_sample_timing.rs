@@ -16,24 +16,9 @@
 
 use crate::common;
 
-use sinscal::calibration::{calibrate, CalibrationOptions};
+use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Param, UnitSpec};
-use sinscal::io::LogError;
 use sinscal::plan::Plan;
-
-/// The default plan's geometry with the given rate, turn acceleration and
-/// durations, without times (the simulator lays them on its sample grid).
-fn plan(rate_hz: f64, accel_deg_s2: f64, align_s: f64, nav_s: f64) -> Plan {
-    let mut file = Plan::default_plan().to_file();
-    file.bench.sample_rate_hz = rate_hz;
-    file.defaults.accel_deg_s2 = accel_deg_s2;
-    file.defaults.align_s = align_s;
-    file.defaults.nav_s = nav_s;
-    for o in &mut file.operations {
-        o.start_s = None;
-    }
-    Plan::from_file(file, "timing").expect("valid plan")
-}
 
 /// `timed` with every operation start moved by `by_s`.
 fn shifted(timed: &Plan, by_s: f64) -> Plan {
@@ -44,7 +29,8 @@ fn shifted(timed: &Plan, by_s: f64) -> Plan {
 #[test]
 fn output_samples_do_not_move_within_half_a_sample() {
     let unit = UnitSpec::preset("mems").unwrap();
-    let (run, _, samples) = common::simulate_to_vec(&plan(100.0, 10.0, 60.0, 30.0), &unit, 3);
+    let (run, _, samples) =
+        common::simulate_to_vec(&common::default_geometry(100.0, 10.0, 60.0, 30.0), &unit, 3);
     let dt = 0.01;
     let base = common::navigate(&run.plan, &samples);
     assert_eq!(base.alignments.len(), 14);
@@ -82,15 +68,15 @@ fn calibration_moves(
     shifts: &[f64],
 ) -> Vec<Vec<f64>> {
     let unit = UnitSpec::preset("mems").unwrap();
-    let (run, _, samples) =
-        common::simulate_to_vec(&plan(rate_hz, 10.0, align_s, nav_s), &unit, 40);
+    let (run, _, samples) = common::simulate_to_vec(
+        &common::default_geometry(rate_hz, 10.0, align_s, nav_s),
+        &unit,
+        40,
+    );
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.max_iterations = iterations;
     let cal = |p: &Plan| {
-        calibrate(p, &unit, &opts, || {
-            Ok::<_, LogError>(samples.iter().copied().map(Ok))
-        })
-        .unwrap_or_else(|e| panic!("{e}"))
+        common::calibrate_samples(p, &unit, &opts, &samples).unwrap_or_else(|e| panic!("{e}"))
     };
     let base = cal(&run.plan);
     shifts

@@ -21,6 +21,7 @@
 //! The expected numbers are derived in the comments of each test.
 
 use crate::common;
+use crate::common::plans::{turn, Bench};
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use sinscal::earth::WGS84_OMEGA;
@@ -40,8 +41,7 @@ struct Run {
     records: Vec<NavRecord>,
 }
 
-fn simulate_and_navigate(plan_toml: &str, truth_p: ParamVector) -> Run {
-    let plan = Plan::from_toml_str(plan_toml, "test").unwrap();
+fn simulate_and_navigate(plan: Plan, truth_p: ParamVector) -> Run {
     let unit = common::unit_with_errors(truth_p);
     let (run, truth, samples) = common::simulate_to_vec(&plan, &unit, 3);
     let out = common::navigate(&run.plan, &samples);
@@ -255,29 +255,19 @@ fn first_record_from(run: &Run, k: usize, t: f64) -> &NavRecord {
 // before the turn δV_E = −Ω sinL Δf_N (t − t₀)²/2, and after it the slope
 // gains d·(t_e − t₀ + T/2) with d = (−g φ̇_N, g φ̇_E).
 
-const VERTICAL_TURN: &str = r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 60.0
-nav_s = 60.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "ORIENT"
-TILT
-pre_s = 10.0
-turn = { axis = "U", angle_deg = 180.0 }
-"#;
+/// The bench of the single-turn cases: no base vibration, 60 s
+/// alignments, `nav_s` of navigation.
+fn still_bench(nav_s: f64) -> Bench {
+    Bench::at(400.0).still().gap_align_nav_s(1.0, 60.0, nav_s)
+}
 
-fn vertical_turn_plan(orientation: &str, tilt: Option<&str>) -> String {
-    VERTICAL_TURN.replace("ORIENT", orientation).replace(
-        "TILT",
-        &tilt.map_or(String::new(), |t| format!("tilt = \"{t}\"")),
-    )
+fn vertical_turn_plan(orientation: &str, tilt: Option<&str>) -> Plan {
+    let op = turn(orientation, "U", 180.0).pre_s(10.0);
+    let op = match tilt {
+        Some(t) => op.tilt(t),
+        None => op,
+    };
+    still_bench(60.0).plan("test", &[op])
 }
 
 /// Runs a vertical-turn case: checks the closed-form slope `closed` (E, N)
@@ -292,7 +282,7 @@ fn check_vertical_turn(
     closed: [f64; 2],
     worst: &mut f64,
 ) {
-    let run = simulate_and_navigate(&vertical_turn_plan(orientation, tilt), p);
+    let run = simulate_and_navigate(vertical_turn_plan(orientation, tilt), p);
     let e = Earth::of(&run.plan);
     let op = &run.plan.operations[0];
     let c0: Matrix3<f64> = op.initial.into_inner();
@@ -411,9 +401,7 @@ fn accelerometer_bias_doubles_after_vertical_turn() {
 #[test]
 fn accelerometer_scale_factors_need_a_tilted_axis() {
     let s = ten_sigma(Param::SAx);
-    let g = Plan::from_toml_str(&vertical_turn_plan("E=+x N=+y U=+z", None), "t")
-        .unwrap()
-        .gravity;
+    let g = vertical_turn_plan("E=+x N=+y U=+z", None).gravity;
     let mut worst: f64 = 0.0;
     // z up tilted +45° about N: body z = (sin45, 0, cos45), body x =
     // (cos45, 0, −sin45) in ENU; f_b = g(−sin45, 0, cos45).
@@ -468,9 +456,7 @@ fn accelerometer_scale_factors_need_a_tilted_axis() {
 #[test]
 fn accelerometer_misalignments_after_vertical_turn() {
     let gam = ten_sigma(Param::GammaAYx);
-    let g = Plan::from_toml_str(&vertical_turn_plan("E=+x N=+y U=+z", None), "t")
-        .unwrap()
-        .gravity;
+    let g = vertical_turn_plan("E=+x N=+y U=+z", None).gravity;
     let mut worst: f64 = 0.0;
     // x up (E=+y N=+z U=+x): f_b = (g, 0, 0).
     // γa_yx: accel y reads γ f_x = γ g; y points E → Δf_E = γ g → slope_E = −2γg.
@@ -515,23 +501,6 @@ fn accelerometer_misalignments_after_vertical_turn() {
 // slope is δV̇_E = −g φ_N, δV̇_N = g φ_E, and φ keeps drifting at
 // `tilt_rate(φ, Δω_after)`.
 
-const HORIZONTAL_TURN: &str = r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 60.0
-nav_s = 60.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "ORIENT"
-pre_s = 1.0
-turn = { axis = "AXIS", angle_deg = 90.0 }
-"#;
-
 fn check_horizontal_turn(
     label: &str,
     orientation: &str,
@@ -540,10 +509,8 @@ fn check_horizontal_turn(
     dphi_turn: Vector3<f64>,
     worst: &mut f64,
 ) {
-    let plan = HORIZONTAL_TURN
-        .replace("ORIENT", orientation)
-        .replace("AXIS", axis);
-    let run = simulate_and_navigate(&plan, p);
+    let plan = still_bench(60.0).plan("test", &[turn(orientation, axis, 90.0).pre_s(1.0)]);
+    let run = simulate_and_navigate(plan, p);
     let e = Earth::of(&run.plan);
     let op = &run.plan.operations[0];
     let c0: Matrix3<f64> = op.initial.into_inner();
@@ -694,22 +661,13 @@ fn gyro_misalignment_over_a_horizontal_turn() {
 // ------------------------------------------------------------------------
 // Gyro biases: the velocity grows quadratically.
 
-const REST_AND_TURN: &str = r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 60.0
-nav_s = 120.0
-rate_deg_s = 30.0
-accel_deg_s2 = 100.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-pre_s = PRE
-turn = { axis = "U", angle_deg = ANGLE }
-"#;
+/// A level unit at rest for `pre_s`, then a turn of `angle_deg` about U.
+fn rest_and_turn(pre_s: f64, angle_deg: f64) -> Plan {
+    still_bench(120.0).plan(
+        "test",
+        &[turn("E=+x N=+y U=+z", "U", angle_deg).pre_s(pre_s)],
+    )
+}
 
 /// Least-squares quadratic coefficient of the Schuler response. For
 /// δV̇ = g φ, φ̇ = −δV/R + r (r constant), δV = (g r/ω_s²)(1 − cos ω_s t) =
@@ -727,8 +685,7 @@ fn north_gyro_bias_gives_quadratic_east_velocity() {
     // depends on Δω_E only). φ̇_N = −b → φ_N = −b t, δV̇_E = −g φ_N = g b t,
     // δV_E = (g b/2) t² (Schuler-corrected as above with R = R_N).
     let b = ten_sigma(Param::BGy);
-    let plan = REST_AND_TURN.replace("PRE", "0.0").replace("ANGLE", "0.0");
-    let run = simulate_and_navigate(&plan, one(Param::BGy, b));
+    let run = simulate_and_navigate(rest_and_turn(0.0, 0.0), one(Param::BGy, b));
     let op = &run.plan.operations[0];
     let g = run.plan.gravity;
     let window = op.end() - op.nav_start();
@@ -773,10 +730,7 @@ fn east_gyro_bias_hidden_at_rest_revealed_by_vertical_turn() {
     // δV_N = g φ_E integrated: quadratic coefficient g b (Schuler-corrected,
     // R = R_M), linear coefficient g b T_turn.
     let b = ten_sigma(Param::BGx);
-    let plan = REST_AND_TURN
-        .replace("PRE", "30.0")
-        .replace("ANGLE", "180.0");
-    let run = simulate_and_navigate(&plan, one(Param::BGx, b));
+    let run = simulate_and_navigate(rest_and_turn(30.0, 180.0), one(Param::BGx, b));
     let op = &run.plan.operations[0];
     let g = run.plan.gravity;
     let pre = op.turn_start() - op.nav_start();
@@ -852,28 +806,19 @@ fn east_gyro_bias_hidden_at_rest_revealed_by_vertical_turn() {
 // plus the Coriolis term −2Ω sinL e_U × ∫δV (≈ 7e-4 of the transient over
 // 8 s: it is included), and after the turn δV stays constant.
 
-const RHO_PLAN: &str = r#"
-[bench]
-sample_rate_hz = 400.0
-output_rate_hz = 10.0
-gap_s = 1.0
-vibration_sigma_m_s = 0.0
-[defaults]
-align_s = 30.0
-nav_s = 20.0
-rate_deg_s = 30.0
-accel_deg_s2 = 97.0
-[[operation]]
-orientation = "E=+x N=+y U=+z"
-tilt = "N+45 E+30"
-pre_s = 1.0
-turn = { axis = "U", angle_deg = 180.0 }
-[[operation]]
-orientation = "E=+y N=+z U=+x"
-tilt = "U+30"
-pre_s = 1.0
-turn = { axis = "N", angle_deg = 135.0 }
-"#;
+fn rho_plan() -> Plan {
+    let bench = Bench::at(400.0)
+        .still()
+        .gap_align_nav_s(1.0, 30.0, 20.0)
+        .turn_rate_accel(30.0, 97.0);
+    let ops = [
+        turn("E=+x N=+y U=+z", "U", 180.0)
+            .tilt("N+45 E+30")
+            .pre_s(1.0),
+        turn("E=+y N=+z U=+x", "N", 135.0).tilt("U+30").pre_s(1.0),
+    ];
+    bench.plan("test", &ops)
+}
 
 /// docs/model.md §2 size effect in body axes, written out.
 fn size_effect(rho: &[f64; 6], w: &Vector3<f64>, wd: &Vector3<f64>) -> Vector3<f64> {
@@ -962,7 +907,7 @@ fn check_rho(label: &str, rho: [f64; 6], worst: &mut f64) -> f64 {
     for (i, r) in rho.iter().enumerate() {
         p[Param::RhoXy.index() + i] = *r;
     }
-    let run = simulate_and_navigate(RHO_PLAN, p);
+    let run = simulate_and_navigate(rho_plan(), p);
     let mut largest: f64 = 0.0;
     for k in 0..run.plan.operations.len() {
         let op = &run.plan.operations[k];

@@ -1,6 +1,5 @@
 //! Setup shared by the command-line tests: running the binary, the short
 //! two-operation plan, temporary-file checks.
-#![allow(dead_code)] // each test file uses a part
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -51,9 +50,33 @@ pub fn simulate_plan(dir: &Path, plan_text: &str, unit: &str, seed: &str) -> Pat
     run
 }
 
+/// Runs `sinscal command` on the simulated run in `run` (its plan.toml and
+/// imu.csv) with the `extra` arguments, writing to `out`.
+pub fn sinscal_on_run(command: &str, run: &Path, extra: &[&str], out: &Path) -> Output {
+    let (plan, imu) = (run.join("plan.toml"), run.join("imu.csv"));
+    let mut args = vec![command, "--plan", s(&plan), "--imu", s(&imu)];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", s(out)]);
+    sinscal(&args)
+}
+
+/// Runs `sinscal apply` of the calibration file `cal` to the log `imu` with
+/// the `extra` arguments, writing to `out`.
+pub fn sinscal_apply(cal: &Path, imu: &Path, extra: &[&str], out: &Path) -> Output {
+    let mut args = vec!["apply", "--calibration", s(cal), "--imu", s(imu)];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", s(out)]);
+    sinscal(&args)
+}
+
 /// Two short operations (align 30 s, nav 10 s; the second tilted so that
 /// accelerometer axes leave the vertical), at `rate_hz`.
 pub fn short_plan(name: &str, rate_hz: f64) -> String {
+    two_operations(name, rate_hz, 30.0)
+}
+
+/// [`short_plan`] with alignments of `align_s`.
+pub fn two_operations(name: &str, rate_hz: f64, align_s: f64) -> String {
     format!(
         r#"name = "{name}"
 
@@ -64,7 +87,7 @@ gap_s = 5.0
 vibration_sigma_m_s = 1e-4
 
 [defaults]
-align_s = 30.0
+align_s = {align_s:?}
 nav_s = 10.0
 rate_deg_s = 30.0
 accel_deg_s2 = 100.0

@@ -129,14 +129,6 @@ impl Recovery {
             eprintln!("weakest: {}", w.describe());
         }
     }
-
-    /// The largest |error − prior pull| (prior σ) and its parameter.
-    pub fn worst_residual(&self) -> (f64, &'static str) {
-        self.rows
-            .iter()
-            .map(|r| (r.residual().abs(), r.param.name()))
-            .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a })
-    }
 }
 
 impl Recovery {
