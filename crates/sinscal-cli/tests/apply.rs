@@ -328,7 +328,7 @@ fn compensation_closes_the_loop() {
 /// The same figures over several units (truth seeds), for the record:
 /// `cargo test --release -p sinscal-cli --test tests -- --ignored --nocapture apply::closed_loop_over_units`.
 #[test]
-#[ignore = "study: 6 calibrations and 108 one-hour navigations, ~2 min on 2 cores"]
+#[ignore = "study of 6 calibrations and 108 one-hour navigations, ~2 min on 2 cores: cargo test --release -p sinscal-cli --test tests -- --ignored --nocapture apply::closed_loop_over_units"]
 fn closed_loop_over_units() {
     for seed in 1..=6u64 {
         let (unit, truth, estimate, p_bg) = calibrated_unit(seed);

@@ -288,7 +288,7 @@ fn fitted_coefficients_cover_the_truth_10_runs() {
 /// The check: ≥ 90 % of 50 seeded runs.
 /// `cargo test --release -p sinscal --test tests -- --ignored allan::fitted_coefficients_cover_the_truth_coverage_50`
 #[test]
-#[ignore = "50 runs of 1 h at 400 Hz (~15 s); run by hand"]
+#[ignore = "coverage over 50 simulated hours at 400 Hz, ~15 s: cargo test --release -p sinscal --test tests -- --ignored allan::fitted_coefficients_cover_the_truth_coverage_50"]
 fn fitted_coefficients_cover_the_truth_coverage_50() {
     let c = coverage(50);
     eprintln!("inside (Q, N, K) of 50: {c:?}");

@@ -84,7 +84,7 @@ fn neglected_terms_bound_covers_the_error_quick() {
 /// Larger version over τ:
 /// cargo test --release -p sinscal --test tests -- --ignored --nocapture baseline_sigma::
 #[test]
-#[ignore = "Monte Carlo: 4 τ × 30 runs, a few minutes on 2 cores"]
+#[ignore = "Monte Carlo of 4 τ × 30 runs, a few minutes on 2 cores: cargo test --release -p sinscal --test tests -- --ignored --nocapture baseline_sigma::neglected_terms_bound_covers_the_error_sweep"]
 fn neglected_terms_bound_covers_the_error_sweep() {
     for tau in [30.0, 120.0, 300.0, 600.0] {
         let (_, new, worst) = report(tau, 30);

@@ -248,7 +248,7 @@ fn bit_for_bit_whatever_the_number_of_threads() {
 /// 8 τ × 100 runs (about 8 CPU-minutes at 400 Hz; 2 cores: see
 /// docs/comparison.md for the timing).
 #[test]
-#[ignore = "full comparison, ~5–10 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored compare::full_comparison_on_the_default_plan"]
+#[ignore = "full comparison of 8 τ × 100 runs, ~5–10 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored compare::full_comparison_on_the_default_plan"]
 fn full_comparison_on_the_default_plan() {
     let unit = UnitSpec::preset("nav").unwrap();
     let config = StudyConfig::new(

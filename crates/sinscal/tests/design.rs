@@ -222,12 +222,10 @@ fn nav_design_beats_the_default_plan_small() {
     check_targets(&d, &c, &unit, &opts);
 }
 
-/// The full nav target on the default bench (2025 candidates).
-/// cargo test --release -p sinscal --test tests -- --ignored design::nav_design_beats_the_default_plan_full
-#[test]
-#[ignore]
-fn nav_design_beats_the_default_plan_full() {
-    let unit = UnitSpec::preset("nav").unwrap();
+/// The design for `preset` over the default bench at its default duration
+/// with the targets of [`check_targets`] checked: the unit and the plan.
+fn default_bench_design(preset: &str) -> (UnitSpec, Plan) {
+    let unit = UnitSpec::preset(preset).unwrap();
     let opts = options(&unit, Objective::Worst, &["s_a"]);
     let c = Candidates::prepare(
         &Bench::default_bench(),
@@ -237,29 +235,29 @@ fn nav_design_beats_the_default_plan_full() {
     )
     .unwrap();
     let d = design(&c, c.default_duration_s, &opts, &no_progress).unwrap();
-    check_targets(&d, &c, &unit, &opts);
+    let plan = check_targets(&d, &c, &unit, &opts);
+    (unit, plan)
+}
+
+/// The full nav target on the default bench (2025 candidates).
+/// cargo test --release -p sinscal --test tests -- --ignored design::nav_design_beats_the_default_plan_full
+#[test]
+#[ignore = "design over the default bench's 2025 candidates, ~40 s on a loaded 2-core machine: cargo test --release -p sinscal --test tests -- --ignored design::nav_design_beats_the_default_plan_full"]
+fn nav_design_beats_the_default_plan_full() {
+    default_bench_design("nav");
 }
 
 /// The full MEMS target (bench-heading alignment, the preset's mode).
 /// cargo test --release -p sinscal --test tests -- --ignored design::mems_design_beats_the_default_plan_full
 #[test]
-#[ignore]
+#[ignore = "design over the default bench's 2025 candidates, ~40 s on a loaded 2-core machine: cargo test --release -p sinscal --test tests -- --ignored design::mems_design_beats_the_default_plan_full"]
 fn mems_design_beats_the_default_plan_full() {
-    let unit = UnitSpec::preset("mems").unwrap();
+    let (unit, _) = default_bench_design("mems");
     let opts = options(&unit, Objective::Worst, &["s_a"]);
     assert_eq!(
         opts.calibration.alignment,
         sinscal::imu::AlignmentMode::BenchHeading
     );
-    let c = Candidates::prepare(
-        &Bench::default_bench(),
-        &unit,
-        &opts.calibration,
-        &no_progress,
-    )
-    .unwrap();
-    let d = design(&c, c.default_duration_s, &opts, &no_progress).unwrap();
-    check_targets(&d, &c, &unit, &opts);
 }
 
 /// Monte Carlo: `runs` calibrations of simulated logs of `plan` (truth
@@ -338,19 +336,9 @@ fn designed_plan_monte_carlo_matches_predicted_sigma_small() {
 /// Monte Carlo of the full nav design: 50 runs.
 /// cargo test --release -p sinscal --test tests -- --ignored design::nav_designed_plan_monte_carlo_50
 #[test]
-#[ignore]
+#[ignore = "design and Monte Carlo of 50 calibrations, ~2 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored design::nav_designed_plan_monte_carlo_50"]
 fn nav_designed_plan_monte_carlo_50() {
-    let unit = UnitSpec::preset("nav").unwrap();
-    let opts = options(&unit, Objective::Worst, &["s_a"]);
-    let c = Candidates::prepare(
-        &Bench::default_bench(),
-        &unit,
-        &opts.calibration,
-        &no_progress,
-    )
-    .unwrap();
-    let d = design(&c, c.default_duration_s, &opts, &no_progress).unwrap();
-    let plan = check_targets(&d, &c, &unit, &opts);
+    let (unit, plan) = default_bench_design("nav");
     let runs = 50;
     check_mc(&monte_carlo(&plan, &unit, runs, 1), runs);
 }
@@ -358,19 +346,9 @@ fn nav_designed_plan_monte_carlo_50() {
 /// Monte Carlo of the full MEMS design: 50 runs, iterated calibration.
 /// cargo test --release -p sinscal --test tests -- --ignored design::mems_designed_plan_monte_carlo_50
 #[test]
-#[ignore]
+#[ignore = "design and Monte Carlo of 50 iterated MEMS calibrations, ~5 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored design::mems_designed_plan_monte_carlo_50"]
 fn mems_designed_plan_monte_carlo_50() {
-    let unit = UnitSpec::preset("mems").unwrap();
-    let opts = options(&unit, Objective::Worst, &["s_a"]);
-    let c = Candidates::prepare(
-        &Bench::default_bench(),
-        &unit,
-        &opts.calibration,
-        &no_progress,
-    )
-    .unwrap();
-    let d = design(&c, c.default_duration_s, &opts, &no_progress).unwrap();
-    let plan = check_targets(&d, &c, &unit, &opts);
+    let (unit, plan) = default_bench_design("mems");
     let runs = 50;
     check_mc(&monte_carlo(&plan, &unit, runs, 5), runs);
 }

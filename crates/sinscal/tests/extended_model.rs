@@ -65,7 +65,7 @@ fn each_new_term_alone_at_ten_sigma_short_plan() {
 
 /// cargo test --release -p sinscal --test tests -- --ignored extended_model::each_new_term_alone_at_ten_sigma_default_plan_linear
 #[test]
-#[ignore = "19 runs of the default plan (~2 min on 2 cores)"]
+#[ignore = "19 runs of the default plan, ~2 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored extended_model::each_new_term_alone_at_ten_sigma_default_plan_linear"]
 fn each_new_term_alone_at_ten_sigma_default_plan_linear() {
     each_new_term_alone(&Plan::default_plan());
 }
@@ -125,7 +125,7 @@ fn monte_carlo_nav_31_small() {
 /// The check: ≥ 100 runs, |mean| < 0.25, std in [0.8, 1.25].
 /// cargo test --release -p sinscal --test tests -- --ignored extended_model::monte_carlo_nav_31_100
 #[test]
-#[ignore = "100 default-plan calibrations (~3 min on 2 cores)"]
+#[ignore = "Monte Carlo of 100 default-plan calibrations, ~3 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored extended_model::monte_carlo_nav_31_100_runs"]
 fn monte_carlo_nav_31_100_runs() {
     let (mean, std) = monte_carlo(&Plan::default_plan(), 100);
     assert_standard_normal_100(&mean, &std);

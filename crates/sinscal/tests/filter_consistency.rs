@@ -100,7 +100,7 @@ fn normalized_errors_are_standard_normal_small() {
 
 /// The full check: ≥ 200 runs, |mean| < 0.25, std in [0.8, 1.25].
 #[test]
-#[ignore = "long Monte Carlo (200 runs, ~3 min on 2 cores): cargo test --release -p sinscal --test tests -- --ignored filter_consistency::normalized_errors_are_standard_normal_200_runs"]
+#[ignore = "Monte Carlo of 200 calibrations, ~3 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored filter_consistency::normalized_errors_are_standard_normal_200_runs"]
 fn normalized_errors_are_standard_normal_200_runs() {
     let plan = Plan::default_plan();
     let unit = UnitSpec::preset("nav").unwrap();
@@ -167,7 +167,7 @@ fn mems_iteration_converges_and_is_consistent_small() {
 /// 5000–5199 (this test): all 27 pass, std 0.865–1.085, |mean| ≤ 0.134,
 /// mean NEES 26.57 (band 27 ± 1.34), at most 4 iterations.
 #[test]
-#[ignore = "long Monte Carlo (200 MEMS runs with iteration, ~15 min on 2 cores): cargo test --release -p sinscal --test tests -- --ignored filter_consistency::mems_iteration_converges_and_is_consistent_200_runs"]
+#[ignore = "Monte Carlo of 200 iterated MEMS calibrations, ~15 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored filter_consistency::mems_iteration_converges_and_is_consistent_200_runs"]
 fn mems_iteration_converges_and_is_consistent_200_runs() {
     let runs = 200;
     let Stats {

@@ -118,7 +118,7 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> Rate {
 /// each at 1%/15 ([`sinscal::filter::InnovationStats::family_test`]), and
 /// the family failed in 0, 0, 1, 0, 0, 0 of 24 (1 of 144; nominal ≤ 1.44).
 #[test]
-#[ignore = "144 default-plan calibrations, ~6 min on 2 busy cores; run with --ignored --nocapture"]
+#[ignore = "144 default-plan calibrations, ~6 min on 2 busy cores: cargo test --release -p sinscal --test tests -- --ignored --nocapture innovation_rate::clean_data_innovation_test_rate_27_31_46"]
 fn clean_data_innovation_test_rate_27_31_46() {
     let alpha = INNOVATION_SIGNIFICANCE;
     let seeds = 0..24u64;

@@ -58,7 +58,7 @@ fn clean_data_fails_the_per_operation_test_at_about_its_rate() {
 /// The same over 20 runs (280 tests at α = 0.2: 56 expected, σ 6.7):
 /// cargo test --release -p sinscal --test tests -- --ignored innovations::clean_data_failure_rate_over_many_runs
 #[test]
-#[ignore = "20 simulations, about 10 s here (56 of 280 failed at α = 0.2)"]
+#[ignore = "20 simulations, ~10 s (56 of 280 failed at α = 0.2): cargo test --release -p sinscal --test tests -- --ignored innovations::clean_data_failure_rate_over_many_runs"]
 fn clean_data_failure_rate_over_many_runs() {
     let alpha = 0.2;
     let (failed, tested) = clean_failures(20, alpha, 30.0);

@@ -269,7 +269,7 @@ fn monte_carlo_19_positions_small() {
 /// mode came out at −0.26 (2.6 σ of a 100-run mean), over 500–799 at −0.08.
 /// cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_300_runs
 #[test]
-#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_300_runs"]
+#[ignore = "Monte Carlo of 300 calibrations, ~1.5 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_300_runs"]
 fn monte_carlo_19_positions_300_runs() {
     let (mean, std) = monte_carlo("nav", 300, 500);
     assert_standard_normal_100(&mean, &std);
@@ -287,7 +287,7 @@ fn monte_carlo_19_positions_31_small() {
 /// nav-31 on the 19-position plan, the check with 100 runs.
 /// cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_31_100
 #[test]
-#[ignore = "long Monte Carlo: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_31_100"]
+#[ignore = "Monte Carlo of 100 nav-31 calibrations, ~35 s on 2 cores: cargo test --release -p sinscal --test tests -- --ignored multiposition::monte_carlo_19_positions_31_100_runs"]
 fn monte_carlo_19_positions_31_100_runs() {
     let (mean, std) = monte_carlo("nav-31", 100, 7000);
     assert_standard_normal_100(&mean, &std);

@@ -349,7 +349,7 @@ fn untimed_mems_calibration_matches_timed_short() {
 /// Full version: the default plan's durations and rate, 10 to 100 °/s².
 /// cargo test --release -p sinscal --test tests -- --ignored segment::untimed
 #[test]
-#[ignore = "ten MEMS calibrations at 400 Hz, ~40 s on 2 cores; measured: 10 °/s² 0.061σ (turn starts within 1.64 ms), 20: 0.004σ, 30: 0.003σ, 50: 0.002σ, 100 °/s²: 0.003σ (before the output-timing fix of tests/sub_sample_timing.rs: 0.32σ at 10 °/s²)"]
+#[ignore = "ten MEMS calibrations at 400 Hz, ~40 s on 2 cores: cargo test --release -p sinscal --test tests -- --ignored segment::untimed_mems_calibration_matches_timed_full; measured: 10 °/s² 0.061σ (turn starts within 1.64 ms), 20: 0.004σ, 30: 0.003σ, 50: 0.002σ, 100 °/s²: 0.003σ (before the output-timing fix of tests/sub_sample_timing.rs: 0.32σ at 10 °/s²)"]
 fn untimed_mems_calibration_matches_timed_full() {
     check_untimed(&[10.0, 20.0, 30.0, 50.0, 100.0], 400.0, 300.0, 120.0);
 }

@@ -155,7 +155,7 @@ fn mems_calibration_is_continuous_in_sub_sample_shifts() {
 /// fix 0.003σ at +0.2 sample and 1.48σ at +0.3 (+0.75 ms).
 /// cargo test --release -p sinscal --test tests -- --ignored sub_sample_timing::
 #[test]
-#[ignore = "nine iterated MEMS calibrations at 400 Hz, ~25 s on 2 cores"]
+#[ignore = "nine iterated MEMS calibrations at 400 Hz, ~25 s on 2 cores: cargo test --release -p sinscal --test tests -- --ignored sub_sample_timing::mems_calibration_is_continuous_in_sub_sample_shifts_full"]
 fn mems_calibration_is_continuous_in_sub_sample_shifts_full() {
     check_continuous(400.0, 300.0, 120.0, 5, 0.02, 0.01);
 }
