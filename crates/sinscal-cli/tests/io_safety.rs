@@ -770,6 +770,8 @@ fn outputs_never_destroy_anything() {
             1,
             &["expected a name ending in .csv or .bin"],
         ));
+    } else {
+        eprintln!("skipped the device-node cases: mknod is not permitted here");
     }
     if have_fifo {
         cases.push(case(
@@ -786,6 +788,8 @@ fn outputs_never_destroy_anything() {
             1,
             &["fifo: is a FIFO (named pipe)"],
         ));
+    } else {
+        eprintln!("skipped the FIFO case: no mkfifo here");
     }
     let mut doc: serde_json::Value = serde_json::from_str(&cal_text).unwrap();
     for p in doc["parameters"].as_array_mut().unwrap() {

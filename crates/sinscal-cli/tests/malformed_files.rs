@@ -158,11 +158,16 @@ fn failed_calibrate_leaves_no_file_and_keeps_a_good_one() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
     /// Arbitrary text (and arbitrary bytes made text) never panics the
-    /// plan or unit-file readers; they return Ok or an error.
+    /// plan or unit-file readers; they return Ok or an error that names
+    /// the file.
     #[test]
     fn toml_readers_never_panic(text in ".{0,400}") {
-        let _ = Plan::from_toml_str(&text, "fuzz.toml");
-        let _ = UnitSpec::from_toml_str(&text, "fuzz.toml");
+        if let Err(e) = Plan::from_toml_str(&text, "fuzz.toml") {
+            prop_assert!(e.to_string().starts_with("fuzz.toml: "), "{}", e);
+        }
+        if let Err(e) = UnitSpec::from_toml_str(&text, "fuzz.toml") {
+            prop_assert!(e.to_string().starts_with("fuzz.toml: "), "{}", e);
+        }
     }
 
     /// Mutations of the default plan: plausible TOML with wrong values.
@@ -172,6 +177,8 @@ proptest! {
         let i = pos % text.len();
         text[i] = byte;
         let text = String::from_utf8_lossy(&text);
-        let _ = Plan::from_toml_str(&text, "fuzz.toml");
+        if let Err(e) = Plan::from_toml_str(&text, "fuzz.toml") {
+            prop_assert!(e.to_string().starts_with("fuzz.toml: "), "{}", e);
+        }
     }
 }

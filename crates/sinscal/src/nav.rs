@@ -1275,10 +1275,18 @@ mod tests {
     /// against the baseline x86-64 build of the same code: every record,
     /// alignment and the attitude handed to every step are the same bit for
     /// bit, over the first two operations of the default plan (their turns
-    /// and 30 s of rest each). Without AVX2 both calls take the baseline
-    /// build and the test shows nothing; it says so.
+    /// and 30 s of rest each). Without AVX2 both calls would take the
+    /// baseline build: the test is skipped with a notice.
     #[test]
     fn avx2_and_baseline_builds_agree_to_the_bit() {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        if !avx2 {
+            eprintln!("skipped: no AVX2 on this CPU, run_plan takes the baseline build");
+            return;
+        }
         #[derive(Default)]
         struct Everything {
             inner: RecordCollector,
@@ -1314,10 +1322,6 @@ mod tests {
             &mut base,
         )
         .unwrap();
-        #[cfg(target_arch = "x86_64")]
-        if !std::arch::is_x86_feature_detected!("avx2") {
-            eprintln!("no AVX2 on this CPU: both runs took the baseline build");
-        }
         assert_eq!(fast.inner.alignments.len(), 2);
         assert!(fast.attitudes.len() > 20_000, "{}", fast.attitudes.len());
         assert_eq!(fast.inner.records, base.inner.records);

@@ -10,8 +10,6 @@
 //! a 1-output error in the count of rest intervals would change the gyro
 //! bias σ by ~1e-3.
 
-use std::time::Instant;
-
 use sinscal::analysis::{analyze_step_by_step, analyze_sweep, Analysis};
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::UnitSpec;
@@ -34,18 +32,11 @@ fn closed_form_rests_equal_the_step_by_step_riccati() {
     let unit = UnitSpec::preset("nav").unwrap();
     let opts = CalibrationOptions::for_unit(&unit);
     let taus = [Some(30.0), Some(120.0), None];
-    let t0 = Instant::now();
     let fast = analyze_sweep(&plan, &unit, &opts, &taus).unwrap();
-    let t_fast = t0.elapsed();
     for (a, &tau) in fast.iter().zip(&taus) {
-        let t1 = Instant::now();
         let slow = analyze_step_by_step(&plan, &unit, &opts, tau).unwrap();
         let (ds, dc) = worst(a, &slow);
-        eprintln!(
-            "tau {tau:?}: sigma {ds:.2e}, correlation {dc:.2e} (step by step {:?})",
-            t1.elapsed()
-        );
+        eprintln!("tau {tau:?}: sigma {ds:.2e}, correlation {dc:.2e}");
         assert!(ds < 1e-9 && dc < 1e-9, "tau {tau:?}: {ds} {dc}");
     }
-    eprintln!("fast sweep of {} tau: {t_fast:?}", taus.len());
 }

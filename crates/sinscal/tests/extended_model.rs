@@ -185,6 +185,8 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
         "the 27 alone: raw {:.3e}, compensated {base_err:.3e} m/s",
         diff(&velocities(&timed, &raw27))
     );
+    // The floor allowed below: rounding and the time grid, ~1e-8 m/s.
+    assert!(base_err < 1e-7, "the 27 alone left {base_err:e} m/s");
     let mut left_alone = 0.0;
     for g in &sinscal::imu::Group::EXTENDED[7..] {
         let one = ParamVector::from_fn(|i, _| {

@@ -25,22 +25,14 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
     let (run, truth, samples) = common::simulate_to_vec(&plan, &unit, 5);
     let model: StoredModel = common::stored_model(&run.plan, &unit, &samples);
     let setup = filter_setup(&run.plan, &unit, true);
-    let t0 = std::time::Instant::now();
+    // The timings are the bench's (benches/filters.rs): a test shares its
+    // process with the others.
     let mut structured = StructuredFilter::new(setup.clone());
     model.replay(&mut structured).unwrap();
-    let t1 = std::time::Instant::now();
     let mut sequential = SequentialFilter::new(setup.clone());
     model.replay(&mut sequential).unwrap();
-    let t2 = std::time::Instant::now();
     let mut dense = DenseFilter::new(setup.clone(), &model.starts);
     model.replay(&mut dense).unwrap();
-    let t3 = std::time::Instant::now();
-    eprintln!(
-        "structured {:?}, sequential {:?}, dense {:?}",
-        t1 - t0,
-        t2 - t1,
-        t3 - t2
-    );
     let s = structured.posterior();
     let (e1, p1) = common::estimate_and_covariance_differences(&s, &sequential.posterior());
     let (e2, p2) = common::estimate_and_covariance_differences(&s, &dense.posterior());

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use sinscal::imu::UnitSpec;
 use sinscal::io::output::{complete_interrupted_commit, JOURNAL_NAME};
-use sinscal::io::Outputs;
+use sinscal::io::{LogError, Outputs};
 use sinscal::plan::Plan;
 use sinscal::sim::truth_file::TruthFile;
 use sinscal::sim::{self, timed_plan};
@@ -121,9 +121,21 @@ fn the_next_writer_and_the_plan_and_log_readers_finish_it_too() {
     let plan = Plan::from_path(&dir.join("plan.toml")).unwrap();
     assert_eq!(plan.operations.len(), 14);
     assert_eq!(seeds(&dir), [3, 3, 3]);
-    // The log reader (it then refuses the stand-in log's content).
+    // The log reader: it finishes the set first, so the stand-in log it
+    // then refuses is seed 4's.
     stage(&dir, 4).commit_stopping_after(0).unwrap();
-    assert!(sinscal::io::open_log(&dir.join("imu.csv"), None).is_err());
+    let e = sinscal::io::open_log(&dir.join("imu.csv"), None)
+        .err()
+        .expect("the stand-in log is not a log");
+    assert!(
+        matches!(&e, LogError::Header { found, .. } if found == "log of seed 4"),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string()
+            .contains("imu.csv: line 1: header is 'log of seed 4'"),
+        "{e}"
+    );
     assert_eq!(seeds(&dir), [4, 4, 4]);
     assert!(!dir.join(JOURNAL_NAME).exists());
 }

@@ -141,4 +141,7 @@ fn a_nav_prior_with_errors_far_outside_it_iterates() {
         r.iterations
     );
     assert!(z < 4.0, "iterated: largest normalized error {z}");
+    // The comparison: 7σ is outside the one-pass envelope but not so far
+    // that one pass breaks; the extra passes are the envelope's margin.
+    assert!(z1 < 4.0, "one pass: largest normalized error {z1}");
 }

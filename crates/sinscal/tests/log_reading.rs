@@ -401,7 +401,8 @@ fn standard_input_style_streams_keep_their_first_bytes() {
     let fifo = dir.path().join("pipe");
     let made = std::process::Command::new("mkfifo").arg(&fifo).status();
     if !made.is_ok_and(|s| s.success()) {
-        return; // no mkfifo here: nothing to test
+        eprintln!("skipped: no mkfifo here to make a pipe");
+        return;
     }
     let writer = {
         let fifo = fifo.clone();
@@ -569,7 +570,11 @@ fn a_singular_compensation_is_an_error() {
     let mut p = ParamVector::zeros();
     p[Param::GammaGXy.index()] = 1.0;
     p[Param::GammaGYx.index()] = 1.0;
-    assert!(Compensator::try_new(InstrumentErrors::new(p)).is_err());
+    let e = Compensator::try_new(InstrumentErrors::new(p))
+        .expect_err("equal rows of I + Γ are refused");
+    assert_eq!(e.triad, "gyro");
+    assert!(e.smallest < 1e-9 * e.largest, "{e}");
+    assert!(e.to_string().contains("gyro compensation matrix"), "{e}");
     assert!(Compensator::try_new(InstrumentErrors::new(ParamVector::zeros())).is_ok());
 }
 

@@ -65,13 +65,15 @@ fn a_90_degree_heading_mislabel_is_refused_every_time() {
             .to_string();
         assert!(e.contains("operation 1"), "seed {seed}: {e}");
         if seed == 1 {
-            // What the innovation test alone says (not asserted: it passes).
+            // Why the direct check is needed: the innovation test alone
+            // passes the mislabelled plan.
             let mut off = opts;
             off.check_orientation = false;
             let (failed, overall) = innovation_failures(&wrong, &unit, &off, &samples);
             eprintln!(
                 "orientation check off: failed operations {failed:?}, overall failed: {overall}"
             );
+            assert!(failed.is_empty() && !overall, "{failed:?} {overall}");
         }
     }
 }

@@ -120,9 +120,9 @@ fn drop_edges(
 }
 
 /// Segments, checks the starts against the truth within `tol_samples`,
-/// navigates with the segmented plan and returns the final horizontal
-/// velocity of each operation with both plans (segmented, true).
-fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64) {
+/// navigates with the segmented plan and, where the true plan runs on the
+/// log, compares the aligned attitudes of both; returns whether it did.
+fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64) -> bool {
     let dt = 1.0 / timed.sample_rate_hz;
     let read = as_read(samples, dt);
     let seg = segment(&plan(), ok(&read)).unwrap_or_else(|e| panic!("{e}"));
@@ -164,17 +164,20 @@ fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64)
     run_plan(&seg.plan, ok(&read), opts, &mut on_seg)
         .unwrap_or_else(|e| panic!("navigation on the segmented plan: {e}"));
     let mut on_truth = RecordCollector::default();
-    run_plan(timed, ok(&as_read(samples, dt)), opts, &mut on_truth).ok();
+    let truth_ran = run_plan(timed, ok(&as_read(samples, dt)), opts, &mut on_truth);
     assert_eq!(on_seg.alignments.len(), timed.operations.len());
     // Same data, start within two samples: the aligned attitudes agree to
     // far below the alignment's own noise (a few µrad from 2 of 6000
-    // samples), when the true plan runs at all on the edited log.
-    if on_truth.alignments.len() == on_seg.alignments.len() {
-        for (a, b) in on_seg.alignments.iter().zip(&on_truth.alignments) {
-            let d = sinscal::nav::attitude_error(&a.attitude, &b.attitude).norm();
-            assert!(d < 1e-4, "aligned attitudes differ by {d:.2e} rad");
-        }
+    // samples), when the true plan aligns every operation of the log.
+    if on_truth.alignments.len() != on_seg.alignments.len() {
+        eprintln!("the true plan does not align every operation: {truth_ran:?}");
+        return false;
     }
+    for (a, b) in on_seg.alignments.iter().zip(&on_truth.alignments) {
+        let d = sinscal::nav::attitude_error(&a.attitude, &b.attitude).norm();
+        assert!(d < 1e-4, "aligned attitudes differ by {d:.2e} rad");
+    }
+    true
 }
 
 #[test]
@@ -182,7 +185,7 @@ fn jittered_timing_nav_unit() {
     let unit = UnitSpec::preset("nav").unwrap();
     for seed in [1, 2, 3] {
         let (timed, samples) = common::simulated_log(&jittered(&plan(), seed), &unit, seed);
-        check(&unit, &samples, &timed, 1.0);
+        assert!(check(&unit, &samples, &timed, 1.0), "seed {seed}");
     }
 }
 
@@ -196,7 +199,7 @@ fn jittered_timing_mems_unit() {
     let unit = UnitSpec::preset("mems").unwrap();
     for seed in [4, 5] {
         let (timed, samples) = common::simulated_log(&jittered(&plan(), seed), &unit, seed);
-        check(&unit, &samples, &timed, 0.5);
+        assert!(check(&unit, &samples, &timed, 0.5), "seed {seed}");
     }
 }
 

@@ -30,6 +30,17 @@ use sinscal::nav::{attitude_error, NavRecord};
 use sinscal::plan::Plan;
 use sinscal::sim::{self, Truth};
 
+/// Bound of the worst |slope − first order| / |step| over the accelerometer
+/// cases: the second-order terms left out of `Earth::rest_slope` (each
+/// ≤ 3e-5 of the step) and of the step's resolution (|φ|² ~ 1e-6).
+const ACCEL_RELATIVE: f64 = 1e-4;
+
+/// Bound of the worst |slope − first order| / |g Δφ| over the gyro cases
+/// (10σ errors, 90° turns): second order in the attitude error, |φ|²/|Δφ|
+/// ≤ 2e-3 (|φ| ≤ 1.6e-3 rad), and the Earth-rate couplings during the
+/// turn, Ω·T_turn ≈ 2.4e-4.
+const GYRO_RELATIVE: f64 = 3e-3;
+
 /// Ten times the nav-grade prior σ of a parameter.
 fn ten_sigma(q: Param) -> f64 {
     10.0 * UnitSpec::preset("nav").unwrap().prior_sigma[q.index()]
@@ -396,6 +407,10 @@ fn accelerometer_bias_doubles_after_vertical_turn() {
         &mut worst,
     );
     eprintln!("accelerometer biases: worst |slope − first order| / |step| = {worst:.2e}");
+    assert!(
+        worst < ACCEL_RELATIVE,
+        "accelerometer biases: {worst:.2e} of the step"
+    );
 }
 
 #[test]
@@ -451,6 +466,10 @@ fn accelerometer_scale_factors_need_a_tilted_axis() {
         &mut worst,
     );
     eprintln!("accelerometer scale factors: worst |slope − first order| / |step| = {worst:.2e}");
+    assert!(
+        worst < ACCEL_RELATIVE,
+        "accelerometer scale factors: {worst:.2e} of the step"
+    );
 }
 
 #[test]
@@ -488,6 +507,10 @@ fn accelerometer_misalignments_after_vertical_turn() {
         &mut worst,
     );
     eprintln!("accelerometer misalignments: worst |slope − first order| / |step| = {worst:.2e}");
+    assert!(
+        worst < ACCEL_RELATIVE,
+        "accelerometer misalignments: {worst:.2e} of the step"
+    );
 }
 
 // ------------------------------------------------------------------------
@@ -609,6 +632,10 @@ fn gyro_scale_factor_over_a_horizontal_turn() {
         &mut worst,
     );
     eprintln!("gyro scale factors: worst |slope − first order| / |g Δφ| = {worst:.2e}");
+    assert!(
+        worst < GYRO_RELATIVE,
+        "gyro scale factors: {worst:.2e} of g·Δφ"
+    );
 }
 
 #[test]
@@ -656,6 +683,10 @@ fn gyro_misalignment_over_a_horizontal_turn() {
         &mut worst,
     );
     eprintln!("gyro misalignments: worst |slope − first order| / |g Δφ| = {worst:.2e}");
+    assert!(
+        worst < GYRO_RELATIVE,
+        "gyro misalignments: {worst:.2e} of g·Δφ"
+    );
 }
 
 // ------------------------------------------------------------------------
@@ -980,4 +1011,12 @@ fn proof_mass_offsets_transient_during_turn() {
     let mixed = [r, -0.7 * r, 0.4 * r, 0.9 * r, -0.5 * r, 0.6 * r];
     check_rho("all rho", mixed, &mut worst);
     eprintln!("proof-mass transient: worst |meas − pred| / peak = {worst:.3e}");
+    // Relative to each turn's peak (≥ 1.8e-2 m/s here, where the 1e-6 m/s
+    // allowance per sample is 5.5e-5 of it) the prediction leaves out
+    // Schuler, 1.7e-5 of the peak, second-order Coriolis, ~1e-6, and the
+    // navigator's own error through the turn: 1e-4 of the peak bounds them.
+    assert!(
+        worst < 1e-4,
+        "proof-mass transient: {worst:.3e} of the peak"
+    );
 }

@@ -519,8 +519,18 @@ mod tests {
         }
     }
 
+    /// The AVX2 build against the plain one; skipped with a notice on a CPU
+    /// without AVX2, where both would be the plain build.
     #[test]
     fn vectorised_sum_is_the_plain_sum_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        if !avx2 {
+            eprintln!("skipped: no AVX2 on this CPU, second_difference_sum is the plain sum");
+            return;
+        }
         let x: Vec<f64> = (0..10_007)
             .map(|i| ((i * 7919) % 10007) as f64 * 1e-3 + (i as f64).sqrt())
             .collect();
