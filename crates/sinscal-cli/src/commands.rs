@@ -250,8 +250,7 @@ pub fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
     if let Some(c) = check {
         crate::cmd_noise::print_noise_check(c.finish(), imu);
     }
-    let mut doc =
-        CalibrationFile::from_original(job.plan, job.unit, &r, &imu.display().to_string());
+    let mut doc = r.to_file(job.plan, job.unit, &imu.display().to_string());
     // One pass of linear formulas: the same envelope as the filter's.
     let lin = Linearization::check(job.unit, &doc.estimates());
     doc.linearization = Some(LinearizationEntry::new(&lin));

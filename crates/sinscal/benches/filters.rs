@@ -80,9 +80,9 @@ fn structured_with<const C: usize>(
 fn term_sets(c: &mut Criterion) {
     let mut g = c.benchmark_group("structured filter by term set, default plan");
     g.sample_size(10);
-    structured_with::<{ sinscal::errmodel::NC }>(&mut g, "nav");
-    structured_with::<{ sinscal::errmodel::NC_31 }>(&mut g, "nav-31");
-    structured_with::<{ sinscal::errmodel::NC_46 }>(&mut g, "nav-46");
+    structured_with::<{ sinscal::telescope::NC }>(&mut g, "nav");
+    structured_with::<{ sinscal::telescope::NC_31 }>(&mut g, "nav-31");
+    structured_with::<{ sinscal::telescope::NC_46 }>(&mut g, "nav-46");
     g.finish();
 }
 

@@ -15,12 +15,12 @@
 use std::hint::black_box;
 
 use sinscal::calibration::{build_model, filter_setup, CalibrationOptions};
-use sinscal::errmodel::{NC, NC_31, NC_46};
 use sinscal::filter::structured::StructuredFilter;
 use sinscal::filter::{StoredModel, TelescopicFilter};
 use sinscal::imu::{TermSet, UnitSpec};
 use sinscal::plan::Plan;
 use sinscal::sim;
+use sinscal::telescope::{NC, NC_31, NC_46};
 
 const PLAN: &str = r#"
 name = "short-3"

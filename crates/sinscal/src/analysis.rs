@@ -30,9 +30,7 @@ use crate::calibration::{
     build_model, filter_setup, model_noise, weakest_directions, CalibrationError,
     CalibrationOptions, WeakDirection,
 };
-use crate::errmodel::{
-    Interval, ModelBuilder, ModelError, ModelSink, OperationStart, NC, NC_31, NC_46, NX,
-};
+use crate::errmodel::{Interval, ModelBuilder, ModelError, ModelSink, OperationStart};
 use crate::filter::kalman::{check_pd, reduced_gravity, reduced_step, seed_reduced, symmetrize};
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{
@@ -44,6 +42,7 @@ use crate::nav::{run_plan, Alignment, NavObserver, NavOptions, NavRecord, StepVi
 use crate::plan::Plan;
 use crate::sim;
 use crate::telescope::Layout;
+use crate::telescope::{NC, NC_31, NC_46, NX};
 
 /// Rest after the turn that the nominal run simulates (s); the remainder is
 /// propagated in closed form. The error model uses measured rates up to

@@ -48,15 +48,17 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
 use crate::nav::skew;
 
+use crate::calibration::file::{Algorithm, CalibrationFile, ParameterEstimate};
 use crate::calibration::{check_prior, model_noise, CalibrationError, CalibrationOptions};
 use crate::earth::{Site, WGS84_OMEGA};
-use crate::errmodel::{operation_start, sensitivities, ModelNoise, NC, TURN_MARGIN_S};
+use crate::errmodel::{operation_start, sensitivities, ModelNoise, TURN_MARGIN_S};
 use crate::imu::{AlignmentMode, Param, ParamVector, RateProducts, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
 use crate::nav::{
     run_plan, Alignment, FanOut, NavError, NavObserver, NavOptions, NavRecord, NoObserver, StepView,
 };
 use crate::plan::Plan;
+use crate::telescope::NC;
 
 /// Slope equations per operation (V_E and V_N).
 pub const SLOPES_PER_OPERATION: usize = 2;
@@ -918,6 +920,38 @@ impl OriginalResult {
             return None;
         }
         Some((self.estimate.estimate[p.index()], self.estimate.sigma(p)?))
+    }
+
+    /// The file of an original-algorithm calibration: the parameters it
+    /// does not estimate carry `estimated: false`, estimate 0, prior σ.
+    pub fn to_file(&self, plan: &Plan, unit: &UnitSpec, log: &str) -> CalibrationFile {
+        let parameters = Param::ALL
+            .iter()
+            .map(|p| {
+                let prior = unit.prior_sigma[p.index()];
+                let (estimate, sigma, estimated) = match self.parameter(*p) {
+                    Some((e, s)) => (e, s, true),
+                    None => (0.0, prior, false),
+                };
+                ParameterEstimate {
+                    name: p.name().into(),
+                    unit: p.unit().into(),
+                    estimate,
+                    sigma: Some(sigma),
+                    prior_sigma: Some(prior),
+                    estimated,
+                }
+            })
+            .collect();
+        let mut f = CalibrationFile::new(Algorithm::Original, parameters, plan, log);
+        f.estimated = Some(
+            self.selection
+                .params
+                .iter()
+                .map(|p| p.name().to_string())
+                .collect(),
+        );
+        f
     }
 }
 

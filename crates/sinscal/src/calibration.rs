@@ -11,7 +11,7 @@ pub mod linearization;
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink, NC, NC_31, NC_46};
+use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink};
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, TelescopicFilter};
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
@@ -19,6 +19,7 @@ use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
+use crate::telescope::{NC, NC_31, NC_46};
 pub use linearization::{Linearization, AUTO_MAX_ITERATIONS, ONE_PASS_ENVELOPE};
 
 #[derive(Debug, thiserror::Error)]
@@ -183,7 +184,7 @@ pub fn build_model<const C: usize, I, S>(
     opts: &CalibrationOptions,
     samples: I,
     sink: &mut S,
-    about: Option<crate::errmodel::VecC<C>>,
+    about: Option<crate::telescope::VecC<C>>,
 ) -> Result<(), CalibrationError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
@@ -200,7 +201,7 @@ pub fn build_model_observed<const C: usize, I, S, E>(
     opts: &CalibrationOptions,
     samples: I,
     sink: &mut S,
-    about: Option<crate::errmodel::VecC<C>>,
+    about: Option<crate::telescope::VecC<C>>,
     extra: &mut E,
 ) -> Result<(), CalibrationError>
 where

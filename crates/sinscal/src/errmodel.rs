@@ -25,88 +25,21 @@
 //! ends each output interval (1.7e-3 rad/s for a MEMS unit at 400 Hz), a
 //! regressor the filter took for information on ρ (docs/model.md §6 (b)).
 
-use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
 use crate::bench::BenchMotion;
 use crate::nav::skew;
 
 use crate::earth::{Site, WGS84_OMEGA};
-use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts, N_MAX, N_PARAMS};
+use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts};
 use crate::nav::{Alignment, NavError, NavObserver, NavRecord, StepView};
 use crate::plan::Plan;
-use crate::telescope::Layout;
+use crate::telescope::{
+    Layout, Mat7, Mat7C, RowC, Scaling, VecC, DV_E, DV_N, DX_E, DX_N, NC, NX, PHI_E, PHI_N, PHI_U,
+};
 
 /// Margin around the planned turn inside which measured rates are used (s).
 pub const TURN_MARGIN_S: f64 = 1.0;
-
-/// Size of one operation's navigation-error block.
-pub const NX: usize = 7;
-/// Number of constants (27 parameters + δg; where δg sits is
-/// [`crate::telescope::Layout::DG`]).
-pub const NC: usize = N_PARAMS + 1;
-/// Number of constants of the 31-parameter model (+ δg).
-pub const NC_31: usize = 31 + 1;
-/// Number of constants of the 46-parameter model (+ δg).
-pub const NC_46: usize = N_MAX + 1;
-
-/// The navigation-error states of one block, in block order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NavState {
-    /// Position error East (m).
-    DxE,
-    /// Position error North (m).
-    DxN,
-    /// Velocity error East (m/s).
-    DvE,
-    /// Velocity error North (m/s).
-    DvN,
-    /// Attitude error about East (rad), C̃ = (I − [φ×])C.
-    PhiE,
-    /// Attitude error about North (rad).
-    PhiN,
-    /// Attitude error about Up (rad).
-    PhiU,
-}
-
-impl NavState {
-    pub const ALL: [NavState; NX] = [
-        NavState::DxE,
-        NavState::DxN,
-        NavState::DvE,
-        NavState::DvN,
-        NavState::PhiE,
-        NavState::PhiN,
-        NavState::PhiU,
-    ];
-    pub const fn index(self) -> usize {
-        self as usize
-    }
-    pub const fn name(self) -> &'static str {
-        BLOCK_NAMES[self as usize]
-    }
-    pub const fn unit(self) -> &'static str {
-        BLOCK_UNITS[self as usize]
-    }
-}
-
-/// Block indices of the states, for matrix indexing.
-pub const DX_E: usize = NavState::DxE.index();
-pub const DX_N: usize = NavState::DxN.index();
-pub const DV_E: usize = NavState::DvE.index();
-pub const DV_N: usize = NavState::DvN.index();
-pub const PHI_E: usize = NavState::PhiE.index();
-pub const PHI_N: usize = NavState::PhiN.index();
-pub const PHI_U: usize = NavState::PhiU.index();
-
-pub type Mat7 = SMatrix<f64, NX, NX>;
-pub type Mat7C<const C: usize = NC> = SMatrix<f64, NX, C>;
-pub type RowC<const C: usize = NC> = SMatrix<f64, 1, C>;
-pub type VecC<const C: usize = NC> = SVector<f64, C>;
-pub type Vec7 = SVector<f64, NX>;
-
-/// Names of the block components, in order.
-pub const BLOCK_NAMES: [&str; NX] = ["dx_E", "dx_N", "dV_E", "dV_N", "phi_E", "phi_N", "phi_U"];
-pub const BLOCK_UNITS: [&str; NX] = ["m", "m", "m/s", "m/s", "rad", "rad", "rad"];
 
 /// Statistical settings of the model (SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -250,6 +183,23 @@ pub struct OperationStart<const C: usize = NC> {
     pub gravity_r: f64,
 }
 
+impl<const C: usize> OperationStart<C> {
+    /// An operation start in scaled coordinates X̃ = D⁻¹X: L̃ = D_x⁻¹ L D_c,
+    /// W̃ = D_x⁻¹ W D_x⁻¹, h̃_g = h_g D_c (all 28 constants; without the
+    /// gravity measurement the δg column is zero and stays inert).
+    /// C must be the number of parameters + 1.
+    pub fn scaled(&self, scaling: &Scaling) -> OperationStart<C> {
+        let (s, dx, dc) = (self, &scaling.block_scale, &scaling.const_sigma[..C]);
+        OperationStart {
+            link: Mat7C::<C>::from_fn(|i, j| s.link[(i, j)] * dc[j] / dx[i]),
+            noise: Mat7::from_fn(|i, j| s.noise[(i, j)] / (dx[i] * dx[j])),
+            gravity_row: RowC::<C>::from_fn(|_, j| s.gravity_row[j] * dc[j]),
+            gravity_z: s.gravity_z,
+            gravity_r: s.gravity_r,
+        }
+    }
+}
+
 /// One output interval: x⁺ = Φx + Gc + w (w ~ N(0, Q)), then z = Hx + r
 /// with H picking δV_E, δV_N.
 #[derive(Debug, Clone, PartialEq)]
@@ -261,6 +211,23 @@ pub struct Interval<const C: usize = NC> {
     pub r: Matrix2<f64>,
     /// Time since navigation start at the end of the interval (s).
     pub t_nav: f64,
+}
+
+impl<const C: usize> Interval<C> {
+    /// An output interval in scaled coordinates: Φ̃ = D_x⁻¹ΦD_x,
+    /// G̃ = D_x⁻¹GD_c, Q̃ = D_x⁻¹QD_x⁻¹; z and R stay in m/s (the scale of the
+    /// velocity states goes into H, [`Scaling::velocity_h`]).
+    pub fn scaled(&self, scaling: &Scaling) -> Interval<C> {
+        let (m, dx, dc) = (self, &scaling.block_scale, &scaling.const_sigma[..C]);
+        Interval {
+            phi: Mat7::from_fn(|i, j| m.phi[(i, j)] * dx[j] / dx[i]),
+            g: Mat7C::<C>::from_fn(|i, j| m.g[(i, j)] * dc[j] / dx[i]),
+            q: Mat7::from_fn(|i, j| m.q[(i, j)] / (dx[i] * dx[j])),
+            z: m.z,
+            r: m.r,
+            t_nav: m.t_nav,
+        }
+    }
 }
 
 /// The navigation-time windows (from the navigation start) in which the

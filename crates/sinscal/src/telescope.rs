@@ -19,10 +19,78 @@
 use std::ops::Range;
 
 use crate::earth::WGS84_OMEGA;
-use crate::errmodel::{
-    Interval, Mat7, Mat7C, OperationStart, RowC, BLOCK_NAMES, BLOCK_UNITS, DV_E, DV_N, NX,
-};
-use crate::imu::{Param, ParamVector, TermSet, N_PARAMS};
+use nalgebra::{SMatrix, SVector};
+
+use crate::imu::{Param, ParamVector, TermSet, N_MAX, N_PARAMS};
+
+/// Size of one operation's navigation-error block.
+pub const NX: usize = 7;
+/// Number of constants (27 parameters + δg; where δg sits is
+/// [`Layout::dg_column`]).
+pub const NC: usize = N_PARAMS + 1;
+/// Number of constants of the 31-parameter model (+ δg).
+pub const NC_31: usize = 31 + 1;
+/// Number of constants of the 46-parameter model (+ δg).
+pub const NC_46: usize = N_MAX + 1;
+
+/// The navigation-error states of one block, in block order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NavState {
+    /// Position error East (m).
+    DxE,
+    /// Position error North (m).
+    DxN,
+    /// Velocity error East (m/s).
+    DvE,
+    /// Velocity error North (m/s).
+    DvN,
+    /// Attitude error about East (rad), C̃ = (I − [φ×])C.
+    PhiE,
+    /// Attitude error about North (rad).
+    PhiN,
+    /// Attitude error about Up (rad).
+    PhiU,
+}
+
+impl NavState {
+    pub const ALL: [NavState; NX] = [
+        NavState::DxE,
+        NavState::DxN,
+        NavState::DvE,
+        NavState::DvN,
+        NavState::PhiE,
+        NavState::PhiN,
+        NavState::PhiU,
+    ];
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+    pub const fn name(self) -> &'static str {
+        BLOCK_NAMES[self as usize]
+    }
+    pub const fn unit(self) -> &'static str {
+        BLOCK_UNITS[self as usize]
+    }
+}
+
+/// Block indices of the states, for matrix indexing.
+pub const DX_E: usize = NavState::DxE.index();
+pub const DX_N: usize = NavState::DxN.index();
+pub const DV_E: usize = NavState::DvE.index();
+pub const DV_N: usize = NavState::DvN.index();
+pub const PHI_E: usize = NavState::PhiE.index();
+pub const PHI_N: usize = NavState::PhiN.index();
+pub const PHI_U: usize = NavState::PhiU.index();
+
+pub type Mat7 = SMatrix<f64, NX, NX>;
+pub type Mat7C<const C: usize = NC> = SMatrix<f64, NX, C>;
+pub type RowC<const C: usize = NC> = SMatrix<f64, 1, C>;
+pub type VecC<const C: usize = NC> = SVector<f64, C>;
+pub type Vec7 = SVector<f64, NX>;
+
+/// Names of the block components, in order.
+pub const BLOCK_NAMES: [&str; NX] = ["dx_E", "dx_N", "dV_E", "dV_N", "phi_E", "phi_N", "phi_U"];
+pub const BLOCK_UNITS: [&str; NX] = ["m", "m", "m/s", "m/s", "rad", "rad", "rad"];
 
 /// Names and positions of the telescopic state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -163,36 +231,6 @@ impl Scaling {
 }
 
 impl Scaling {
-    /// An operation start in scaled coordinates X̃ = D⁻¹X: L̃ = D_x⁻¹ L D_c,
-    /// W̃ = D_x⁻¹ W D_x⁻¹, h̃_g = h_g D_c (all 28 constants; without the
-    /// gravity measurement the δg column is zero and stays inert).
-    /// C must be the number of parameters + 1.
-    pub fn scale_start<const C: usize>(&self, s: &OperationStart<C>) -> OperationStart<C> {
-        let (dx, dc) = (&self.block_scale, &self.const_sigma[..C]);
-        OperationStart {
-            link: Mat7C::<C>::from_fn(|i, j| s.link[(i, j)] * dc[j] / dx[i]),
-            noise: Mat7::from_fn(|i, j| s.noise[(i, j)] / (dx[i] * dx[j])),
-            gravity_row: RowC::<C>::from_fn(|_, j| s.gravity_row[j] * dc[j]),
-            gravity_z: s.gravity_z,
-            gravity_r: s.gravity_r,
-        }
-    }
-
-    /// An output interval in scaled coordinates: Φ̃ = D_x⁻¹ΦD_x,
-    /// G̃ = D_x⁻¹GD_c, Q̃ = D_x⁻¹QD_x⁻¹; z and R stay in m/s (the scale of the
-    /// velocity states goes into H, [`Scaling::velocity_h`]).
-    pub fn scale_interval<const C: usize>(&self, m: &Interval<C>) -> Interval<C> {
-        let (dx, dc) = (&self.block_scale, &self.const_sigma[..C]);
-        Interval {
-            phi: Mat7::from_fn(|i, j| m.phi[(i, j)] * dx[j] / dx[i]),
-            g: Mat7C::<C>::from_fn(|i, j| m.g[(i, j)] * dc[j] / dx[i]),
-            q: Mat7::from_fn(|i, j| m.q[(i, j)] / (dx[i] * dx[j])),
-            z: m.z,
-            r: m.r,
-            t_nav: m.t_nav,
-        }
-    }
-
     /// The scaled velocity measurement `z = (h_E·x̃[δV_E], h_N·x̃[δV_N]) + r`.
     pub fn velocity_h(&self) -> [f64; 2] {
         [self.block_scale[DV_E], self.block_scale[DV_N]]

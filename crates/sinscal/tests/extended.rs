@@ -24,7 +24,6 @@ mod common;
 
 use rayon::prelude::*;
 use sinscal::calibration::{build_model, calibrate_once, filter_setup, CalibrationOptions};
-use sinscal::errmodel::{Vec7, VecC, NC_31, NC_46};
 use sinscal::filter::dense::DenseFilter;
 use sinscal::filter::sequential::SequentialFilter;
 use sinscal::filter::structured::StructuredFilter;
@@ -34,6 +33,7 @@ use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::sim;
+use sinscal::telescope::{Vec7, VecC, NC_31, NC_46};
 
 /// A short plan with the default plan's kinds of turns (vertical and
 /// horizontal axes, tilted start), for the quick checks.

@@ -5,13 +5,13 @@
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use sinscal::calibration::{build_model, CalibrationOptions};
-use sinscal::errmodel::{Vec7, VecC};
 use sinscal::filter::StoredModel;
 use sinscal::imu::{Param, ParamVector, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::sim;
+use sinscal::telescope::{Vec7, VecC};
 
 /// Worst relative mismatch over operations: max |V_lin − V_nav| / peak |V_nav|.
 /// The model is linearized about the true p (B at the attitude halfway

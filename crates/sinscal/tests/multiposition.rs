@@ -15,13 +15,13 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 use sinscal::analysis::{analyze, analyze_step_by_step};
 use sinscal::calibration::{build_model, calibrate_once, CalibrationOptions};
-use sinscal::errmodel::{Vec7, VecC};
 use sinscal::filter::StoredModel;
 use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
 use sinscal::io::ImuSample;
 use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::sim;
+use sinscal::telescope::{Vec7, VecC};
 
 fn plan_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../plans/multiposition-19.toml")

@@ -3,7 +3,6 @@
 //! σ, and its velocity residuals are at the measurement-noise level.
 
 use sinscal::calibration::{build_model, filter_setup, CalibrationOptions};
-use sinscal::errmodel::PHI_E;
 use sinscal::filter::smoother::smooth;
 use sinscal::filter::StoredModel;
 use sinscal::imu::UnitSpec;
@@ -11,6 +10,7 @@ use sinscal::io::ImuSample;
 use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::sim;
+use sinscal::telescope::PHI_E;
 
 #[test]
 fn smoothed_attitude_history_matches_the_truth() {

@@ -2,13 +2,14 @@
 //! over a stored model, the fixed-interval smoother for each operation's
 //! velocity residuals, and the σ of every parameter along the way.
 
-use crate::errmodel::{Interval, ModelSink, OperationStart, NC, NC_31, NC_46};
+use crate::errmodel::{Interval, ModelSink, OperationStart};
 use crate::filter::smoother::smooth;
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, StoredModel, TelescopicFilter};
 use crate::imu::{ParamVector, TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
 use crate::plan::Plan;
+use crate::telescope::{NC, NC_31, NC_46};
 
 use super::{
     build_model, check_prior, filter_setup, weakest_directions, CalibrationError,

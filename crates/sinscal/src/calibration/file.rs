@@ -11,7 +11,6 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{CalibrationOptions, CalibrationResult, Linearization, WeakDirection};
-use crate::baseline::OriginalResult;
 use crate::file_error::FileError;
 use crate::imu::{AlignmentMode, Param, ParamVector, TermSet, UnitSpec, N_MAX, N_PARAMS};
 use crate::plan::Plan;
@@ -419,7 +418,7 @@ fn prior_entry(unit: &UnitSpec) -> PriorEntry {
 }
 
 impl CalibrationFile {
-    fn new(
+    pub(crate) fn new(
         algorithm: Algorithm,
         parameters: Vec<ParameterEstimate>,
         plan: &Plan,
@@ -496,38 +495,6 @@ impl CalibrationFile {
             &r.innovations,
             INNOVATION_SIGNIFICANCE,
         ));
-        f
-    }
-
-    /// The file of an original-algorithm calibration: the parameters it
-    /// does not estimate carry `estimated: false`, estimate 0, prior σ.
-    pub fn from_original(plan: &Plan, unit: &UnitSpec, r: &OriginalResult, log: &str) -> Self {
-        let parameters = Param::ALL
-            .iter()
-            .map(|p| {
-                let prior = unit.prior_sigma[p.index()];
-                let (estimate, sigma, estimated) = match r.parameter(*p) {
-                    Some((e, s)) => (e, s, true),
-                    None => (0.0, prior, false),
-                };
-                ParameterEstimate {
-                    name: p.name().into(),
-                    unit: p.unit().into(),
-                    estimate,
-                    sigma: Some(sigma),
-                    prior_sigma: Some(prior),
-                    estimated,
-                }
-            })
-            .collect();
-        let mut f = CalibrationFile::new(Algorithm::Original, parameters, plan, log);
-        f.estimated = Some(
-            r.selection
-                .params
-                .iter()
-                .map(|p| p.name().to_string())
-                .collect(),
-        );
         f
     }
 

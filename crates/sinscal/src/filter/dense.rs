@@ -6,7 +6,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::kalman::check_pd;
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
-use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
+use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::telescope::NX;
 
 pub struct DenseFilter {
     pub setup: FilterSetup,

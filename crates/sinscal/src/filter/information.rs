@@ -22,11 +22,10 @@ use nalgebra::{Cholesky, Const, DMatrix, DVector, SMatrix, SVector};
 
 use super::kalman::BlockGivenConstants;
 use super::{FilterError, FilterSetup, Posterior};
-use crate::errmodel::{
-    Interval, Mat7, Mat7C, ModelError, ModelSink, OperationStart, Vec7, DV_E, DV_N, NC, NX,
-};
+use crate::errmodel::{Interval, ModelError, ModelSink, OperationStart};
 use crate::nav::{Alignment, NavObserver, NavRecord};
 use crate::telescope::Scaling;
+use crate::telescope::{Mat7, Mat7C, Vec7, DV_E, DV_N, NC, NX};
 
 type MatCC = SMatrix<f64, NC, NC>;
 type VecCC = SVector<f64, NC>;
@@ -248,7 +247,7 @@ impl ModelSink for WindowedInformation {
         }
         self.op = Some(op);
         self.next_window = 0;
-        let s = self.scaling.scale_start(s);
+        let s = s.scaled(&self.scaling);
         self.block = Some(BlockGivenConstants::seed(&s));
         self.j_op = MatCC::zeros();
         self.h_op = VecCC::zeros();

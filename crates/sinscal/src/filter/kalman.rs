@@ -16,7 +16,8 @@ use std::ops::Range;
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Matrix2, SMatrix, SVector, Vector2};
 
 use super::{FilterError, ScaledInterval, ScaledStart};
-use crate::errmodel::{Interval, Mat7, Mat7C, OperationStart, Vec7, VecC, DV_E, DV_N, NC, NX};
+use crate::errmodel::{Interval, OperationStart};
+use crate::telescope::{Mat7, Mat7C, Vec7, VecC, DV_E, DV_N, NC, NX};
 
 /// Predict x_a ← Φ x_a + G x_c (+ noise Q on the a-block) where `a` is the
 /// active block (7 states at `a0`) and `c` the constants (at `c0`). Only the

@@ -30,8 +30,9 @@ pub use innovation::{ChiSquareTest, ConsistencyTest, InnovationStats, OperationN
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::errmodel::{Interval, ModelSink, OperationStart, DV_E, DV_N, NC, NX};
+use crate::errmodel::{Interval, ModelSink, OperationStart};
 use crate::telescope::{Layout, Scaling};
+use crate::telescope::{DV_E, DV_N, NC, NX};
 
 /// Numerical failure of a filter.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -133,7 +134,7 @@ impl FilterSetup {
     /// [`Scaling::scale_start`] as dynamic matrices over the n_c constants.
     pub fn scale_start<const C: usize>(&self, s: &OperationStart<C>) -> ScaledStart {
         let nc = self.layout.n_const();
-        let s = self.scaling.scale_start(s);
+        let s = s.scaled(&self.scaling);
         ScaledStart {
             link: DMatrix::from_fn(NX, nc, |i, j| s.link[(i, j)]),
             noise: DMatrix::from_fn(NX, NX, |i, j| s.noise[(i, j)]),
@@ -146,7 +147,7 @@ impl FilterSetup {
     /// [`Scaling::scale_interval`] as dynamic matrices over the n_c constants.
     pub fn scale_interval<const C: usize>(&self, m: &Interval<C>) -> ScaledInterval {
         let nc = self.layout.n_const();
-        let m = self.scaling.scale_interval(m);
+        let m = m.scaled(&self.scaling);
         let hv = self.scaling.velocity_h();
         let mut h = DMatrix::zeros(2, NX);
         h[(0, DV_E)] = hv[0];

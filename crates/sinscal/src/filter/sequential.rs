@@ -11,7 +11,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::kalman::{check_pd, reduced_gravity, reduced_step, seed_reduced, symmetrize};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
-use crate::errmodel::{Interval, ModelSink, OperationStart, NX};
+use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::telescope::NX;
 
 pub struct SequentialFilter {
     pub setup: FilterSetup,

@@ -13,7 +13,8 @@ use nalgebra::DMatrix;
 use super::kalman::{cholesky, reduced_step, symmetrize};
 use super::structured::StructuredFilter;
 use super::{FilterError, FilterSetup, StoredModel};
-use crate::errmodel::{ModelSink, DV_E, DV_N, NX};
+use crate::errmodel::ModelSink;
+use crate::telescope::{DV_E, DV_N, NX};
 
 /// Smoothed history of one operation's block, SI.
 #[derive(Debug, Clone, PartialEq)]

@@ -19,10 +19,11 @@ use nalgebra::{DMatrix, DVector, SMatrix};
 use super::innovation::{InnovationLog, InnovationStats};
 use super::kalman::{BlockGivenConstants, ConstantsFilter, Whitened};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
-use crate::errmodel::{Interval, ModelSink, OperationStart, VecC, NC, NX};
+use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::telescope::{VecC, NC, NX};
 
 /// C is the number of constants (parameters + δg) of the unit's term set:
-/// [`crate::errmodel::NC`] (28), `NC_31` or `NC_46`; each is compiled with
+/// [`crate::telescope::NC`] (28), `NC_31` or `NC_46`; each is compiled with
 /// static matrices.
 pub struct StructuredFilter<const C: usize = NC> {
     pub setup: FilterSetup,
@@ -163,7 +164,7 @@ impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
         if op != self.blocks.len() || op >= self.setup.layout.operations {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
-        let s = self.setup.scaling.scale_start(start);
+        let s = start.scaled(&self.setup.scaling);
         self.blocks.push(BlockGivenConstants::seed(&s));
         self.active = Some(op);
         if self.setup.layout.gravity {
@@ -183,7 +184,7 @@ impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
         if self.active != Some(op) {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
-        let m = self.setup.scaling.scale_interval(m);
+        let m = m.scaled(&self.setup.scaling);
         let h = self.setup.scaling.velocity_h();
         let block = &mut self.blocks[op];
         block.predict(&m);
