@@ -97,7 +97,8 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     Ok(())
 }
 
-/// The JSON document (SI): the shape plus the run's context.
+/// The JSON document (SI): per sensor the Allan deviation and its fitted
+/// terms, plus the run's context.
 pub fn report_json(r: &NoiseReport, source: &str, vibration_sigma_m_s: Option<f64>) -> Value {
     let sensors: Vec<Value> = r
         .sensors

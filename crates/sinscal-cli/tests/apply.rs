@@ -241,7 +241,8 @@ fn calibrated_unit(seed: u64) -> (UnitSpec, ParamVector, ParamVector, nalgebra::
     (unit, truth.params, estimate, p_bg)
 }
 
-/// The check, and what of it physics supports.
+/// Compensation against the navigation error it should remove: how much of
+/// a tenfold reduction physics supports, and what is asserted.
 ///
 /// Turned: aligned tilted 30° about N and 20° about E (an attitude of no
 /// default-plan operation), turned 60° about Up, an hour at rest. The

@@ -1,6 +1,6 @@
 //! The binary on inputs that cannot give a good answer and on outputs that
-//! could destroy something (issue 9 §2–3): every reproduction of the issue
-//! and its neighbours, each with its exit code and message fragments.
+//! could destroy something (bad plans, units and logs; outputs that would
+//! overwrite inputs), each with its exit code and message fragments.
 //! Table-driven: one row per case, all rows run, all failures reported.
 
 mod common;

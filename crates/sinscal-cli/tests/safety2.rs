@@ -1,4 +1,4 @@
-//! Issue 9 leftovers at the command line: `compare` and `demo` leave no
+//! More safety at the command line: `compare` and `demo` leave no
 //! folder after a failure; a unit file's stated sensor range is the bound
 //! a sample is checked against. Each case with its exit code and message.
 
@@ -22,8 +22,8 @@ fn run_case(args: &[&str], code: i32, expect: &[&str]) -> String {
 fn failed_compare_and_demo_leave_no_folder() {
     let dir = tempfile::tempdir().unwrap();
     let p = |rel: &str| dir.path().join(rel).to_str().unwrap().to_string();
-    // A τ the plan cannot run, found after the output folder used to be
-    // created (compare: in the study's preparation; demo: up front now).
+    // A τ the plan cannot run is found before the output folder is
+    // created (compare: in the study's preparation; demo: up front).
     run_case(
         &[
             "compare",

@@ -1,4 +1,4 @@
-//! Issue 10's speed goal: calibrating a 100 Hz, ~1000 s log of the
+//! Speed goal: calibrating a 100 Hz, ~1000 s log of the
 //! 19-position plan (plans/multiposition-19.toml, one operation of 18
 //! body-axis turns) with 31 parameters (nav-31 preset, one pass) end to
 //! end: reading the log (the project's CSV, and its binary format) and the
@@ -8,8 +8,8 @@
 //!
 //! `cargo bench -p sinscal --bench multiposition -- --warm-up-time 1 --measurement-time 5`
 //!
-//! Measured (session 4, load average 13 on the 2-core machine shared with
-//! other builds, so wall times are inflated): 31 parameters from CSV
+//! Measured at load average 13 on the 2-core machine shared with other
+//! builds (so wall times are inflated): 31 parameters from CSV
 //! 261 ms, from binary 210 ms, from memory 169 ms; 27 from CSV 241 ms;
 //! segmentation + calibration of the 27 from CSV 312 ms (criterion medians).
 

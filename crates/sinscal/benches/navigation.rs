@@ -8,10 +8,10 @@
 //! Criterion reports elements/s = IMU samples per second, on one core (all
 //! of them are sequential).
 //!
-//! Goal (issue 12): ≥ 25 million strapdown steps per second per core;
+//! Goal: ≥ 25 million strapdown steps per second per core;
 //! instruction counts per step: `benches/strapdown_count.rs`.
 //!
-//! The second group, `binary_log`, is the other goal of issue 12: the same
+//! The second group, `binary_log`, is the other navigation goal: the same
 //! default-plan samples written as a sinscal binary log (the format
 //! `sinscal convert` writes), then (a) `read`: the log read alone
 //! (`open_log`, every sample taken) and (b) `navigate`: read and navigated

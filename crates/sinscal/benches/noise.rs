@@ -2,7 +2,7 @@
 //! 10-million-sample log (about 7 h at 400 Hz), octave-spaced cluster times.
 //!
 //! - `after read`: Allan sums, kernels and fits from the increments in
-//!   memory (the goal: ≤ 1 s);
+//!   memory (goal: ≤ 1 s);
 //! - `binary log`: reading the log from the binary format included (≤ 2 s).
 //!
 //! cargo bench -p sinscal --bench noise -- --warm-up-time 1 --measurement-time 5

@@ -790,8 +790,9 @@ pub struct OriginalEstimate {
     /// plus the bound of the terms the short-time model neglects
     /// ([`neglected_slope`]), `noise_covariance + neglected_covariance`.
     pub covariance: DMatrix<f64>,
-    /// The least-squares covariance from the slope noise alone: what the
-    /// original's σ was before the neglected terms were bounded.
+    /// The least-squares covariance from the slope noise alone, without the
+    /// bound of the neglected terms (it understates the error:
+    /// tests/baseline_sigma.rs).
     pub noise_covariance: DMatrix<f64>,
     /// The neglected terms' contribution, from the unit's prior and τ.
     pub neglected_covariance: DMatrix<f64>,

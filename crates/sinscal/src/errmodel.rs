@@ -7,7 +7,7 @@
 //! [`crate::imu::TermSet`] (27, 31 or 46) and, last, the error of the site
 //! gravity value (it only enters the gravity measurement). C is a const
 //! generic (default [`NC`] = 28) so that each supported set gets static
-//! matrices: the 27-parameter path is compiled exactly as before.
+//! matrices: the 27-parameter path pays nothing for the larger sets.
 //!
 //! ```text
 //! ẋ = A x + B(t) p + noise,   B: δV̇_h += (C·Δf_b)_h,  φ̇ += −C·Δω_b
@@ -553,8 +553,8 @@ impl<S: ModelSink<C>, const C: usize> ModelBuilder<'_, S, C> {
         // specific force is gravity: f_b·dt = C̃ᵀ(0, 0, g)·dt. The measured Δv
         // would put the base vibration and the VRW noise into the regressor
         // of the scale factors, the very noise the filter treats as
-        // measurement noise (errors in variables: it biased the mean scale
-        // factor by 2σ in a Monte Carlo before this).
+        // measurement noise (errors in variables: in a Monte Carlo that
+        // biases the mean scale factor by 2σ).
         let f_dt = c_mid.transpose() * Vector3::new(0.0, 0.0, self.g * dt);
         let dtheta_nav = dtheta - c_mid.transpose() * self.earth_rate * dt;
         let (jf, jw) = sensitivities::<C>(&c_mid, &f_dt, dtheta, &dtheta_nav, &quad, d_rate, dt);
@@ -673,7 +673,7 @@ where
         // computed frame at rest. As with f below, measured increments at
         // rest would put the angle random walk into the regressors of the
         // gyro scale factors and proof-mass offsets (errors in variables:
-        // z-scores of 4–6 for a MEMS unit before this).
+        // z-scores of 4–6 for a MEMS unit).
         let moving = self
             .moving_windows
             .iter()

@@ -1325,8 +1325,8 @@ mod tests {
         assert_eq!(fast.attitudes, base.attitudes);
     }
 
-    /// The log's faults are found wherever they fall, now that the
-    /// alignment and the navigation run in loops of their own: a gap inside
+    /// The log's faults are found wherever they fall, with the alignment
+    /// and the navigation running in loops of their own: a gap inside
     /// the alignment and inside the navigation (with the times around it),
     /// a log that stops inside an operation, an operation with no samples.
     #[test]

@@ -166,7 +166,7 @@ pub struct StudyConfig {
 /// [`StudyModel::Nominal`] builds the model once, on the plan's nominal
 /// run (error-free, noise-free, as `analyze` does), and every run takes its
 /// gains, so a run's filter is a 7-state pass over its outputs. The model
-/// then no longer follows the run's instrument errors: on the nav unit
+/// then does not follow the run's instrument errors: on the nav unit
 /// with 1σ truths the estimates move by 0.2 σ RMS (0.6 σ at most, the gyro
 /// misalignments) from the one-pass calibration, which itself is within
 /// 0.02 σ of the calibration iterated to convergence (`tests/study_nominal.rs`).

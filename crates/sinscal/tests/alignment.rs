@@ -289,8 +289,8 @@ fn draw(seed: u64, factor: f64) -> ParamVector {
     let sigma = UnitSpec::preset("nav").unwrap().prior_sigma;
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     ParamVector::from_fn(|i, _| {
-        // The 27 only (the extended terms follow and stay zero), drawn in
-        // the same order as before they existed.
+        // The 27 only (the extended terms follow and stay zero), one draw
+        // each in parameter order, whatever the term set.
         if i >= 27 {
             return 0.0;
         }

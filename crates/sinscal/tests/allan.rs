@@ -284,7 +284,7 @@ fn fitted_coefficients_cover_the_truth_10_runs() {
     assert!(c.iter().all(|&k| k >= 8), "inside (Q, N, K) of 10: {c:?}");
 }
 
-/// The check: ≥ 90 % of 50 seeded runs.
+/// The full check: ≥ 90 % of 50 seeded runs.
 /// `cargo test --release -p sinscal --test allan -- --ignored coverage_50`
 #[test]
 #[ignore = "50 runs of 1 h at 400 Hz (~15 s); run by hand"]

@@ -1,8 +1,8 @@
-//! The original algorithm's σ against its real error on hidden-truth logs
-//! (issue 9 §1): truth drawn from the prior, noise on. With the slope noise
-//! alone its σ understated the error 1.6× at τ = 120 s and 3× at τ ≥ 300 s;
-//! with the bound of the neglected terms added ([`neglected_slope`]) the
-//! normalized errors (estimate − truth)/σ must have an RMS of at most ~1.
+//! The original algorithm's σ against its real error on hidden-truth logs:
+//! truth drawn from the prior, noise on. The slope noise alone would
+//! understate the error 1.6× at τ = 120 s and 3× at τ ≥ 300 s; with the
+//! bound of the neglected terms added ([`neglected_slope`]) the normalized
+//! errors (estimate − truth)/σ must have an RMS of at most ~1.
 //!
 //! Default plan at 100 Hz (the slopes at rest do not depend on the rate),
 //! navigation-grade unit, self-alignment.

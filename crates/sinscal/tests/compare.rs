@@ -112,8 +112,8 @@ fn chi2_quantile(n: f64, z: f64) -> f64 {
     n * (1.0 - a + z * a.sqrt()).powi(3)
 }
 
-/// The findings of the issue, with Monte Carlo tolerances from the number
-/// of runs N.
+/// The comparison's findings (docs/comparison.md), with Monte Carlo
+/// tolerances from the number of runs N.
 fn check_findings(r: &StudyResult) {
     let n = r.runs as f64;
     let last = r.taus.len() - 1;
@@ -246,7 +246,7 @@ fn bit_for_bit_whatever_the_number_of_threads() {
     assert_eq!(one.to_json().to_string(), three.to_json().to_string());
 }
 
-/// The issue's full comparison: default plan, navigation-grade unit,
+/// The full comparison: default plan, navigation-grade unit,
 /// 8 τ × 100 runs (about 8 CPU-minutes at 400 Hz; 2 cores: see
 /// docs/comparison.md for the timing).
 #[test]

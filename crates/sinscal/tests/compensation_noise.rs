@@ -1,10 +1,10 @@
 //! `imu::Compensator` and the gyro noise in the size effect: the ω̇ terms
-//! ρ·Δω of the proof-mass offsets, taken from differences of measured rates
-//! as the compensator used to, put ρ̂·(n_k − n_{k−1}) of the gyro sample
-//! noise into every compensated accelerometer increment. With the plan's
-//! nominal ω̇ (`with_plan`) that is gone, with the tracked rate (no plan)
-//! it is reduced to 0.106 at 400 Hz, and a noise-free log is still compensated as
-//! exactly as before.
+//! ρ·Δω of the proof-mass offsets, taken from differences of measured
+//! rates, would put ρ̂·(n_k − n_{k−1}) of the gyro sample noise into every
+//! compensated accelerometer increment. With the plan's nominal ω̇
+//! (`with_plan`) none of it is there, with the tracked rate (no plan) it is
+//! reduced to 0.106 at 400 Hz, and a noise-free log is compensated exactly
+//! either way.
 //!
 //! The truth is the simulator's: the same plan, seed and noise sequence
 //! with an error-free unit gives the increments compensation must restore;
@@ -91,9 +91,9 @@ fn compensate(c: Compensator, log: &[ImuSample]) -> Vec<ImuSample> {
     log.iter().map(|s| c.apply(s)).collect()
 }
 
-/// The compensation as it was: Δω from the difference of the compensated
-/// mean rates of consecutive samples (docs/formats.md before this change),
-/// written out here for the 27 parameters.
+/// The naive compensation, for comparison: Δω from the difference of the
+/// compensated mean rates of consecutive samples, written out here for the
+/// 27 parameters.
 fn compensate_with_rate_differences(p: &ParamVector, log: &[ImuSample]) -> Vec<ImuSample> {
     let e = InstrumentErrors::new(*p);
     let inv = |m: Matrix3<f64>| (Matrix3::identity() + m).try_inverse().unwrap();
@@ -156,7 +156,7 @@ fn rms_dv(a: &[ImuSample], b: &[ImuSample], mask: &[bool]) -> Vector3<f64> {
 }
 
 #[test]
-fn the_size_effect_no_longer_adds_gyro_noise_to_the_accelerometers() {
+fn the_size_effect_adds_no_gyro_noise_to_the_accelerometers() {
     let plan = plan();
     let p = errors(&plan);
     let p0 = without_rho(&p);
@@ -193,11 +193,11 @@ fn the_size_effect_no_longer_adds_gyro_noise_to_the_accelerometers() {
         &raw,
     );
     let tracked = compensate(Compensator::new(InstrumentErrors::new(p)), &raw);
-    let old = compensate_with_rate_differences(&p, &raw);
+    let diffs = compensate_with_rate_differences(&p, &raw);
     let added_plan = rms_dv(&with_plan, &noise_only, &inside);
-    let added_old = rms_dv(&old, &noise_only, &inside);
+    let added_diffs = rms_dv(&diffs, &noise_only, &inside);
     let added_tracked_rest = rms_dv(&tracked, &noise_only, &rest);
-    let added_old_rest = rms_dv(&old, &noise_only, &rest);
+    let added_diffs_rest = rms_dv(&diffs, &noise_only, &rest);
     // The rate differences add ρ·(n_k − n_{k−1}) through the two offsets of
     // each accelerometer: √2·σ_n·|ρ_i| with σ_n = ARW/√dt.
     let sigma_n = unit.arw / dt.sqrt();
@@ -205,13 +205,13 @@ fn the_size_effect_no_longer_adds_gyro_noise_to_the_accelerometers() {
     for i in 0..3 {
         println!(
             "axis {i}: added by the ρ compensation (m/s per sample): rate differences {:.3e} (predicted {predicted:.3e}), tracked rate at rest {:.3e} (differences there {:.3e}), plan's ω̇ {:.3e}; noise {:.3e}",
-            added_old[i], added_tracked_rest[i], added_old_rest[i], added_plan[i], vrw[i]
+            added_diffs[i], added_tracked_rest[i], added_diffs_rest[i], added_plan[i], vrw[i]
         );
-        // The old compensation's excess is what the formula predicts
+        // The rate differences' excess is what the formula predicts
         // (within 5%: 28 000 samples give the RMS to 0.4%) and comparable
         // to the noise itself: the test sees the effect.
-        assert!((added_old[i] / predicted - 1.0).abs() < 0.05, "axis {i}");
-        assert!(added_old[i] > 0.5 * vrw[i], "axis {i}");
+        assert!((added_diffs[i] / predicted - 1.0).abs() < 0.05, "axis {i}");
+        assert!(added_diffs[i] > 0.5 * vrw[i], "axis {i}");
         // With the plan's ω̇ nothing of it is left: what remains is the
         // gyro noise in the centripetal products ω_iω_j·dt·ρ, ~1e-3 of
         // the noise during the turns.
@@ -222,7 +222,7 @@ fn the_size_effect_no_longer_adds_gyro_noise_to_the_accelerometers() {
         );
         // The tracked rate: the noise reaching the accelerometers is that of
         // the tracker's Δx̂ instead of Δn (within 5%, 1/√N ≈ 0.5% here).
-        let ratio = added_tracked_rest[i] / added_old_rest[i];
+        let ratio = added_tracked_rest[i] / added_diffs_rest[i];
         assert!(
             (ratio / tracker_noise_ratio(dt) - 1.0).abs() < 0.05,
             "axis {i}: {ratio} vs {}",
@@ -267,7 +267,7 @@ fn worst_velocity(plan: &Plan, log: &[ImuSample], truth: &[(f64, f64)]) -> f64 {
 }
 
 #[test]
-fn noise_free_compensation_is_still_exact() {
+fn noise_free_compensation_is_exact() {
     let plan = plan();
     let p = errors(&plan);
     let ideal = log(&plan, &ParamVector::zeros(), false, 1);
@@ -278,7 +278,7 @@ fn noise_free_compensation_is_still_exact() {
         .map(|r| (r.v_e, r.v_n))
         .collect();
     let raw_err = worst_velocity(&plan, &raw, &truth);
-    let old = worst_velocity(&plan, &compensate_with_rate_differences(&p, &raw), &truth);
+    let diffs = worst_velocity(&plan, &compensate_with_rate_differences(&p, &raw), &truth);
     let e = InstrumentErrors::new(p);
     let with_plan = worst_velocity(
         &plan,
@@ -296,13 +296,16 @@ fn noise_free_compensation_is_still_exact() {
         &truth,
     );
     println!(
-        "max |ΔV| vs the error-free unit (m/s): raw {raw_err:.3e}, ρ not compensated {rho_only:.3e}, rate differences {old:.3e}, plan's ω̇ {with_plan:.3e}, tracked rate {tracked:.3e}"
+        "max |ΔV| vs the error-free unit (m/s): raw {raw_err:.3e}, ρ not compensated {rho_only:.3e}, rate differences {diffs:.3e}, plan's ω̇ {with_plan:.3e}, tracked rate {tracked:.3e}"
     );
-    // The previous bound (crates/sinscal-cli/tests/apply.rs): compensating
+    // The bound of crates/sinscal-cli/tests/apply.rs: compensating
     // with the true parameters leaves < 1e-3 of the error. The plan's ω̇ is
     // the true one here: at least as exact as the rate differences.
     assert!(with_plan < 1e-3 * raw_err, "{with_plan:e} of {raw_err:e}");
-    assert!(with_plan <= old * 1.01 + 1e-9, "{with_plan:e} vs {old:e}");
+    assert!(
+        with_plan <= diffs * 1.01 + 1e-9,
+        "{with_plan:e} vs {diffs:e}"
+    );
     // The tracked rate lags at the corners of the trapezoid by at most
     // Δα/(e·ω_n) (Δα = 100 °/s², ω_n = 2π·5 Hz): |ρ_i|₁ times that, on top
     // of the plan-exact floor.

@@ -93,7 +93,7 @@ fn normalized_errors_are_standard_normal_small() {
     assert!((s.nees - 27.0).abs() < half, "mean NEES {}", s.nees);
 }
 
-/// The full check: ≥ 200 runs, |mean| < 0.25, std in [0.8, 1.25].
+/// The full check: ≥ 200 runs, |mean| < 0.25, std in [0.8, 1.25].
 #[test]
 #[ignore = "long Monte Carlo (200 runs, ~3 min on 2 cores): cargo test --release -- --ignored"]
 fn normalized_errors_are_standard_normal_200_runs() {
@@ -198,7 +198,7 @@ fn mems_iteration_converges_and_is_consistent_small() {
     assert!(var > 0.71 && var < 1.33, "pooled variance {var}");
 }
 
-/// MEMS, the check: per parameter |mean| < 0.25 and std in
+/// MEMS, the full check: per parameter |mean| < 0.25 and std in
 /// [0.8, 1.25], iteration ≤ 5, NEES in its 99% band, over 200 runs.
 ///
 /// Why 200 and not 50: with 50 runs these bounds are tighter than the

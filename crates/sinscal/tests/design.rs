@@ -1,6 +1,6 @@
 //! Experiment design (`sinscal::design`): information additivity against
 //! the exact telescopic analysis, the search against brute force, the
-//! accuracy targets of issue 13 confirmed by `analyze` on the written plan
+//! accuracy targets of a design confirmed by `analyze` on the written plan
 //! file and by Monte Carlo calibration, and the refusals.
 
 use nalgebra::DMatrix;
@@ -163,7 +163,7 @@ fn search_finds_the_brute_force_optimum_on_a_small_bench() {
     assert!(d.objective_value <= best * (1.0 + 1e-6));
 }
 
-/// Checks issue 13's targets on a design, by `analyze` on the plan file
+/// Checks a design's accuracy targets, by `analyze` on the plan file
 /// as written and read back: worst σ/prior over the included parameters
 /// ≤ 0.8 × the default plan's, none more than 10% worse than in the
 /// default plan, within the budget. Returns the plan read back.

@@ -284,7 +284,7 @@ fn the_psins_text_holds_the_same_compensation() {
         // 3·max|M_a − I|·|Δv_size|, and PSINS's ω̇ from differences of
         // the measured rates where `apply` takes the tracked rate's:
         // |r|·|Δω_measured − Δω_tracked| (the gyro noise of single samples
-        // that `apply` no longer puts into the accelerometers).
+        // that `apply` keeps out of the accelerometers).
         let allowed =
             3.0 * ma_minus_i * fl.amax() + 1.5 * arm * (dw - tracked).amax() + 1e-12 * r.dv.amax();
         excess = excess.max((vm - r.dv).amax() / allowed);

@@ -245,7 +245,7 @@ fn monte_carlo_nav_31_small() {
     }
 }
 
-/// The check: ≥ 100 runs, |mean| < 0.25, std in [0.8, 1.25].
+/// The full check: ≥ 100 runs, |mean| < 0.25, std in [0.8, 1.25].
 /// cargo test --release -p sinscal --test extended -- --ignored monte_carlo_nav_31_100
 #[test]
 #[ignore = "100 default-plan calibrations (~3 min on 2 cores)"]
@@ -336,11 +336,11 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     }
     // What compensating the 27 alone leaves is the floor (with the plan's
     // ω̇ it is rounding and the time grid, 1e-8 m/s; with ω̇ from rate
-    // differences between samples it was ~1e-4 m/s for 3 cm offsets, with
-    // the 5 Hz tracker of a plan-less apply ~4e-4 m/s). All terms together
-    // must leave no more than the floor plus what each term leaves alone
-    // (the time offset's resampling, 3.8e-6 m/s, which the floor of the
-    // rate differences used to hide), plus 1e-6 m/s for their interaction.
+    // differences between samples it would be ~1e-4 m/s for 3 cm offsets,
+    // with the 5 Hz tracker of a plan-less apply ~4e-4 m/s). All terms
+    // together must leave no more than the floor plus what each term leaves
+    // alone (the time offset's resampling, 3.8e-6 m/s, below what rate
+    // differences would leave), plus 1e-6 m/s for their interaction.
     assert!(
         comp_err < base_err + left_alone + 1e-6,
         "compensated: {comp_err:e} m/s, the 27 alone {base_err:e}, each term alone {left_alone:e} in all"

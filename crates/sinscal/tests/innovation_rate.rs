@@ -103,17 +103,16 @@ fn rate(preset: &str, seeds: std::ops::Range<u64>, alpha: f64) -> Rate {
 /// 52.0 (regularized incomplete gamma function); per-operation failures are
 /// binomial(14N, α) at α = 0.01 (expected 3.4, P(X ≥ 12) = 2e-4).
 ///
-/// Measured (after the fix of the vibration's clock): z mean +0.12, +0.12,
-/// +0.11, +0.07, +0.06, +0.06 and std 0.89, 0.89, 0.88, 0.91, 0.91, 0.91 for
-/// nav, nav-31, nav-46, mems, mems-31, mems-46; the overall test failed in 0
-/// of 24 runs of each (nominal 0.24), the per-operation tests in 7, 6, 7, 5,
-/// 5, 5 of 336 (nominal 3.4). Before it nav-31 and nav-46 gave z mean −1.56,
-/// std 1.41 and 8 of 24 overall failures, mems-31 −0.82 and 1 of 24.
-/// The file's `passed` (overall and all 14 operations inside) failed in
-/// 7, 6, 7, 4, 4, 4 of 24 while each of its 15 tests was at 1% (a nominal
-/// false-alarm rate of 1 − 0.99¹⁵ ≈ 14%): the tests are now one family,
-/// each at 1%/15 ([`sinscal::filter::InnovationStats::family_test`]), and
-/// the family failed in 0, 0, 1, 0, 0, 0 of 24 (1 of 144; nominal ≤ 1.44).
+/// Measured: z mean +0.12, +0.12, +0.11, +0.07, +0.06, +0.06 and std 0.89,
+/// 0.89, 0.88, 0.91, 0.91, 0.91 for nav, nav-31, nav-46, mems, mems-31,
+/// mems-46; the overall test failed in 0 of 24 runs of each (nominal 0.24),
+/// the per-operation tests in 7, 6, 7, 5, 5, 5 of 336 (nominal 3.4).
+/// The file's `passed` (overall and all 14 operations inside) is one family
+/// of 15 tests, each at 1%/15
+/// ([`sinscal::filter::InnovationStats::family_test`]): with each at 1% the
+/// family would fail at 1 − 0.99¹⁵ ≈ 14% (measured 7, 6, 7, 4, 4, 4 of 24);
+/// as one family it failed in 0, 0, 1, 0, 0, 0 of 24 (1 of 144; nominal
+/// ≤ 1.44).
 #[test]
 #[ignore = "144 default-plan calibrations, ~6 min on 2 busy cores; run with --ignored --nocapture"]
 fn clean_data_innovation_test_rate_27_31_46() {

@@ -98,8 +98,8 @@ fn all_parameters_together_from_the_prior() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     for _ in 0..2 {
         let p = ParamVector::from_fn(|i, _| {
-            // The 27 only, drawn in the same order as before the extended
-            // terms existed.
+            // The 27 only, one draw each in parameter order, whatever the
+            // term set.
             if i >= 27 {
                 return 0.0;
             }

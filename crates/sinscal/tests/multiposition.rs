@@ -1,4 +1,4 @@
-//! General plans (issue 10 part 1): the 19-position plan of the toolbox's
+//! General plans: the 19-position plan of the toolbox's
 //! turntable calibration (one operation, 18 turns about the unit's own
 //! axes), body-axis turns with the smoothed profile, many rests per
 //! operation in the analysis, segmentation of several turns per operation,
@@ -170,14 +170,12 @@ fn quiet_unit() -> UnitSpec {
 /// parameter whose posterior σ is below 1e-3 of its prior is recovered to
 /// 1e-3 σ outright. Measured: worst |error − pull| 6.7e-5 σ (s_gz).
 ///
-/// This test used to see a floor of 0.033 σ on the weakest direction that
-/// the pull did not explain: the iteration compensates the log with
-/// `Compensator`, whose size effect took ∫ω̇ over a sample as the change of
-/// the mean rate, half a sample late (r·ω̇·dt/2 of velocity during every
-/// ramp). With the proof-mass offsets at zero the floor vanished (6.2e-5
-/// σ); with them alone it was all there. The iteration's compensator now
-/// takes ∫ω̇ from the plan's nominal motion, as the error model does
-/// (`compensating_the_size_effect_has_no_lag` below).
+/// The iteration compensates the log with `Compensator`, which takes ∫ω̇
+/// from the plan's nominal motion, as the error model does
+/// (`compensating_the_size_effect_has_no_lag` below). ∫ω̇ over a sample
+/// taken as the change of the mean rate would be half a sample late
+/// (r·ω̇·dt/2 of velocity during every ramp) and leave a floor of 0.033 σ
+/// on the weakest direction, all of it from the proof-mass offsets.
 #[test]
 fn noise_free_19_positions_recover_the_parameters() {
     let unit = quiet_unit();
@@ -200,7 +198,7 @@ fn noise_free_19_positions_recover_the_parameters() {
     let mut undetermined = Vec::new();
     for row in &r.rows {
         let name = row.param.name();
-        // 1e-3 σ: the issue's recovery level, here for what is left once
+        // 1e-3 σ: the recovery level, here for what is left once
         // the predicted pull is taken off.
         assert!(
             row.residual().abs() < 1e-3,
@@ -219,7 +217,7 @@ fn noise_free_19_positions_recover_the_parameters() {
 }
 
 /// Noise-free recovery of a preset's 31 or 46 parameters (at the preset's
-/// own noise levels) on the 19-position plan: the issue's criterion,
+/// own noise levels) on the 19-position plan: the recovery criterion
 /// shared with tests/extended.rs (`Recovery::undetermined_or_fail`).
 fn recovery_19(preset: &str) -> (common::recovery::Recovery, Vec<(String, f64)>) {
     let mut unit = UnitSpec::preset(preset).unwrap();
@@ -331,8 +329,8 @@ fn assert_small_mc(mean: &[f64], std: &[f64], runs: u64, chi2_lo: f64, chi2_hi: 
     }
 }
 
-/// The issue's bounds for ≥ 100 runs.
-fn assert_issue_mc(mean: &[f64], std: &[f64]) {
+/// The acceptance bounds for ≥ 100 runs.
+fn assert_acceptance_mc(mean: &[f64], std: &[f64]) {
     for i in 0..mean.len() {
         let name = Param::EXTENDED[i].name();
         assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
@@ -348,7 +346,7 @@ fn monte_carlo_19_positions_small() {
     assert_small_mc(&mean, &std, 10, 0.97, 29.67);
 }
 
-/// The issue's check (≥ 100 runs), with 300 (~1.5 min on 2 cores): the
+/// The acceptance check (≥ 100 runs), with 300 (~1.5 min on 2 cores): the
 /// three accelerometer scale factors share one weak common mode with the
 /// site gravity, so their means move together; over seeds 500–599 that
 /// mode came out at −0.26 (2.6 σ of a 100-run mean), over 500–799 at −0.08.
@@ -357,7 +355,7 @@ fn monte_carlo_19_positions_small() {
 #[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored"]
 fn monte_carlo_19_positions_300_runs() {
     let (mean, std) = monte_carlo("nav", 300, 500);
-    assert_issue_mc(&mean, &std);
+    assert_acceptance_mc(&mean, &std);
 }
 
 /// nav-31 on the 19-position plan, CI version, 16 runs: χ²(15) 0.05 % and
@@ -369,13 +367,13 @@ fn monte_carlo_19_positions_31_small() {
     assert_small_mc(&mean, &std, 16, 3.11, 39.7);
 }
 
-/// nav-31 on the 19-position plan, the issue's check with 100 runs.
+/// nav-31 on the 19-position plan, the acceptance check with 100 runs.
 /// cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_31_100
 #[test]
 #[ignore = "long Monte Carlo: cargo test --release -p sinscal --test multiposition -- --ignored monte_carlo_19_positions_31_100"]
 fn monte_carlo_19_positions_31_100_runs() {
     let (mean, std) = monte_carlo("nav-31", 100, 7000);
-    assert_issue_mc(&mean, &std);
+    assert_acceptance_mc(&mean, &std);
 }
 
 /// Worst relative mismatch of the linear model against simulator +
@@ -564,7 +562,7 @@ fn bad_axis_and_negative_rest_name_file_and_field() {
 /// calibration uses) against the simulator's, on the 19-position plan with
 /// 3 cm proof-mass offsets and nothing else: the compensated log must
 /// navigate like the error-free unit's. Beside it, the plain
-/// difference of mean rates for ∫ω̇ (the compensator before), which lags
+/// difference of mean rates for ∫ω̇, which lags
 /// by half a sample: r·ω̇·dt/2 = 0.03 m · 0.349 rad/s² · 0.005 s ≈ 5e-5 m/s
 /// per lever arm during each ramp of 20 °/s² at 100 Hz.
 #[test]

@@ -75,8 +75,8 @@ fn every_rest_of_the_19_position_plan_is_a_segment_and_no_turn_is() {
 /// at 99.73 % each: 98 % together). The bench vibration is off, so that
 /// the accelerometers' white term is the VRW alone (tests/allan.rs has the
 /// vibration's share). The fit's σ is below 1/√2 of that from the first
-/// and the last rest alone (the old selection: 108 s of trimmed rest
-/// against 821 s; measured ratios 0.21–0.62 on seed 31).
+/// and the last rest alone (108 s of trimmed rest against 821 s; measured
+/// ratios 0.21–0.62 on seed 31).
 #[test]
 fn the_19_rests_give_the_simulated_white_noise() {
     let mut plan = plan19();

@@ -1,5 +1,5 @@
 //! A plan whose orientation of one operation does not match the log, in
-//! bench-heading alignment (issue 9 §1): caught by the direct check of the
+//! bench-heading alignment: caught by the direct check of the
 //! aligned attitude against the plan ([`sinscal::orientation`]), with the
 //! operation named; clean logs pass.
 //!

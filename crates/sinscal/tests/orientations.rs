@@ -1,4 +1,4 @@
-//! Alignment and navigation in every orientation (issue 9 §4): the TRIAD
+//! Alignment and navigation in every orientation: the TRIAD
 //! attitude is orthonormal by construction, so its conversion to the
 //! navigator's quaternion must be exact to round-off whatever the
 //! attitude, including the 180° ones (e.g. "E=-x N=+y U=-z") where an

@@ -221,8 +221,8 @@ fn navigator_matches_rk4_reference_through_turns() {
     let sigma = UnitSpec::preset("nav").unwrap().prior_sigma;
     let mut r = ChaCha8Rng::seed_from_u64(2024);
     let p = ParamVector::from_fn(|i, _| {
-        // The 27 only (the extended terms follow and stay zero), drawn in
-        // the same order as before they existed.
+        // The 27 only (the extended terms follow and stay zero), one draw
+        // each in parameter order, whatever the term set.
         if i >= 27 {
             return 0.0;
         }
@@ -309,8 +309,8 @@ fn navigator_matches_rk4_reference_through_turns() {
         // Velocity: Coriolis and gravity are taken at the step start
         // (first order): the global error is ½·dt·(change of the Coriolis
         // acceleration) ≈ ½·2.5e-3·2Ω sinL·|ΔV| ≈ 1.5e-7 m/s for |ΔV| ~ 1 m/s,
-        // plus the sculling algorithm's error through the abrupt starts. 1e-6
-        // m/s (the brief's bound).
+        // plus the sculling algorithm's error through the abrupt starts.
+        // Bound: 1e-6 m/s.
         assert!(
             dv_max < 1e-6,
             "op {k}: velocity difference {dv_max:.3e} m/s"

@@ -1,4 +1,4 @@
-//! Issue 9: a set of output files (simulate's log, truth and plan) is
+//! A set of output files (simulate's log, truth and plan) is
 //! committed as one unit even when the run is killed between its renames:
 //! the commit journal lets the next reader or writer finish it
 //! (`io::output`, docs/formats.md "Sets survive a kill").

@@ -1,7 +1,8 @@
-//! Issue 9, "What must hold": a 10 Hz log of turns at 30°/s fails the
-//! innovation test every time. A 90° heading mislabel in the plan does not
-//! (measured: it passes with the orientation check off, seed 1, MEMS,
-//! τ = 30 s); the direct orientation check refuses it every time.
+//! What the innovation test and the orientation check must catch: a 10 Hz
+//! log of turns at 30°/s fails the innovation test every time. A 90°
+//! heading mislabel in the plan does not (measured: it passes with the
+//! orientation check off, seed 1, MEMS, τ = 30 s); the direct orientation
+//! check refuses it every time.
 
 use sinscal::calibration::{calibrate, CalibrationOptions};
 use sinscal::imu::UnitSpec;

@@ -1,18 +1,19 @@
-//! Issue 9, the timing behind "untimed within 0.2σ of timed": the plan's
-//! timeline moved by a fraction of a sample must move the calibration
-//! continuously and by little.
+//! The timing behind "untimed within 0.2σ of timed": the plan's timeline
+//! moved by a fraction of a sample must move the calibration continuously
+//! and by little.
 //!
-//! Two defects made it jump (docs/model.md §6 (b), `nav::run_plan`):
-//! - the outputs sat at `nav_start + m/output_rate` within a quarter
-//!   sample, so a timeline 0.7 ms later at 400 Hz moved every output one
-//!   sample (now counted from the data's navigation start, to the nearest
-//!   sample, and the operation, alignment and navigation take a sample by
-//!   its midpoint);
-//! - the size effect's ω̇ regressor was the difference of measured rates,
-//!   which over an output interval telescopes to the gyro noise of the one
-//!   sample that ends it: moving the outputs one sample drew a new noise
-//!   regressor, and a MEMS calibration moved 1.48σ (ρ_xy, 400 Hz, 10 °/s²).
-//!   Now the plan's nominal rate change, continuous in the timeline.
+//! Two choices keep it continuous (docs/model.md §6 (b), `nav::run_plan`):
+//! - the outputs are counted from the data's navigation start, to the
+//!   nearest sample, and the operation, alignment and navigation take a
+//!   sample by its midpoint. Outputs at `nav_start + m/output_rate` within
+//!   a quarter sample would all move one sample for a timeline 0.7 ms later
+//!   at 400 Hz;
+//! - the size effect's ω̇ regressor is the plan's nominal rate change,
+//!   continuous in the timeline. The difference of measured rates
+//!   telescopes over an output interval to the gyro noise of the one sample
+//!   that ends it, so moving the outputs one sample would draw a new noise
+//!   regressor (a MEMS calibration would move 1.48σ: ρ_xy, 400 Hz,
+//!   10 °/s²).
 
 mod common;
 
@@ -107,8 +108,8 @@ fn calibration_moves(
 
 /// Shifts from −0.4 to +0.4 samples in steps of 0.1: every estimate within
 /// `bound` σ of the unshifted one, and each step of 0.1 sample moves it by
-/// at most `step` σ (continuity: before the fix the step across +0.25
-/// sample was a jump of every output).
+/// at most `step` σ (continuity: outputs that move by a whole sample at
+/// some shift show as a jump between two steps).
 fn check_continuous(
     rate_hz: f64,
     align_s: f64,
@@ -156,17 +157,14 @@ fn check_continuous(
 /// CI version: 100 Hz, align 60 s, nav 30 s, one pass (~2 s). Measured:
 /// the estimates drift linearly, 0.014σ per 0.1 sample (ρ; the plan's ω̇
 /// regressor sits δ away from the data's ramps: ρ·θ̈·δ), so 0.06σ at 0.4
-/// sample; the bounds are 0.1σ (half the issue's 0.2σ) and 0.03σ per step.
-/// Before the fix the same plan moved 0.12σ at +0.2 sample and 0.45σ at
-/// +0.3 (the outputs a sample later).
+/// sample; the bounds are 0.1σ (half the 0.2σ goal) and 0.03σ per step.
 #[test]
 fn mems_calibration_is_continuous_in_sub_sample_shifts() {
     check_continuous(100.0, 60.0, 30.0, 1, 0.1, 0.03);
 }
 
 /// Full version: 400 Hz, the default plan's durations, iterated as MEMS
-/// needs (~25 s here). Measured 0.007σ at ±0.4 sample (±1 ms); before the
-/// fix 0.003σ at +0.2 sample and 1.48σ at +0.3 (+0.75 ms).
+/// needs (~25 s here). Measured 0.007σ at ±0.4 sample (±1 ms).
 /// cargo test --release -p sinscal --test safety_timing -- --ignored
 #[test]
 #[ignore = "nine iterated MEMS calibrations at 400 Hz, ~25 s on 2 cores"]

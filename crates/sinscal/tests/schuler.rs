@@ -20,8 +20,7 @@
 //! sidebands at ω' ± 2Ω sinL).
 //!
 //! Two measurements over 24 h (17 Schuler periods):
-//! - the zero crossings of that component (the brief's measurement), within
-//!   0.5 % of 2π√(R/g);
+//! - the zero crossings of that component, within 0.5 % of 2π√(R/g);
 //! - a least-squares fit of the component with the carrier, its two
 //!   sidebands and the slow modes, whose period must match 2π/ω' to 1e-5 —
 //!   sharp enough to tell ω' from ω_s (1.2e-3 apart).
@@ -253,7 +252,7 @@ fn check(label: &str, phi0: Vector3<f64>, along_north: bool) {
         "17 periods give 34 crossings, got {}",
         z.len()
     );
-    // The brief's requirement: the Schuler period within 0.5 %. The physical
+    // The requirement: the Schuler period within 0.5 %. The physical
     // difference is the Foucault shift, 1.2e-3, and the crossings are moved
     // by the slow mode and the sidebands by up to ~40 s each (5e-5 of the
     // period once averaged over 34 crossings).

@@ -354,12 +354,12 @@ fn check_untimed(accels: &[f64], rate_hz: f64, align_s: f64, nav_s: f64) {
             "{acc} °/s², {rate_hz} Hz: turn starts within {:.2} ms; worst |Δ|/σ = {worst:.3} ({name})",
             start_error * 1e3
         );
-        // The issue's bound: untimed within 0.2σ of timed for every parameter.
+        // The bound: untimed within 0.2σ of timed for every parameter.
         assert!(worst < 0.2, "{acc} °/s²: {name} moved {worst:.3} σ");
     }
 }
 
-/// Issue 9: the untimed plan calibrates a MEMS unit as the timed one does.
+/// The untimed plan calibrates a MEMS unit as the timed one does.
 /// CI version: the two extreme accelerations on a shortened plan
 /// (align 60 s, nav 30 s, 100 Hz).
 #[test]
@@ -370,7 +370,7 @@ fn untimed_mems_calibration_matches_timed_short() {
 /// Full version: the default plan's durations and rate, 10 to 100 °/s².
 /// cargo test --release -p sinscal --test segment -- --ignored untimed
 #[test]
-#[ignore = "ten MEMS calibrations at 400 Hz, ~40 s on 2 cores; measured: 10 °/s² 0.061σ (turn starts within 1.64 ms), 20: 0.004σ, 30: 0.003σ, 50: 0.002σ, 100 °/s²: 0.003σ (before the output-timing fix of tests/safety_timing.rs: 0.32σ at 10 °/s²)"]
+#[ignore = "ten MEMS calibrations at 400 Hz, ~40 s on 2 cores; measured: 10 °/s² 0.061σ (turn starts within 1.64 ms), 20: 0.004σ, 30: 0.003σ, 50: 0.002σ, 100 °/s²: 0.003σ"]
 fn untimed_mems_calibration_matches_timed_full() {
     check_untimed(&[10.0, 20.0, 30.0, 50.0, 100.0], 400.0, 300.0, 120.0);
 }

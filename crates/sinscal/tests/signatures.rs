@@ -6,7 +6,7 @@
 //! east gyro error into the heading), then a turn on the bench, then rest.
 //! The velocity the unit outputs is its error. Each case is checked twice:
 //!
-//! - against the closed form of the brief (e.g. slope −2b after a 180° turn
+//! - against the textbook closed form (e.g. slope −2b after a 180° turn
 //!   of a horizontal accelerometer bias), with a tolerance that bounds what
 //!   the closed form leaves out over the fit window — Schuler (a constant
 //!   slope a becomes a·sin(ω_s t)/ω_s: a least-squares line over [0, T] sees
@@ -281,7 +281,7 @@ fn vertical_turn_plan(orientation: &str, tilt: Option<&str>) -> String {
 }
 
 /// Runs a vertical-turn case: checks the closed-form slope `closed` (E, N)
-/// of the brief against the first-order one built from the analytic Δf, the
+/// against the first-order one built from the analytic Δf, the
 /// velocity before the turn, and the post-turn slope with its Earth-rate
 /// and Schuler terms.
 fn check_vertical_turn(
@@ -303,7 +303,7 @@ fn check_vertical_turn(
     let (df1, _) = e.nav_errors(&p, &c1);
     let phi0 = e.aligned_phi(&df0, &dw0);
     let s = [df1.x - df0.x, df1.y - df0.y];
-    // The closed form of the brief is the first-order step s itself.
+    // The closed form is the first-order step s itself.
     let scale = closed[0].hypot(closed[1]);
     assert!(
         (s[0] - closed[0]).abs() <= 1e-9 * scale + 1e-12

@@ -11,7 +11,7 @@
 //!   second-order rotation term the two-sample update leaves out,
 //!   (h²/6)·g·|a_U|·|a_H|·∫θ̇² dt (`Plan::sample_rate_limit`, 1b), the
 //!   same for the trapezoid and the raised cosine (so not a θ̈ kink inside
-//!   a sample), and the plan check's bound now covers it at 100 Hz.
+//!   a sample), and the plan check's bound covers it at 100 Hz.
 
 mod common;
 

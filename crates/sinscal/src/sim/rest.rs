@@ -331,7 +331,7 @@ mod tests {
     }
 
     /// The closed form at rest against the quadrature pieces on error-free
-    /// data (issue 12: ≤ 1e-12 m/s per increment). Both integrate the same
+    /// data (goal: ≤ 1e-12 m/s per increment). Both integrate the same
     /// function exactly; what is left is rounding of Δv ≈ 0.025 m/s
     /// (ε·0.025 ≈ 5e-18 m/s per operation, summed over a few pieces).
     /// Without errors and vibration both take Cᵀ·(g·U)·h in the same order

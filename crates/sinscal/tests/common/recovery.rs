@@ -140,7 +140,7 @@ impl Recovery {
 }
 
 impl Recovery {
-    /// The criterion (tests/extended.rs, tests/multiposition.rs):
+    /// The recovery criterion (tests/extended.rs, tests/multiposition.rs):
     /// each error equals its prior pull to 1e-3 σ plus 10 % of the
     /// posterior σ (the chain is not exactly linear: tests/linear_model.rs
     /// measures a few 1e-3 of the signal; the k2_z/as_z pair of the 46,
