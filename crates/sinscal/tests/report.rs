@@ -1,12 +1,14 @@
 //! The calibration report: self-contained HTML, Markdown with SVG files
 //! beside it, atomic writing, and a real browser rendering it.
 //!
-//! The browser check runs headless Chromium. It fails when Chromium is
-//! missing (CI installs it: `.ci/run` runs `apt-get install -y chromium`),
-//! unless `SINSCAL_SKIP_BROWSER=1`. Set `SINSCAL_REPORT_OUT=<dir>` to keep
-//! the rendered report and the screenshot there for a look.
+//! The browser check runs headless Chromium (`chromium` or
+//! `chromium-browser` on PATH). Without it that one test is skipped with a
+//! notice on stderr, so the suite passes on a machine without a browser;
+//! `SINSCAL_REQUIRE_CHROMIUM=1` makes a missing Chromium a failure (CI sets
+//! it and installs Chromium: `.ci/run`). Set `SINSCAL_REPORT_OUT=<dir>` to
+//! keep the rendered report and the screenshot there for a look.
 
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -269,11 +271,12 @@ fn write_report_writes_all_files_and_no_temporaries() {
     );
 }
 
+/// Set to `1`, a missing Chromium fails the browser check instead of
+/// skipping it.
+const REQUIRE_CHROMIUM: &str = "SINSCAL_REQUIRE_CHROMIUM";
+
+/// Chromium on PATH.
 fn find_chromium() -> Option<PathBuf> {
-    let fixed = PathBuf::from("/usr/bin/chromium");
-    if fixed.is_file() {
-        return Some(fixed);
-    }
     let path = std::env::var_os("PATH")?;
     std::env::split_paths(&path)
         .flat_map(|d| ["chromium", "chromium-browser"].map(|n| d.join(n)))
@@ -340,14 +343,22 @@ fn chromium(browser: &Path, profile: &Path) -> Command {
 #[test]
 fn headless_chromium_renders_the_report() {
     let Some(browser) = find_chromium() else {
-        if std::env::var("SINSCAL_SKIP_BROWSER").as_deref() == Ok("1") {
-            println!("SINSCAL_SKIP_BROWSER=1: skipped the headless Chromium check");
-            return;
+        if std::env::var(REQUIRE_CHROMIUM).as_deref() == Ok("1") {
+            panic!(
+                "{REQUIRE_CHROMIUM}=1 but chromium was not found on PATH \
+                 (neither `chromium` nor `chromium-browser`): install it \
+                 (`apt-get install -y chromium`)"
+            );
         }
-        panic!(
-            "chromium not found (/usr/bin/chromium or on PATH): install it \
-             (`apt-get install -y chromium`; .ci/run does this) or set SINSCAL_SKIP_BROWSER=1"
+        // Straight to stderr, not eprintln!: the test harness would capture
+        // the notice of a passing test and nobody would see the skip.
+        let _ = writeln!(
+            std::io::stderr(),
+            "headless_chromium_renders_the_report: SKIPPED, chromium was not found on PATH; \
+             install it (`apt-get install -y chromium`) to run this check, and set \
+             {REQUIRE_CHROMIUM}=1 to make a missing chromium a failure"
         );
+        return;
     };
     let tmp = tempfile::tempdir().unwrap();
     let dir = match std::env::var_os("SINSCAL_REPORT_OUT") {
