@@ -6,11 +6,13 @@
 //! difference of the interval numbers, is the cost of one interval.
 //!
 //! ```text
-//! cargo build --release -p sinscal --example filter_count
-//! valgrind --tool=callgrind --callgrind-out-file=/dev/null target/release/examples/filter_count nav 1 2>&1 | grep refs
-//! valgrind --tool=callgrind --callgrind-out-file=/dev/null target/release/examples/filter_count nav 6 2>&1 | grep refs
+//! cargo bench -p sinscal --bench filter_count --no-run
+//! B=$(ls -t target/release/deps/filter_count-* | grep -v '\.d$' | head -1)
+//! cg() { valgrind --tool=callgrind --callgrind-out-file=/dev/null "$@" 2>&1 | grep -E 'refs|intervals'; }
+//! cg $B nav 1; cg $B nav 6
 //! ```
-//! (`nav-31`, `nav-46` for the extended term sets.)
+//! (`nav-31`, `nav-46` for the extended term sets.) `cargo bench` runs it
+//! once with the defaults (`nav 1`).
 
 use std::hint::black_box;
 
@@ -67,7 +69,11 @@ fn replay<const C: usize>(preset: &str, repeats: usize) {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    // Without the flags `cargo bench` passes (`--bench`).
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     let preset = args.first().map_or("nav", String::as_str);
     let repeats: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1);
     match UnitSpec::preset(preset).map(|u| u.terms) {
