@@ -1,5 +1,9 @@
-//! The "telescopic" state (docs/model.md §5; Derevyankin & Matasov): one 7-state
-//! navigation-error block per operation, then the constants.
+//! The "telescopic" state (docs/model.md §5): one 7-state navigation-error
+//! block per operation, then the constants. From A. V. Derevyankin, A. I.
+//! Matasov, "«Телескопическая» система в задаче калибровки бесплатформенных
+//! инерциальных навигационных систем" ("A 'telescopic' system in the problem
+//! of calibrating strapdown inertial navigation systems"), manuscript
+//! received by the editors on 18 April 2011.
 //!
 //! ```text
 //! X = (x_1, …, x_K, p[, δg])      n = 7K + n_p (+1 with the gravity measurement)
