@@ -628,9 +628,9 @@ struct OpState {
 /// where navigation starts in the data (the end of the last alignment
 /// sample), every `1/output_rate_hz` to the nearest sample: the choice of
 /// output samples does not move with the plan's times at all, and the error
-/// model's intervals are exactly the integrated ones. (The outputs used to
-/// sit at `nav_start + m/output_rate_hz` within a quarter sample, so a
-/// timeline 0.7 ms later at 400 Hz moved every output one sample.)
+/// model's intervals are exactly the integrated ones. (Outputs at
+/// `nav_start + m/output_rate_hz` within a quarter sample would all move
+/// one sample for a timeline 0.7 ms later at 400 Hz.)
 ///
 /// On x86-64 CPUs with AVX2 the same code (with the strapdown step and
 /// whatever of the observer inlines into it) runs compiled for AVX2: its
