@@ -17,8 +17,9 @@ use pyo3::types::PyDict;
 use sinscal::calibration::detailed::calibrate_detailed;
 use sinscal::calibration::export::CompensationExport;
 use sinscal::calibration::file::CalibrationFile;
+use sinscal::calibration::Compensator;
 use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions};
-use sinscal::imu::{AlignmentMode, Compensator, InstrumentErrors, TermSet, UnitSpec};
+use sinscal::imu::{AlignmentMode, InstrumentErrors, TermSet, UnitSpec};
 use sinscal::io::{
     open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec, SampleBounds,
 };
@@ -1199,7 +1200,7 @@ fn parse_calibration(text: &str, name: &str) -> PyResult<String> {
 }
 
 /// The error of a calibration that cannot be inverted, naming its file.
-fn singular(name: &str, e: sinscal::imu::SingularCompensation) -> PyErr {
+fn singular(name: &str, e: sinscal::calibration::SingularCompensation) -> PyErr {
     SinscalError::new_err(format!("{name}: cannot compensate with it: {e}"))
 }
 

@@ -10,7 +10,8 @@ use anyhow::{bail, Context, Result};
 
 use sinscal::calibration::export::CompensationExport;
 use sinscal::calibration::file::CalibrationFile;
-use sinscal::imu::{Compensator, InstrumentErrors, ParamVector};
+use sinscal::calibration::Compensator;
+use sinscal::imu::{InstrumentErrors, ParamVector};
 use sinscal::io::{open_log_with, LogFormat, LogOptions, LogSpec, LogWriter, Outputs};
 
 use crate::LogArgs;
@@ -174,7 +175,7 @@ pub fn run_apply(args: ApplyArgs) -> Result<()> {
         }
         None => format!(
             "size-effect ω̇ from the rate tracked at {} Hz (no --plan)",
-            sinscal::imu::RATE_SMOOTHING_HZ
+            sinscal::calibration::RATE_SMOOTHING_HZ
         ),
     };
     let (n, _) = transcode(

@@ -20,8 +20,9 @@ use common::*;
 
 use std::path::Path;
 
+use sinscal::calibration::Compensator;
 use sinscal::calibration::{calibrate_once, CalibrationOptions};
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::{ImuSample, LogError};
 use sinscal::nav::{run_plan, NavOptions, NavRecord, RecordCollector};
 use sinscal::plan::Plan;

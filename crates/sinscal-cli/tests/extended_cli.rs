@@ -6,7 +6,8 @@
 mod common;
 
 use common::{assert_ok, s, short_plan, simulate_plan, sinscal};
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
+use sinscal::calibration::Compensator;
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::{open_log, ImuSample};
 
 fn read_all(path: &std::path::Path) -> Vec<ImuSample> {

@@ -4,6 +4,7 @@
 //! filter compiled for its size), optionally iterated (compensate the log with the estimate and
 //! recalibrate) for units whose errors are too large for one linearization.
 
+pub mod compensate;
 pub mod detailed;
 pub mod export;
 pub mod file;
@@ -20,6 +21,7 @@ use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
 use crate::telescope::{NC, NC_31, NC_46};
+pub use compensate::{Compensator, SingularCompensation, RATE_SMOOTHING_HZ};
 pub use linearization::{Linearization, AUTO_MAX_ITERATIONS, ONE_PASS_ENVELOPE};
 
 #[derive(Debug, thiserror::Error)]
@@ -399,7 +401,7 @@ where
         } else {
             let errors = InstrumentErrors::new(total);
             // ω̇ of the size effect from the plan, as the model takes it.
-            let mut comp = crate::imu::Compensator::new(errors).with_plan(plan);
+            let mut comp = Compensator::new(errors).with_plan(plan);
             let compensated = samples.map(move |s| s.map(|s| comp.apply(&s)));
             calibrate_once_with_innovations(plan, unit, opts, compensated, Some(mean))?
         };

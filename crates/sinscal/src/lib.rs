@@ -113,6 +113,7 @@ pub mod file_error;
 pub mod filter;
 pub mod imu;
 pub mod io;
+pub mod journal;
 pub mod nav;
 pub mod noise;
 pub mod orientation;

@@ -1,4 +1,4 @@
-//! `imu::Compensator` and the gyro noise in the size effect: the ω̇ terms
+//! `calibration::Compensator` and the gyro noise in the size effect: the ω̇ terms
 //! ρ·Δω of the proof-mass offsets, taken from differences of measured
 //! rates, would put ρ̂·(n_k − n_{k−1}) of the gyro sample noise into every
 //! compensated accelerometer increment. With the plan's nominal ω̇
@@ -14,7 +14,8 @@
 mod common;
 
 use nalgebra::{Matrix3, Vector3};
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
+use sinscal::calibration::Compensator;
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::plan::Plan;
 use sinscal::sim;

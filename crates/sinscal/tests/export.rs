@@ -8,7 +8,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 use sinscal::calibration::export::{CompensationExport, PSINS_G0};
-use sinscal::imu::{Compensator, InstrumentErrors, ParamVector, UnitSpec};
+use sinscal::calibration::Compensator;
+use sinscal::imu::{InstrumentErrors, ParamVector, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::plan::Plan;
 use sinscal::sim;

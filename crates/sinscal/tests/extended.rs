@@ -23,12 +23,13 @@
 mod common;
 
 use rayon::prelude::*;
+use sinscal::calibration::Compensator;
 use sinscal::calibration::{build_model, calibrate_once, filter_setup, CalibrationOptions};
 use sinscal::filter::dense::DenseFilter;
 use sinscal::filter::sequential::SequentialFilter;
 use sinscal::filter::structured::StructuredFilter;
 use sinscal::filter::{Posterior, StoredModel, TelescopicFilter};
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;

@@ -9,7 +9,8 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
+use sinscal::calibration::Compensator;
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::stream::{IntervalSource, LogOptions};
 use sinscal::io::{open_log_with, ImuCsvReader, ImuSample, LogError, SampleBounds};
 use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};

@@ -14,9 +14,10 @@ use std::path::PathBuf;
 
 use rayon::prelude::*;
 use sinscal::analysis::{analyze, analyze_step_by_step};
+use sinscal::calibration::Compensator;
 use sinscal::calibration::{build_model, calibrate_once, CalibrationOptions};
 use sinscal::filter::StoredModel;
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, UnitSpec, N_PARAMS};
 use sinscal::io::ImuSample;
 use sinscal::nav::{attitude_error, run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;

@@ -9,9 +9,9 @@
 //!
 //! with ω' = Δθ'/dt the compensated mean rate, Δω' the change of the body
 //! rate over the sample (the plan's nominal motion, or the 5 Hz rate tracker
-//! of [`crate::imu::Compensator`]; docs/formats.md) and r_i the position of accelerometer
+//! of [`Compensator`]; docs/formats.md) and r_i the position of accelerometer
 //! i's proof mass in body axes (its lever arm, m). That is exactly what
-//! [`crate::imu::Compensator`] does: M = (I + diag(s) + Γ)⁻¹ inverts the
+//! [`Compensator`] does: M = (I + diag(s) + Γ)⁻¹ inverts the
 //! error model f̃ = (I + diag(s) + Γ)·f + b + Δf_size, and the proof-mass
 //! offsets ρ of docs/model.md are the lever arms with a zero along-axis
 //! component, r_x = (0, ρ_xy, ρ_xz), r_y = (ρ_yx, 0, ρ_yz),
@@ -30,7 +30,8 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::imu::{InstrumentErrors, Param, ParamVector, SingularCompensation};
+use super::compensate::{Compensator, SingularCompensation};
+use crate::imu::{InstrumentErrors, Param, ParamVector};
 
 /// The `schema` field of every export.
 pub const EXPORT_SCHEMA: &str = "sinscal-compensation";
@@ -166,12 +167,12 @@ fn matrix(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
 impl CompensationExport {
     /// The export of the 27 estimates `p` (SI); `source` names the
     /// calibration file. The matrices are computed as
-    /// [`crate::imu::Compensator`] computes them, so compensating with
+    /// [`Compensator`] computes them, so compensating with
     /// them gives `apply`'s numbers.
     pub fn from_estimates(p: &ParamVector, source: &str) -> Result<Self, SingularCompensation> {
         let e = InstrumentErrors::new(*p);
         // The same check and the same inverse as the Compensator.
-        crate::imu::Compensator::try_new(e)?;
+        Compensator::try_new(e)?;
         let inv = |m: Matrix3<f64>| {
             (Matrix3::identity() + m)
                 .try_inverse()

@@ -5,7 +5,7 @@
 //! a partial file or clobbers a good one.
 //!
 //! What a target may be (checked by [`AtomicFile::create`], see
-//! [`super::output::resolve_target`]): absent or a regular file, which is
+//! [`resolve_target`]): absent or a regular file, which is
 //! replaced; a symbolic link is followed and the regular file it points to
 //! is replaced (the link stays a link); a folder, FIFO, socket or device
 //! node is refused, never replaced. Temporary files left by a killed run
@@ -15,19 +15,7 @@
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use super::output::{clean_stale_temporaries, resolve_target};
-
-/// Prefix of every temporary file, followed by the writer's process id.
-pub const TEMP_PREFIX: &str = ".sinscal-";
-pub const TEMP_SUFFIX: &str = ".tmp";
-
-/// An I/O error with the path (and what was being done) in its message.
-pub(crate) fn named(path: &Path, action: &str, e: std::io::Error) -> std::io::Error {
-    std::io::Error::new(
-        e.kind(),
-        format!("{}: cannot {action}: {e}", path.display()),
-    )
-}
+use crate::journal::{clean_stale_temporaries, named, TEMP_PREFIX, TEMP_SUFFIX};
 
 /// A file written under a temporary name in the target's folder and renamed
 /// into place by [`AtomicFile::commit`]; dropped uncommitted, it vanishes, so
@@ -136,4 +124,115 @@ pub fn write_atomic(target: &Path, content: &[u8]) -> std::io::Result<()> {
     let mut f = AtomicFile::create(target)?;
     f.write_all(content)?;
     f.commit()
+}
+
+/// What is wrong with an output; every variant names the path.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("{path}: cannot {action}: {err}")]
+    Io {
+        path: String,
+        action: &'static str,
+        err: std::io::Error,
+    },
+    #[error("{path}: is {kind}, which an output never replaces (outputs are regular files): expected the path of a file")]
+    NotRegular { path: String, kind: &'static str },
+    #[error("{path}: is a symbolic link to {target}, which does not exist: expected a link to a regular file, or a plain path")]
+    Dangling { path: String, target: String },
+    #[error("{path}: is the input {what} itself ({input}): an output never replaces an input; expected a new file name")]
+    IsInput {
+        path: String,
+        what: &'static str,
+        input: String,
+    },
+    #[error("{path}: exists and is not a folder: expected a folder for the outputs")]
+    NotAFolder { path: String },
+}
+
+impl From<OutputError> for std::io::Error {
+    fn from(e: OutputError) -> Self {
+        let kind = match &e {
+            OutputError::Io { err, .. } => err.kind(),
+            _ => std::io::ErrorKind::InvalidInput,
+        };
+        std::io::Error::new(kind, e.to_string())
+    }
+}
+
+/// The folders of `dir` and its parents that do not exist, innermost first;
+/// an error if one of them is not a folder.
+
+pub(crate) fn io_error(path: &Path, action: &'static str, err: std::io::Error) -> OutputError {
+    OutputError::Io {
+        path: path.display().to_string(),
+        action,
+        err,
+    }
+}
+
+fn kind_of(ft: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if ft.is_char_device() {
+            return "a character device";
+        }
+        if ft.is_block_device() {
+            return "a block device";
+        }
+        if ft.is_socket() {
+            return "a socket";
+        }
+    }
+    if ft.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// The file an output to `path` replaces: `path` itself when it is absent
+/// or a regular file, the regular file a symbolic link points to; an error
+/// for anything else.
+pub fn resolve_target(path: &Path) -> Result<PathBuf, OutputError> {
+    let name = path.display().to_string();
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if path.as_os_str().is_empty() || path.file_name().is_none() {
+                return Err(OutputError::NotRegular {
+                    path: name,
+                    kind: "a folder",
+                });
+            }
+            Ok(path.to_path_buf())
+        }
+        Err(e) => Err(io_error(path, "inspect", e)),
+        Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(path) {
+            Ok(real) => {
+                let m = std::fs::metadata(&real).map_err(|e| io_error(&real, "inspect", e))?;
+                if m.is_file() {
+                    Ok(real)
+                } else {
+                    Err(OutputError::NotRegular {
+                        path: format!("{name} (a link to {})", real.display()),
+                        kind: kind_of(&m.file_type()),
+                    })
+                }
+            }
+            Err(_) => Err(OutputError::Dangling {
+                path: name,
+                target: std::fs::read_link(path)
+                    .map(|t| t.display().to_string())
+                    .unwrap_or_default(),
+            }),
+        },
+        Ok(m) if m.is_file() => Ok(path.to_path_buf()),
+        Ok(m) => Err(OutputError::NotRegular {
+            path: name,
+            kind: kind_of(&m.file_type()),
+        }),
+    }
 }

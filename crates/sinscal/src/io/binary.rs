@@ -34,8 +34,9 @@ use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
 use super::stream::{LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
+use super::LogError;
 use super::LogFormat;
-use crate::sample::{ImuSample, LogError};
+use crate::sample::ImuSample;
 
 /// First 8 bytes of every binary log.
 pub const MAGIC: [u8; 8] = *b"SINSLOG1";

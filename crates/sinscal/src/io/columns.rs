@@ -13,7 +13,8 @@ use super::atomic::{AtomicFile, Staged};
 use super::csv::{show, Line, Lines};
 use super::spec::{ColumnMap, ColumnRef, LogSpec, LogSpecError, SampleKind};
 use super::stream::{RawRecord, RawSource};
-use crate::sample::{ImuSample, LogError};
+use super::LogError;
+use crate::sample::ImuSample;
 
 const MAX_HEADER: usize = 1 << 16;
 const MAX_LINE: usize = 1 << 16;

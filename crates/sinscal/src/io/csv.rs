@@ -16,8 +16,9 @@ use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
 use super::stream::{LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
+use super::LogError;
 use super::LogFormat;
-use crate::sample::{ImuSample, LogError};
+use crate::sample::ImuSample;
 
 pub const LOG_COLUMNS: [&str; 7] = [
     "t", "dtheta_x", "dtheta_y", "dtheta_z", "dv_x", "dv_y", "dv_z",

@@ -15,23 +15,28 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 pub mod atomic;
 pub mod binary;
+mod bounds;
 pub mod columns;
 pub mod csv;
+mod error;
 pub mod output;
 pub mod psins;
+mod record;
 pub mod spec;
 pub mod stream;
 
 pub use self::atomic::{write_atomic, AtomicFile, Staged};
 use self::binary::{read_full, MAGIC};
 pub use self::binary::{BinLogReader, BinLogWriter};
+pub use self::bounds::{SampleBounds, BOUND_NOISE_SIGMAS};
 pub use self::columns::MappedCsvWriter;
 pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
+pub use self::error::{LogError, OutOfRange, RateTooLow};
 pub use self::output::{OutputError, Outputs};
 pub use self::psins::PsinsWriter;
 pub use self::spec::{LogSpec, LogSpecError, SampleKind};
 pub use self::stream::{LogOptions, LogReader, LogReport, LogSummary, RawSource};
-pub use crate::sample::{ImuSample, LogError, SampleBounds};
+pub use crate::sample::ImuSample;
 
 /// The log formats: CSV (the native header, or any layout through a
 /// column map), the native binary log, and the PSINS float32 layout.

@@ -19,7 +19,8 @@ use std::path::Path;
 use super::atomic::{AtomicFile, Staged};
 use super::binary::BinLogProblem;
 use super::stream::{RawRecord, RawSource};
-use crate::sample::{ImuSample, LogError};
+use super::LogError;
+use crate::sample::ImuSample;
 
 /// Bytes per record.
 pub const RECORD_LEN: usize = 28;

@@ -615,10 +615,10 @@ impl UnitCheck {
     /// them when the log is that long), `dt` their nominal interval.
     pub(crate) fn judge<'a>(
         &self,
-        records: impl Iterator<Item = &'a super::stream::RawRecord>,
+        records: impl Iterator<Item = &'a super::record::RawRecord>,
         dt: f64,
         kind: SampleKind,
-        place: super::stream::Place,
+        place: super::record::Place,
     ) -> Result<(), LogSpecError> {
         let mut first = None;
         let (mut last, mut t_first, mut t_last) = (0u64, 0.0, 0.0);

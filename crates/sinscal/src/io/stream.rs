@@ -10,8 +10,10 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::Vector3;
 
+pub use super::record::{Place, RawRecord};
 use super::spec::{SampleKind, UnitCheck};
-use crate::sample::{ImuSample, LogError, OutOfRange, RateTooLow, SampleBounds};
+use super::{LogError, OutOfRange, RateTooLow, SampleBounds};
+use crate::sample::ImuSample;
 
 /// Number of first time differences whose median is the nominal interval.
 pub const MEDIAN_OF: usize = 64;
@@ -19,16 +21,6 @@ pub const MEDIAN_OF: usize = 64;
 pub const LIST_CAP: usize = 100;
 /// A time difference above this many nominal intervals is a gap.
 pub const GAP_FACTOR: f64 = 1.5;
-
-/// One parsed record, before any check that needs its neighbours.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RawRecord {
-    /// CSV line or binary record number (from 1).
-    pub line: u64,
-    pub t: f64,
-    pub v: [f64; 6],
-    pub dt: Option<f64>,
-}
 
 /// A source of parsed records (the CSV rows or the binary records): what
 /// one log format adds to the checks every log gets.
@@ -92,22 +84,6 @@ impl<S: RawSource> Iterator for LogReader<S> {
     type Item = Result<ImuSample, LogError>;
     fn next(&mut self) -> Option<Self::Item> {
         self.stream.next_item()
-    }
-}
-
-/// How the records of a format are named in messages.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Place {
-    Line,
-    Record,
-}
-
-impl Place {
-    pub fn at(self, n: u64) -> String {
-        match self {
-            Place::Line => format!("line {n}"),
-            Place::Record => format!("record {n}"),
-        }
     }
 }
 
