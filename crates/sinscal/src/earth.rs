@@ -12,6 +12,9 @@ pub const WGS84_A: f64 = 6_378_137.0;
 pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// Earth rotation rate Ω (rad/s).
 pub const WGS84_OMEGA: f64 = 7.292_115e-5;
+/// Standard gravity g₀ (m/s², CGPM 1901): the value of 1 g in the units g,
+/// mg and µg of files and reports, not the gravity of any site.
+pub const STANDARD_GRAVITY: f64 = 9.806_65;
 /// Geocentric gravitational constant GM (m³/s²).
 pub const WGS84_GM: f64 = 3.986_004_418e14;
 /// Normal gravity at the equator γ_e (m/s²).

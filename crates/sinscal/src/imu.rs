@@ -421,7 +421,7 @@ const PRESET_PRIORS: &[(&str, [f64; 7])] = &[
     ("ideal", [1e-3, 1e-4, 1e-4, 1e-2, 0.02 * DEG_H, 1e-4, 1e-4]),
 ];
 
-const G0: f64 = 9.806_65;
+const G0: f64 = crate::earth::STANDARD_GRAVITY;
 const PPM: f64 = 1e-6;
 /// µg/g² in s²/m.
 const UG_PER_G2: f64 = 1e-6 / G0;

@@ -102,7 +102,7 @@ impl fmt::Display for Dimension {
     }
 }
 
-const G0: f64 = 9.806_65;
+const G0: f64 = crate::earth::STANDARD_GRAVITY;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// (spelling, dimension, factor to SI). The first spelling of each

@@ -30,11 +30,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::LogFormat;
+use crate::earth::STANDARD_GRAVITY;
 use crate::file_error::FileError;
 use crate::units::{parse_quantity, Dimension};
-
-/// Standard gravity (m/s²), the default value of 1 g in a log spec.
-pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
 /// What a sample's values are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
