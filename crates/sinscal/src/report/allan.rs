@@ -257,7 +257,8 @@ pub(super) fn allan_plots(section: &AllanSection) -> Vec<Plot> {
                 y_desc: format!("σ(τ) [{unit}]"),
                 x_log: true,
                 y_log: true,
-                y_sym: None,
+                x_marks: Vec::new(),
+                y_shared: None,
                 legend_px: 120,
                 line_px: 2,
                 size: (560, 360),
@@ -295,5 +296,83 @@ pub(super) fn lead(section: &AllanSection) -> String {
             "Not shown: the Allan analysis failed ({}): {reason}",
             section.source
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::noise::SensorResult;
+    use crate::report::plots::svg_read;
+
+    /// Six sensors' white noise over octave cluster times 2.5 ms..41 s, with
+    /// intervals widening to a factor of two at the longest τ.
+    fn section() -> AllanSection {
+        let tau: Vec<f64> = (0..15).map(|k| 0.0025 * 2f64.powi(k)).collect();
+        let names = [
+            "gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z",
+        ];
+        let sensors = names
+            .iter()
+            .enumerate()
+            .map(|(i, &name)| {
+                let (kind, n) = if i < 3 {
+                    (SensorKind::Gyro, 1e-6)
+                } else {
+                    (SensorKind::Accel, 5e-5)
+                };
+                let adev: Vec<f64> = tau
+                    .iter()
+                    .map(|t| n * (1.0 + 0.1 * (i % 3) as f64) / t.sqrt())
+                    .collect();
+                let widen = |k: usize| 1.0 + k as f64 / 14.0;
+                SensorResult {
+                    name,
+                    kind,
+                    tau: tau.clone(),
+                    adev_lo: adev.iter().enumerate().map(|(k, a)| a / widen(k)).collect(),
+                    adev_hi: adev.iter().enumerate().map(|(k, a)| a * widen(k)).collect(),
+                    adev,
+                    edf: Vec::new(),
+                    edf_term: Vec::new(),
+                    fit: None,
+                }
+            })
+            .collect();
+        AllanSection {
+            source: "synthetic rests".into(),
+            prior_arw: 1.1e-6,
+            prior_vrw: 4e-5,
+            outcome: AllanOutcome::Shown {
+                report: NoiseReport {
+                    tau0: 0.0025,
+                    samples: 100_000,
+                    segments: Vec::new(),
+                    sensors,
+                    warnings: Vec::new(),
+                },
+                adequacy: Adequacy {
+                    usable_taus: 12,
+                    longest_usable_tau_s: 40.96,
+                    enough: true,
+                },
+            },
+        }
+    }
+
+    #[test]
+    fn allan_panels_label_decades_and_fit_their_curves() {
+        let plots = allan_plots(&section());
+        assert_eq!(plots.len(), 2);
+        for p in &plots {
+            let r = svg_read::assert_reads_well(&p.svg, true, true, 120);
+            for decade in ["0.01", "0.1", "1", "10"] {
+                assert!(
+                    r.x_labels.iter().any(|l| l.text == decade),
+                    "{}: no label {decade}",
+                    p.id
+                );
+            }
+        }
     }
 }

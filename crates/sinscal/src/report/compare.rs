@@ -181,7 +181,8 @@ pub fn compare_charts(r: &StudyResult) -> Vec<(String, String)> {
                 y_desc: "error / prior σ [%]".into(),
                 x_log: true,
                 y_log: true,
-                y_sym: None,
+                x_marks: r.taus.clone(),
+                y_shared: None,
                 legend_px: 170,
                 line_px: 2,
                 size: (900, 520),
@@ -190,4 +191,75 @@ pub fn compare_charts(r: &StudyResult) -> Vec<(String, String)> {
             (format!("compare-{}.svg", group.key()), render_panel(&spec))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baseline::Selection;
+    use crate::imu::ParamVector;
+    use crate::report::plots::svg_read;
+    use crate::study::{Row, StudyModel};
+
+    const TAU: [f64; 4] = [30.0, 120.0, 600.0, 1800.0];
+
+    /// Relative errors from 10 % at the shortest τ down to 0.1 % at the
+    /// longest; the original estimates every other parameter.
+    fn study() -> StudyResult {
+        let rows = TAU
+            .iter()
+            .enumerate()
+            .flat_map(|(w, &tau)| {
+                Param::ALL.iter().map(move |&param| {
+                    let v = 0.1
+                        * 0.01f64.powf(w as f64 / 3.0)
+                        * (1.0 + 0.05 * (param.index() % 3) as f64);
+                    Row {
+                        tau,
+                        param,
+                        kf_rms_rel: v,
+                        kf_sigma_rel: 0.9 * v,
+                        original_rms_rel: (param.index() % 2 == 0).then_some(2.0 * v),
+                    }
+                })
+            })
+            .collect();
+        StudyResult {
+            taus: TAU.to_vec(),
+            runs: 8,
+            seed: 1,
+            plan_name: "default".into(),
+            unit_name: "nav".into(),
+            model: StudyModel::PerRun,
+            nominal_check: None,
+            prior_sigma: ParamVector::from_element(1.0),
+            selection: Selection {
+                fitted: Vec::new(),
+                params: Vec::new(),
+                aliases: Vec::new(),
+                pivots: Vec::new(),
+                condition: 1.0,
+                max_condition: 1e6,
+            },
+            rows,
+            combinations: Vec::new(),
+            per_run: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn compare_charts_label_each_tau_and_fit_their_curves() {
+        let charts = compare_charts(&study());
+        assert_eq!(charts.len(), Group::ALL.len());
+        for (name, svg) in &charts {
+            let r = svg_read::assert_reads_well(svg, true, true, 170);
+            for t in TAU {
+                let label = format!("{t}");
+                assert!(
+                    r.x_labels.iter().any(|l| l.text == label),
+                    "{name}: no label {label}"
+                );
+            }
+        }
+    }
 }

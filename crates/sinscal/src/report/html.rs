@@ -56,8 +56,8 @@ fn html_plot_section(out: &mut String, plots: &[Plot], section: Section, class: 
 }
 
 /// The Allan section: lead, the rule, per sensor group a plot and a table.
-fn html_allan(o: &mut String, plots: &[Plot], a: &super::AllanSection) {
-    use super::allan::{cells, group_title, headers, lead, rule_text, GROUPS};
+fn html_allan(o: &mut String, a: &super::AllanSection) {
+    use super::allan::{allan_plots, cells, group_title, headers, lead, rule_text, GROUPS};
     let h = escape_html;
     o.push_str("<h2 id=\"allan\">Allan deviation of the rests</h2>\n");
     let _ = writeln!(o, "<p class=\"lead\">{}</p>", h(&lead(a)));
@@ -65,7 +65,7 @@ fn html_allan(o: &mut String, plots: &[Plot], a: &super::AllanSection) {
     let super::AllanOutcome::Shown { report, .. } = &a.outcome else {
         return;
     };
-    html_plot_section(o, plots, Section::Allan, "plots");
+    html_plot_section(o, &allan_plots(a), Section::Allan, "plots");
     for kind in GROUPS {
         let title = group_title(kind);
         let _ = writeln!(
@@ -276,7 +276,7 @@ pub fn render_html(data: &ReportData) -> String {
     }
 
     if let Some(a) = &data.allan {
-        html_allan(&mut o, &plots, a);
+        html_allan(&mut o, a);
     }
 
     o.push_str("<h2 id=\"notes\">Notes</h2>\n");

@@ -47,6 +47,15 @@ pub fn render_markdown(data: &ReportData, svg_dir_rel: &str) -> (String, Vec<(St
             format!("{dir}/{name}")
         }
     };
+    // A plot as an image link in the text and its SVG file.
+    let figure = |o: &mut String, files: &mut Vec<(String, String)>, p: &Plot| {
+        let file = format!("{}.svg", p.id);
+        let _ = writeln!(o, "![{}]({})\n", m(&p.caption), link(&file));
+        let mut svg = String::with_capacity(p.svg.len() + 40);
+        svg.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+        svg.push_str(&p.svg);
+        files.push((file, svg));
+    };
     let mut o = String::new();
     let _ = writeln!(o, "# {}\n", m(&data.title));
     let _ = writeln!(o, "{}\n", m(&determination_summary(&data.rows)));
@@ -120,20 +129,15 @@ pub fn render_markdown(data: &ReportData, svg_dir_rel: &str) -> (String, Vec<(St
         }
         let _ = writeln!(o, "\n## {heading}\n\n{}\n", m(text));
         for p in ps {
-            let file = format!("{}.svg", p.id);
-            let _ = writeln!(o, "![{}]({})\n", m(&p.caption), link(&file));
+            figure(&mut o, &mut files, p);
             if section == Section::Residual {
                 let _ = writeln!(o, "{}\n", m(&p.caption));
             }
-            let mut svg = String::with_capacity(p.svg.len() + 40);
-            svg.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-            svg.push_str(&p.svg);
-            files.push((file, svg));
         }
     }
 
     if let Some(a) = &data.allan {
-        use super::allan::{cells, group_title, headers, lead, rule_text, GROUPS};
+        use super::allan::{allan_plots, cells, group_title, headers, lead, rule_text, GROUPS};
         let _ = writeln!(
             o,
             "\n## Allan deviation of the rests\n\n{}\n\n{}\n",
@@ -141,13 +145,8 @@ pub fn render_markdown(data: &ReportData, svg_dir_rel: &str) -> (String, Vec<(St
             m(&rule_text())
         );
         if let super::AllanOutcome::Shown { report, .. } = &a.outcome {
-            for p in plots.iter().filter(|p| p.section == Section::Allan) {
-                let file = format!("{}.svg", p.id);
-                let _ = writeln!(o, "![{}]({})\n", m(&p.caption), link(&file));
-                let mut svg = String::with_capacity(p.svg.len() + 40);
-                svg.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-                svg.push_str(&p.svg);
-                files.push((file, svg));
+            for p in &allan_plots(a) {
+                figure(&mut o, &mut files, p);
             }
             for kind in GROUPS {
                 let _ = writeln!(o, "**{}**\n", m(group_title(kind)));
