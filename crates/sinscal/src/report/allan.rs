@@ -107,7 +107,12 @@ fn group_info(kind: SensorKind) -> (&'static str, &'static str, &'static str, f6
             "deg/h",
             std::f64::consts::PI / 180.0 / 3600.0,
         ),
-        SensorKind::Accel => ("accel", "accelerometers", "ug", 9.806_65e-6),
+        SensorKind::Accel => (
+            "accel",
+            "accelerometers",
+            "ug",
+            crate::earth::STANDARD_GRAVITY * 1e-6,
+        ),
     }
 }
 
