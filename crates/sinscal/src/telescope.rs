@@ -107,10 +107,6 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// Position of δg among the constants of the 27-parameter model; it is
-    /// a state only when [`Layout::gravity`] is on.
-    pub const DG: usize = N_PARAMS;
-
     /// Column of δg in the model's constants when there are `c` of them
     /// (always the last: after the parameters).
     pub const fn dg_column(c: usize) -> usize {

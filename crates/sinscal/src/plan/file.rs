@@ -11,7 +11,7 @@ pub struct PlanFile {
     pub name: Option<String>,
     /// The unit's reference point lies on every turn axis (the bench's
     /// axes meet there): velocity is then measured during the turns too.
-    /// Default true (the assumption of every plan before this field).
+    /// Default true (a plan that does not say otherwise assumes it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_on_axes: Option<bool>,
     #[serde(default)]
