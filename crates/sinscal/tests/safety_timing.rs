@@ -15,7 +15,7 @@
 //!   regressor (a MEMS calibration would move 1.48σ: ρ_xy, 400 Hz,
 //!   10 °/s²).
 
-mod common;
+use crate::common;
 
 use sinscal::calibration::{calibrate, CalibrationOptions};
 use sinscal::imu::{Param, UnitSpec};
@@ -165,7 +165,7 @@ fn mems_calibration_is_continuous_in_sub_sample_shifts() {
 
 /// Full version: 400 Hz, the default plan's durations, iterated as MEMS
 /// needs (~25 s here). Measured 0.007σ at ±0.4 sample (±1 ms).
-/// cargo test --release -p sinscal --test safety_timing -- --ignored
+/// cargo test --release -p sinscal --test tests -- --ignored safety_timing::
 #[test]
 #[ignore = "nine iterated MEMS calibrations at 400 Hz, ~25 s on 2 cores"]
 fn mems_calibration_is_continuous_in_sub_sample_shifts_full() {
