@@ -7,9 +7,19 @@ use std::collections::BTreeMap;
 use serde::de::{self, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 
-use super::{Group, Param, ParamVector, TermSet, UnitFileError, UnitSpec};
+use super::param::{Group, Param, ParamVector, TermSet};
+use super::unit::UnitSpec;
 use crate::file_error::FileError;
 use crate::units::{parse_quantity, Dimension};
+
+/// What is wrong with a unit file.
+#[derive(Debug, thiserror::Error)]
+pub enum UnitFileError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("unknown unit '{0}': not a file, and not a preset (presets: nav, mems, ideal, nav-31, nav-46, mems-31, mems-46)")]
+    Unknown(String),
+}
 
 /// A quantity as written: a bare number (SI), a string with a unit, or
 /// something else (kept by its TOML type name for the message).
