@@ -5,8 +5,7 @@
 //! folder, committed together at the end: a failure leaves no file and no
 //! folder behind (`sinscal::io::Outputs`).
 
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -14,9 +13,11 @@ use sinscal::baseline::DEFAULT_MAX_CONDITION;
 use sinscal::calibration::{Linearization, ONE_PASS_ENVELOPE};
 use sinscal::imu::UnitSpec;
 use sinscal::io::Outputs;
-use sinscal::plan::Plan;
 use sinscal::report::compare::{compare_charts, compare_csv, compare_tables};
 use sinscal::study::{Study, StudyConfig, StudyModel};
+
+use crate::args::{at_least, load_plan, positive_seconds};
+use crate::output::{plan_input, progress_bar, refs, unit_input};
 
 /// Arguments of `sinscal compare`.
 #[derive(clap::Args, Debug)]
@@ -31,12 +32,12 @@ pub struct CompareArgs {
     /// Monte Carlo runs (each one simulation that serves every τ). The
     /// default sweep (100 runs × 8 τ) needs about 5.5 CPU minutes (under 3
     /// minutes on 2 free cores; with `--model nominal` 3.2 and under 2).
-    #[arg(long, default_value_t = 100, value_parser = crate::at_least::<2>)]
+    #[arg(long, default_value_t = 100, value_parser = at_least::<2>)]
     pub runs: usize,
     /// Post-turn navigation times to sweep (s), comma separated.
     #[arg(
         long,
-        value_delimiter = ',', value_parser = crate::positive_seconds,
+        value_delimiter = ',', value_parser = positive_seconds,
         default_values_t = [30.0, 60.0, 120.0, 300.0, 600.0, 1200.0, 2400.0, 3600.0]
     )]
     pub tau: Vec<f64>,
@@ -48,7 +49,7 @@ pub struct CompareArgs {
     pub out: PathBuf,
     /// Worker threads (default: one per core); the result does not depend
     /// on it.
-    #[arg(long, value_parser = crate::at_least::<1>)]
+    #[arg(long, value_parser = at_least::<1>)]
     pub threads: Option<usize>,
     /// The article's pure horizontal model: no |f| measurement at alignment
     /// (the filter only; the original never uses it).
@@ -74,10 +75,7 @@ pub enum ModelArg {
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
-    let plan = match &args.plan {
-        Some(p) => Plan::from_path(p)?,
-        None => Plan::default_plan(),
-    };
+    let plan = load_plan(args.plan.as_deref())?;
     let unit = UnitSpec::load(&args.unit)?;
     if !(args.max_condition.is_finite() && args.max_condition >= 1.0) {
         anyhow::bail!(
@@ -95,16 +93,11 @@ pub fn run(args: CompareArgs) -> Result<()> {
         ModelArg::Nominal => StudyModel::Nominal,
         ModelArg::PerRun => StudyModel::PerRun,
     };
-    let mut inputs: Vec<(PathBuf, &'static str)> = Vec::new();
-    if let Some(p) = &args.plan {
-        inputs.push((p.clone(), "plan"));
-    }
-    if Path::new(&args.unit).is_file() {
-        inputs.push((PathBuf::from(&args.unit), "unit file"));
-    }
+    let mut inputs = plan_input(args.plan.as_deref());
+    inputs.extend(unit_input(&args.unit));
     // A bad output is refused before the long work; nothing is created
     // until the results are there.
-    Outputs::new(&crate::refs(&inputs)).check_planned(&args.out.join("compare.csv"))?;
+    Outputs::new(&refs(&inputs)).check_planned(&args.out.join("compare.csv"))?;
 
     let started = Instant::now();
     let requested = config.model;
@@ -127,20 +120,11 @@ pub fn run(args: CompareArgs) -> Result<()> {
             prior_worst.name()
         );
     }
-    let bar = if std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(args.runs as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_prefix("compare");
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(
+        "{prefix} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
+        args.runs as u64,
+    );
+    bar.set_prefix("compare");
     // Not a terminal (a log, CI): one line with the expected duration, once
     // the first round of runs (one per worker thread) has finished.
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
@@ -176,7 +160,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
             sinscal::study::NOMINAL_MAX_RMS_SIGMA
         );
     }
-    let mut outputs = Outputs::new(&crate::refs(&inputs));
+    let mut outputs = Outputs::new(&refs(&inputs));
     let csv_path = args.out.join("compare.csv");
     outputs.add(&csv_path, compare_csv(&result)?.as_bytes())?;
     let json_path = args.out.join("compare.json");

@@ -1,7 +1,6 @@
 //! `sinscal design`: the plan that determines the parameters best within a
 //! bench-time budget (library: `sinscal::design`).
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -15,6 +14,8 @@ use sinscal::design::{
 };
 use sinscal::imu::{AlignmentMode, Param, UnitSpec};
 use sinscal::io::write_atomic;
+
+use crate::output::progress_bar;
 
 #[derive(clap::Args)]
 pub struct DesignArgs {
@@ -90,17 +91,7 @@ fn run_inner(args: &DesignArgs) -> Result<()> {
         cap_vs_default: (args.max_vs_default > 0.0).then_some(args.max_vs_default),
         restarts: args.restarts,
     };
-    let bar = if std::io::stderr().is_terminal() {
-        let bar = indicatif::ProgressBar::new(1);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len}, {elapsed}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        bar
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar("{prefix} [{bar:40}] {pos}/{len}, {elapsed}", 1);
     let progress = |stage: Stage, done: usize, total: usize| {
         bar.set_prefix(match stage {
             Stage::Candidates => "scoring candidates",

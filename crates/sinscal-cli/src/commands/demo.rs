@@ -27,7 +27,8 @@ use sinscal::report::{
 use sinscal::sim;
 use sinscal::sim::truth_file::TruthFile;
 
-use crate::commands::spinner;
+use crate::args::positive_seconds;
+use crate::output::spinner;
 
 #[derive(clap::Args)]
 pub struct DemoArgs {
@@ -38,7 +39,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Post-turn times for the accuracy sweep in the report (s).
-    #[arg(long, value_delimiter = ',', value_parser = crate::positive_seconds, default_value = "30,60,120,300")]
+    #[arg(long, value_delimiter = ',', value_parser = positive_seconds, default_value = "30,60,120,300")]
     pub tau: Vec<f64>,
     /// Print a JSON summary (report paths, calibration) instead of text.
     #[arg(long)]

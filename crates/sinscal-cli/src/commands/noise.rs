@@ -1,6 +1,5 @@
-//! The `noise` command: Allan deviation and fitted noise terms of a static
-//! log or of the rest segments of a calibration log; and the noise-model
-//! check that `calibrate` runs on the alignments.
+//! `sinscal noise`: Allan deviation and fitted noise terms of a static log
+//! or of the rest segments of a calibration log.
 
 use std::path::{Path, PathBuf};
 
@@ -8,10 +7,12 @@ use anyhow::{Context, Result};
 use plotters::prelude::*;
 use serde_json::{json, Value};
 
-use sinscal::imu::UnitSpec;
 use sinscal::io::write_atomic;
 use sinscal::noise::{self, NoiseOptions, NoiseReport, SensorKind, SensorResult, Term};
 use sinscal::plan::Plan;
+
+use crate::args::LogArgs;
+use crate::imu_log::ImuLog;
 
 /// Arguments of `sinscal noise`.
 #[derive(clap::Args)]
@@ -21,7 +22,7 @@ pub struct NoiseArgs {
     #[arg(long)]
     pub imu: PathBuf,
     #[command(flatten)]
-    pub log: crate::LogArgs,
+    pub log: LogArgs,
     /// Calibration plan: analyse only its alignments and rests, each segment
     /// on its own (gaps and turns are never bridged).
     #[arg(long)]
@@ -55,7 +56,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         ..NoiseOptions::default()
     };
     let source = args.imu.display().to_string();
-    crate::set_log_spec(&args.imu, &args.log)?;
+    let log = ImuLog::resolve(&args.imu, &args.log)?;
     let mut vibration = args.vibration_sigma_m_s;
     if let Some(v) = vibration {
         anyhow::ensure!(
@@ -65,7 +66,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     }
     let segments = match &args.plan {
         Some(p) => {
-            let plan = crate::timed_for_log(Plan::from_path(p)?, &args.imu)?;
+            let plan = log.timed(Plan::from_path(p)?)?;
             let (segs, o) = noise::plan_rests(&plan, opts.per_octave);
             opts = o;
             vibration = vibration.or(Some(plan.vibration_sigma));
@@ -73,7 +74,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         }
         None => None,
     };
-    let samples = crate::open_log_plain(&args.imu, opts.nominal_dt)?;
+    let (samples, _) = log.open_plain(opts.nominal_dt)?;
     let report = noise::analyse(samples, &source, segments.as_deref(), &opts)
         .with_context(|| format!("noise analysis of {source}"))?;
     for w in &report.warnings {
@@ -338,37 +339,4 @@ fn plot_group(r: &NoiseReport, kind: SensorKind) -> Result<String> {
         root.present()?;
     }
     Ok(svg)
-}
-
-/// The noise check to run beside a calibration of `imu`, or None when the
-/// unit has no white noise to check.
-pub fn noise_check(plan: &Plan, unit: &UnitSpec, imu: &Path) -> Option<noise::WhiteNoiseCheck> {
-    (unit.arw > 0.0 || unit.vrw > 0.0)
-        .then(|| noise::WhiteNoiseCheck::new(plan, unit, &imu.display().to_string()))
-}
-
-/// Prints the noise check's warnings (one per sensor that disagrees with
-/// the prior), or why it was skipped.
-pub fn print_noise_check(checks: Result<Vec<noise::WhiteCheck>, noise::NoiseError>, imu: &Path) {
-    let checks = match checks {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("warning: noise-model check skipped: {e}");
-            return;
-        }
-    };
-    for c in checks.iter().filter(|c| !c.agrees) {
-        let (name, unit_name, f) = match c.kind {
-            SensorKind::Gyro => ("ARW", "deg/sqrt(h)", std::f64::consts::PI / 180.0 / 60.0),
-            SensorKind::Accel => ("VRW", "m/s/sqrt(h)", 1.0 / 60.0),
-        };
-        eprintln!(
-            "warning: {}: white noise from the alignments is {:.4} ± {:.4} {unit_name} (95 %), the prior's {name} is {:.4} {unit_name}: the filter's σ assume the wrong noise; measure it with `sinscal noise --imu {} --plan PLAN` and calibrate with --prior its noise-unit.toml",
-            c.sensor,
-            c.fitted / f,
-            2.0 * c.sigma / f,
-            c.prior / f,
-            imu.display()
-        );
-    }
 }

@@ -1,39 +1,135 @@
-//! The `calibrate` and `analyze` commands: run the library, print tables,
-//! write JSON atomically.
+//! `sinscal calibrate`: the telescopic Kalman filter (or the original
+//! algorithm) on a log; prints the table, writes calibration.json
+//! atomically; runs the noise-model check on the same pass.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::{json, Value};
-use std::io::IsTerminal;
 
-use sinscal::analysis::{analyze_sweep, Analysis};
-use sinscal::calibration::file::{CalibrationFile, InnovationEntry, LinearizationEntry};
+use sinscal::calibration::file::{Algorithm, CalibrationFile, InnovationEntry, LinearizationEntry};
 use sinscal::calibration::{
     calibrate as run_calibration, calibrate_observed, CalibrationOptions, Linearization,
-    WeakDirection,
 };
 use sinscal::earth::WGS84_OMEGA;
 use sinscal::imu::{AlignmentMode, Param, UnitSpec};
+use sinscal::io::Outputs;
+use sinscal::noise::{self, SensorKind};
 use sinscal::plan::Plan;
-use sinscal::report::tables::{analysis_table, estimate_table, original_table};
+use sinscal::report::tables::{estimate_table, original_table};
 
-fn weak_json(w: &[WeakDirection]) -> Value {
-    Value::Array(
-        w.iter()
-            .map(|d| {
-                json!({
-                    "ratio": d.ratio,
-                    "combination": d.combination.iter().map(|(n, c)| json!({"name": n, "coefficient": c})).collect::<Vec<_>>(),
-                })
-            })
-            .collect(),
-    )
+use crate::args::{at_least, load_plan, LogArgs};
+use crate::exit::SelfCheckFailed;
+use crate::imu_log::ImuLog;
+use crate::output::{plan_input, refs, spinner, unit_input, warn_unobserved};
+
+/// Arguments of `sinscal calibrate`.
+#[derive(clap::Args)]
+pub struct CalibrateArgs {
+    /// Plan file (TOML); the built-in default plan when absent. A plan
+    /// without operation times is segmented from the log.
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
+    /// IMU log (CSV, binary or PSINS; see --format); `-` reads standard input.
+    #[arg(long)]
+    pub imu: PathBuf,
+    #[command(flatten)]
+    pub log: LogArgs,
+    /// Prior: a preset (nav, mems; nav-31, nav-46, mems-31, mems-46 with
+    /// the extended terms) or a unit file with [prior] and [noise].
+    #[arg(long, default_value = "nav")]
+    pub prior: String,
+    /// Output folder: calibration.json.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The article's pure horizontal model: no |f| measurement at alignment.
+    #[arg(long)]
+    pub no_gravity_measurement: bool,
+    /// Compensate and recalibrate, up to N passes in all, until the
+    /// estimate converges; 1 = exactly one pass. Without it: one pass
+    /// when the prior and the first estimate lie inside the envelope
+    /// where one is enough (errors up to twice the nav preset's), else
+    /// up to 10 (MEMS units need 3 to 5).
+    #[arg(long, value_parser = at_least::<1>)]
+    pub iterate: Option<usize>,
+    /// Replace samples beyond the sensor range the plan implies (spikes)
+    /// by the previous sample's rates, and count them, instead of
+    /// failing.
+    #[arg(long)]
+    pub reject_outliers: bool,
+    /// Alignment: self-align or bench-heading (default: the prior's).
+    #[arg(long)]
+    pub alignment: Option<AlignmentMode>,
+    /// Print the result as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// telescopic (the Kalman filter on all 27) or original (the
+    /// short-time per-operation algorithm, for comparison).
+    #[arg(long, default_value = "telescopic")]
+    pub algorithm: Algorithm,
+    /// Treat a failed self-check as an error: exit code 3, no
+    /// calibration file written. The checks: the innovation test
+    /// (two-sided χ² at 1%, per operation and overall) and, with one
+    /// pass, the one-pass envelope (errors up to twice the nav
+    /// preset's).
+    #[arg(long)]
+    pub strict: bool,
+}
+
+pub fn run(args: CalibrateArgs) -> Result<()> {
+    let unit = UnitSpec::load(&args.prior)?;
+    let mut opts = CalibrationOptions::for_unit(&unit);
+    opts.gravity_measurement = !args.no_gravity_measurement;
+    if let Some(n) = args.iterate {
+        opts.max_iterations = n;
+        opts.auto_iterate = false;
+    }
+    if let Some(a) = args.alignment {
+        opts.alignment = a;
+    }
+    let mut inputs = plan_input(args.plan.as_deref());
+    inputs.push((args.imu.clone(), "log"));
+    let log = ImuLog::resolve(&args.imu, &args.log)?;
+    inputs.extend(log.spec_input());
+    inputs.extend(unit_input(&args.prior));
+    let plan = load_plan(args.plan.as_deref())?;
+    if args.algorithm == Algorithm::Original {
+        // Refused before the log is read (or segmented).
+        sinscal::baseline::check_base_terms(&unit)?;
+        sinscal::baseline::check_plan(&plan)?;
+    }
+    let log = log.for_plan(&plan, Some(&unit), args.reject_outliers)?;
+    Outputs::new(&refs(&inputs)).check_planned(&args.out.join("calibration.json"))?;
+    let passes = match args.algorithm {
+        Algorithm::Telescopic => args.iterate.unwrap_or(1),
+        Algorithm::Original => 1,
+    };
+    log.check_passes(passes, "--iterate")?;
+    if log.is_stream() {
+        // Read once: one pass, and the envelope check warns.
+        opts.auto_iterate = false;
+    }
+    let result = log.timed(plan).and_then(|plan| {
+        let job = CalibrateJob {
+            plan: &plan,
+            unit: &unit,
+            opts: &opts,
+            log: &log,
+            out: &args.out,
+            as_json: args.json,
+        };
+        match args.algorithm {
+            // The noise check runs on the calibration's own pass.
+            Algorithm::Telescopic => calibrate(&job, args.strict),
+            Algorithm::Original => calibrate_original(&job, args.strict),
+        }
+    });
+    result.map_err(|e| log.explain(e))?;
+    log.print_summary();
+    Ok(())
 }
 
 /// Warns when self-alignment is asked of gyros that cannot gyrocompass.
-pub fn alignment_warning(plan: &Plan, unit: &UnitSpec, mode: AlignmentMode) -> Option<String> {
+fn alignment_warning(plan: &Plan, unit: &UnitSpec, mode: AlignmentMode) -> Option<String> {
     let limit = 0.1 * WGS84_OMEGA * plan.site.lat_rad.cos();
     let worst = (0..3)
         .map(|j| unit.prior_sigma[Param::BGx.index() + j])
@@ -46,19 +142,6 @@ pub fn alignment_warning(plan: &Plan, unit: &UnitSpec, mode: AlignmentMode) -> O
         )
     })
 }
-
-/// A calibration whose self-check failed under `--strict` (its innovation
-/// test, or one pass outside the one-pass envelope): exit code 3.
-#[derive(Debug)]
-pub struct SelfCheckFailed(pub String);
-
-impl std::fmt::Display for SelfCheckFailed {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} (--strict: no calibration written)", self.0)
-    }
-}
-
-impl std::error::Error for SelfCheckFailed {}
 
 /// ", N tests at x% each" when the file's tests are one family.
 fn per_test(inn: &InnovationEntry) -> String {
@@ -93,31 +176,32 @@ fn innovation_failure(inn: &InnovationEntry) -> String {
 }
 
 /// What one `calibrate` run works on, whichever the algorithm.
-pub struct CalibrateJob<'a> {
-    pub plan: &'a Plan,
-    pub unit: &'a UnitSpec,
-    pub opts: &'a CalibrationOptions,
-    pub imu: &'a Path,
-    pub out: &'a Path,
-    pub as_json: bool,
+struct CalibrateJob<'a> {
+    plan: &'a Plan,
+    unit: &'a UnitSpec,
+    opts: &'a CalibrationOptions,
+    log: &'a ImuLog,
+    out: &'a Path,
+    as_json: bool,
 }
 
-pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
+fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     let CalibrateJob {
         plan,
         unit,
         opts,
-        imu,
+        log,
         out,
         as_json,
     } = *job;
+    let imu = log.path();
     if let Some(w) = alignment_warning(plan, unit, opts.alignment) {
         eprintln!("{w}");
     }
     let pb = spinner("calibrating: alignment, navigation, telescopic Kalman filter");
     // The noise-model check watches the first pass (so a pipe is checked too).
-    let mut check = crate::cmd_noise::noise_check(plan, unit, imu);
-    let source = || crate::open_imu(imu);
+    let mut check = noise_check(plan, unit, imu);
+    let source = || log.open();
     let result = match check.as_mut() {
         Some(c) => calibrate_observed(plan, unit, opts, source, c),
         None => run_calibration(plan, unit, opts, source),
@@ -126,7 +210,7 @@ pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     pb.finish_and_clear();
     let result = result?;
     if let Some(c) = check {
-        crate::cmd_noise::print_noise_check(c.finish(), imu);
+        print_noise_check(c.finish(), imu);
     }
     let doc =
         CalibrationFile::from_telescopic(plan, unit, opts, &result, &imu.display().to_string());
@@ -144,7 +228,7 @@ pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     if let Some(why) = result.linearization.outside() {
         let advice = if result.linearization.implausible_first {
             ""
-        } else if crate::is_stream(imu) {
+        } else if log.is_stream() {
             "; a pipe can be read only once: save the log to a file, and calibrate leaves --iterate out"
         } else {
             "; leave --iterate out (iterated by itself outside the envelope) or give --iterate N"
@@ -189,57 +273,14 @@ pub fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     Ok(())
 }
 
-/// Warns about poorly observed parameters (δg, a nuisance, is left out).
-fn warn_unobserved(n_params: usize, prior: &[f64], post: impl Fn(usize) -> f64) {
-    for (i, &p) in prior.iter().enumerate().take(n_params) {
-        if post(i) > 0.9 * p {
-            let name = Param::EXTENDED[i].name();
-            eprintln!("warning: {name} is not observable in this plan (posterior σ = {:.0}% of the prior)", 100.0 * post(i) / p);
-        }
-    }
-}
-
-pub fn analyze(
-    plan: &Plan,
-    unit: &UnitSpec,
-    opts: &CalibrationOptions,
-    taus: &[f64],
-    as_json: bool,
-) -> Result<()> {
-    let taus: Vec<Option<f64>> = if taus.is_empty() {
-        vec![None]
-    } else {
-        taus.iter().map(|&t| Some(t)).collect()
-    };
-    let runs: Vec<Analysis> = analyze_sweep(plan, unit, opts, &taus)?;
-    if as_json {
-        let doc = json!({"runs": runs.iter().map(|a| json!({
-            "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
-            "parameters": a.rows.iter().map(|r| json!({"name": r.name, "unit": r.unit, "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma})).collect::<Vec<_>>(),
-            "weakest": weak_json(&a.weakest),
-        })).collect::<Vec<_>>()});
-        println!("{}", serde_json::to_string_pretty(&doc)?);
-        return Ok(());
-    }
-    for a in &runs {
-        print!("{}", analysis_table(a));
-        warn_unobserved(
-            unit.terms.n_params(),
-            &a.rows.iter().map(|r| r.prior_sigma).collect::<Vec<_>>(),
-            |i| a.rows[i].posterior_sigma,
-        );
-    }
-    Ok(())
-}
-
 /// `calibrate --algorithm original`: the per-operation short-time algorithm
 /// (docs/comparison.md). Parameters it does not estimate are written with
 /// `"estimated": false`, estimate 0 and their prior σ.
-pub fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
-    let imu = job.imu;
-    let reader = crate::open_imu(imu)?;
+fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
+    let imu = job.log.path();
+    let reader = job.log.open()?;
     // The noise-model check watches the same pass (a pipe is checked too).
-    let mut check = crate::cmd_noise::noise_check(job.plan, job.unit, imu);
+    let mut check = noise_check(job.plan, job.unit, imu);
     let r = match check.as_mut() {
         Some(c) => {
             sinscal::baseline::calibrate_original_observed(job.plan, job.unit, job.opts, reader, c)
@@ -248,7 +289,7 @@ pub fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
     }
     .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
     if let Some(c) = check {
-        crate::cmd_noise::print_noise_check(c.finish(), imu);
+        print_noise_check(c.finish(), imu);
     }
     let mut doc =
         CalibrationFile::from_original(job.plan, job.unit, &r, &imu.display().to_string());
@@ -279,11 +320,7 @@ pub fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
 
 /// Writes `out/calibration.json`; with `as_json` prints it and returns
 /// None, else returns its path (for the text summary).
-fn write_calibration(
-    doc: &CalibrationFile,
-    out: &Path,
-    as_json: bool,
-) -> Result<Option<std::path::PathBuf>> {
+fn write_calibration(doc: &CalibrationFile, out: &Path, as_json: bool) -> Result<Option<PathBuf>> {
     sinscal::io::output::prepare(out, &["calibration.json"], &[])?;
     let path = out.join("calibration.json");
     doc.write(&path)
@@ -295,17 +332,35 @@ fn write_calibration(
     Ok(Some(path))
 }
 
-/// A spinner on a terminal only (hidden when stderr is not a TTY).
-pub fn spinner(msg: &str) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
+/// The noise check to run beside a calibration of `imu`, or None when the
+/// unit has no white noise to check.
+fn noise_check(plan: &Plan, unit: &UnitSpec, imu: &Path) -> Option<noise::WhiteNoiseCheck> {
+    (unit.arw > 0.0 || unit.vrw > 0.0)
+        .then(|| noise::WhiteNoiseCheck::new(plan, unit, &imu.display().to_string()))
+}
+
+/// Prints the noise check's warnings (one per sensor that disagrees with
+/// the prior), or why it was skipped.
+fn print_noise_check(checks: Result<Vec<noise::WhiteCheck>, noise::NoiseError>, imu: &Path) {
+    let checks = match checks {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("warning: noise-model check skipped: {e}");
+            return;
+        }
+    };
+    for c in checks.iter().filter(|c| !c.agrees) {
+        let (name, unit_name, f) = match c.kind {
+            SensorKind::Gyro => ("ARW", "deg/sqrt(h)", std::f64::consts::PI / 180.0 / 60.0),
+            SensorKind::Accel => ("VRW", "m/s/sqrt(h)", 1.0 / 60.0),
+        };
+        eprintln!(
+            "warning: {}: white noise from the alignments is {:.4} ± {:.4} {unit_name} (95 %), the prior's {name} is {:.4} {unit_name}: the filter's σ assume the wrong noise; measure it with `sinscal noise --imu {} --plan PLAN` and calibrate with --prior its noise-unit.toml",
+            c.sensor,
+            c.fitted / f,
+            2.0 * c.sigma / f,
+            c.prior / f,
+            imu.display()
+        );
     }
-    let pb = ProgressBar::new_spinner();
-    pb.set_style(
-        ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-    );
-    pb.set_message(msg.to_string());
-    pb.enable_steady_tick(std::time::Duration::from_millis(120));
-    pb
 }

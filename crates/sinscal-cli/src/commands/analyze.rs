@@ -1,0 +1,102 @@
+//! `sinscal analyze`: the achievable accuracy of a plan without data
+//! (covariance analysis), as tables or JSON, over a sweep of τ.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use serde_json::{json, Value};
+
+use sinscal::analysis::{analyze_sweep, Analysis};
+use sinscal::calibration::{CalibrationOptions, WeakDirection};
+use sinscal::imu::UnitSpec;
+use sinscal::plan::Plan;
+use sinscal::report::tables::analysis_table;
+
+use crate::args::{load_plan, positive_seconds};
+use crate::output::warn_unobserved;
+
+/// Arguments of `sinscal analyze`.
+#[derive(clap::Args)]
+pub struct AnalyzeArgs {
+    /// Plan file (TOML); the built-in default plan when absent.
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
+    /// Prior: a preset (nav, mems; nav-31, nav-46, mems-31, mems-46 with
+    /// the extended terms) or a unit file with [prior] and [noise], as
+    /// for calibrate (`--unit` is accepted too).
+    #[arg(long, alias = "unit", default_value = "nav")]
+    pub prior: String,
+    /// Post-turn navigation times to sweep (s), comma separated.
+    #[arg(long, value_delimiter = ',', value_parser = positive_seconds)]
+    pub tau: Vec<f64>,
+    /// The article's pure horizontal model: no |f| measurement at alignment.
+    #[arg(long)]
+    pub no_gravity_measurement: bool,
+    /// Print the result as JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: AnalyzeArgs) -> Result<()> {
+    let unit = UnitSpec::load(&args.prior)?;
+    let mut opts = CalibrationOptions::for_unit(&unit);
+    opts.gravity_measurement = !args.no_gravity_measurement;
+    let plan = load_plan(args.plan.as_deref())?;
+    // Every τ is checked (size, sample rate) before any is run.
+    for &t in &args.tau {
+        let p = plan
+            .with_nav_time(t)
+            .with_context(|| format!("--tau {t}"))?;
+        p.check_sample_rate()?;
+    }
+    if let Some(w) = plan.check_sample_rate()? {
+        eprintln!("warning: {w}");
+    }
+    analyze(&plan, &unit, &opts, &args.tau, args.json)
+}
+
+fn weak_json(w: &[WeakDirection]) -> Value {
+    Value::Array(
+        w.iter()
+            .map(|d| {
+                json!({
+                    "ratio": d.ratio,
+                    "combination": d.combination.iter().map(|(n, c)| json!({"name": n, "coefficient": c})).collect::<Vec<_>>(),
+                })
+            })
+            .collect(),
+    )
+}
+
+fn analyze(
+    plan: &Plan,
+    unit: &UnitSpec,
+    opts: &CalibrationOptions,
+    taus: &[f64],
+    as_json: bool,
+) -> Result<()> {
+    let taus: Vec<Option<f64>> = if taus.is_empty() {
+        vec![None]
+    } else {
+        taus.iter().map(|&t| Some(t)).collect()
+    };
+    let runs: Vec<Analysis> = analyze_sweep(plan, unit, opts, &taus)?;
+    if as_json {
+        let doc = json!({"runs": runs.iter().map(|a| json!({
+            "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
+            "parameters": a.rows.iter().map(|r| json!({"name": r.name, "unit": r.unit, "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma})).collect::<Vec<_>>(),
+            "weakest": weak_json(&a.weakest),
+        })).collect::<Vec<_>>()});
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    for a in &runs {
+        print!("{}", analysis_table(a));
+        warn_unobserved(
+            unit.terms.n_params(),
+            &a.rows.iter().map(|r| r.prior_sigma).collect::<Vec<_>>(),
+            |i| a.rows[i].posterior_sigma,
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,68 @@
+//! What the commands share to write and print: the input files no output
+//! may replace, progress on a terminal, and the warnings of a result.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use sinscal::imu::Param;
+
+/// Input files of a run as `(path, what)`: no output may replace them.
+pub type Inputs = Vec<(PathBuf, &'static str)>;
+
+/// The plan file of a command, when given.
+pub fn plan_input(plan: Option<&Path>) -> Inputs {
+    plan.iter().map(|p| (p.to_path_buf(), "plan")).collect()
+}
+
+/// A unit argument that names a file (not a preset).
+pub fn unit_input(unit: &str) -> Option<(PathBuf, &'static str)> {
+    Path::new(unit)
+        .is_file()
+        .then(|| (PathBuf::from(unit), "unit file"))
+}
+
+/// `(path, what)` pairs as the library takes them.
+pub fn refs<'a>(inputs: &'a [(PathBuf, &'static str)]) -> Vec<(&'a Path, &'static str)> {
+    inputs.iter().map(|(p, w)| (p.as_path(), *w)).collect()
+}
+
+/// A spinner on a terminal only (hidden when stderr is not a TTY).
+pub fn spinner(msg: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new_spinner();
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
+    pb.set_message(msg.to_string());
+    pb.enable_steady_tick(std::time::Duration::from_millis(120));
+    pb
+}
+
+/// A progress bar with `template` on a terminal only.
+pub fn progress_bar(template: &str, len: u64) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template(template)
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Warns about poorly observed parameters (δg, a nuisance, is left out).
+pub fn warn_unobserved(n_params: usize, prior: &[f64], post: impl Fn(usize) -> f64) {
+    for (i, &p) in prior.iter().enumerate().take(n_params) {
+        if post(i) > 0.9 * p {
+            let name = Param::EXTENDED[i].name();
+            eprintln!("warning: {name} is not observable in this plan (posterior σ = {:.0}% of the prior)", 100.0 * post(i) / p);
+        }
+    }
+}
