@@ -19,11 +19,10 @@ use sinscal::calibration::export::CompensationExport;
 use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, Compensator, InstrumentErrors, TermSet, UnitSpec};
-use sinscal::io::{
-    open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec, SampleBounds,
-};
+use sinscal::io::{open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
+use sinscal::session::{timed_plan, timed_plan_in, LogSetup};
 use sinscal::sim::truth_file::TruthFile;
 
 create_exception!(
@@ -671,14 +670,10 @@ fn fail(e: Failure) -> PyErr {
 /// The plan with absolute times: as given when it has them, else found in
 /// the samples (as the command line does), a file read with `opts`.
 fn timed(plan: &Plan, src: &Source, opts: &LogOptions) -> Result<Plan, Failure> {
-    if plan.has_times() {
-        return Ok(plan.clone());
-    }
-    let seg = match src {
-        Source::Path(p, spec) => sinscal::segment::segment(plan, open_path(p, spec, opts)?)?,
-        Source::Arrays(a) => sinscal::segment::segment(plan, a.samples())?,
-    };
-    Ok(seg.plan)
+    Ok(match src {
+        Source::Path(p, spec) => timed_plan(plan, p, || open_path(p, spec, opts))?.into_plan(),
+        Source::Arrays(a) => timed_plan_in(plan, a.samples())?.into_plan(),
+    })
 }
 
 fn options(
@@ -703,29 +698,15 @@ fn options(
     Ok(opts)
 }
 
-/// How the command line reads the log of a run of `plan`: the plan's
-/// sample-rate limit, its interval for a log whose time stamps cannot give
-/// one (PSINS), and the sensor range its turns imply for `unit` (default:
-/// the noisier preset's, as the command line's `navigate`).
-fn plan_log_options(plan: &Plan, unit: Option<&UnitSpec>) -> LogOptions {
-    let mems;
-    let unit = match unit {
-        Some(u) => u,
-        None => {
-            mems = UnitSpec::preset("mems").expect("a built-in preset");
-            &mems
-        }
-    };
-    let dt = 1.0 / plan.sample_rate_hz;
-    let limit = plan.sample_rate_limit();
-    LogOptions {
-        nominal_dt: None,
-        bounds: Some(SampleBounds::for_unit(plan, unit, dt)),
-        reject_outliers: false,
-        min_rate: (limit.refuse_below_hz > 0.0).then_some((limit.refuse_below_hz, limit.why)),
-        spec: None,
-        fallback_dt: Some(dt),
-    }
+/// How the command line reads the log of a run of `plan` ([`LogSetup`]):
+/// the plan's sample-rate limit, its interval for a log whose time stamps
+/// cannot give one (PSINS), and the sensor range its turns imply for
+/// `unit` (default: the noisier preset's, as the command line's
+/// `navigate`). Refuses the plan's own sample rate when too low.
+fn plan_log_options(plan: &Plan, unit: Option<&UnitSpec>) -> PyResult<LogOptions> {
+    LogSetup::for_plan(plan, unit)
+        .map(|s| s.options)
+        .map_err(|e| lib_err(&e))
 }
 
 /// The nominal interval of a `sample_rate_hz` argument (positive, Hz).
@@ -824,8 +805,7 @@ fn calibrate<'py>(
 ) -> PyResult<(String, String, History<'py>)> {
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;
-    plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
-    let log_opts = plan_log_options(&plan.inner, Some(&prior.inner));
+    let log_opts = plan_log_options(&plan.inner, Some(&prior.inner))?;
     let unit = prior.inner.clone();
     let mut opts = options(&unit, iterate, gravity_measurement, alignment)?;
     if let Source::Path(p, _) = &src {
@@ -1039,8 +1019,7 @@ fn navigate<'py>(
 ) -> PyResult<NavArrays<'py>> {
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;
-    plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
-    let log_opts = plan_log_options(&plan.inner, None);
+    let log_opts = plan_log_options(&plan.inner, None)?;
     let mode = alignment
         .parse::<AlignmentMode>()
         .map_err(|e| value_err(format!("argument 'alignment': {e}")))?;

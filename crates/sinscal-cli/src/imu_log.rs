@@ -6,17 +6,18 @@
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 
 use sinscal::calibration::CalibrationError;
 use sinscal::imu::UnitSpec;
 use sinscal::io::stream::Place;
 use sinscal::io::{
     is_stream, open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogReport, LogSamples,
-    LogSpec, LogSummary, LogWriter, Outputs, SampleBounds,
+    LogSpec, LogSummary, LogWriter, Outputs,
 };
 use sinscal::nav::NavError;
 use sinscal::plan::Plan;
+use sinscal::session::{self, LogSetup, Timeline};
 
 use crate::args::LogArgs;
 use crate::exit::Explained;
@@ -28,8 +29,9 @@ pub struct ImuLog {
     /// replace).
     spec_file: Option<PathBuf>,
     opts: LogOptions,
-    /// Below this rate the first opening warns (a run of a plan).
-    warn_below_hz: Option<f64>,
+    /// A run of a plan: its log setup (the first opening warns below its
+    /// rate).
+    setup: Option<LogSetup>,
     last: RefCell<Option<LogReport>>,
 }
 
@@ -55,7 +57,7 @@ impl ImuLog {
                 spec,
                 ..LogOptions::default()
             },
-            warn_below_hz: None,
+            setup: None,
             last: RefCell::new(None),
         })
     }
@@ -70,38 +72,23 @@ impl ImuLog {
         self.spec_file.clone().map(|p| (p, "log description"))
     }
 
-    /// Reads the log as a run of `plan` reads it: the plan's sample-rate
-    /// limit (refused below it, a warning in the grey zone) and the sensor
-    /// range its turns imply, for a unit with `noise` (VRW, ARW; default:
-    /// the noisiest preset, mems). Refuses the plan's own sample rate when
-    /// too low.
+    /// Reads the log as a run of `plan` reads it ([`LogSetup`]): the
+    /// plan's sample-rate limit (refused below it, a warning in the grey
+    /// zone) and the sensor range its turns imply for `unit`.
     pub fn for_plan(
         mut self,
         plan: &Plan,
         unit: Option<&UnitSpec>,
         reject_outliers: bool,
     ) -> Result<ImuLog> {
-        if let Some(w) = plan.check_sample_rate()? {
+        let mut setup = LogSetup::for_plan(plan, unit)?;
+        if let Some(w) = &setup.plan_warning {
             eprintln!("warning: {w}");
         }
-        // Without a unit, the noisier preset's noise (a wider bound).
-        let mems = UnitSpec::preset("mems").expect("built-in preset");
-        let unit = unit.unwrap_or(&mems);
-        let limit = plan.sample_rate_limit();
-        self.opts = LogOptions {
-            spec: self.opts.spec.take(),
-            // A PSINS log's float32 times cannot give the interval: the plan's.
-            fallback_dt: Some(1.0 / plan.sample_rate_hz),
-            nominal_dt: None,
-            bounds: Some(SampleBounds::for_unit(
-                plan,
-                unit,
-                1.0 / plan.sample_rate_hz,
-            )),
-            reject_outliers,
-            min_rate: (limit.refuse_below_hz > 0.0).then_some((limit.refuse_below_hz, limit.why)),
-        };
-        self.warn_below_hz = Some(limit.warn_below_hz);
+        setup.options.spec = self.opts.spec.take();
+        setup.options.reject_outliers = reject_outliers;
+        self.opts = setup.options.clone();
+        self.setup = Some(setup);
         Ok(self)
     }
 
@@ -110,14 +97,9 @@ impl ImuLog {
     pub fn open(&self) -> Result<LogSamples, LogError> {
         let (samples, report) = open_log_with(&self.path, &self.opts)?;
         let first = self.last.borrow().is_none();
-        if let (true, Some(warn_below_hz)) = (first, self.warn_below_hz) {
-            let r = report.get();
-            let rate = 1.0 / r.nominal_dt;
-            if rate < warn_below_hz {
-                eprintln!(
-                    "warning: {}: sample rate {rate:.4} Hz ({}) is below {warn_below_hz:.1} Hz: the navigator's residual over the plan's turns reaches a tenth of the velocity noise; the estimates may be biased",
-                    r.path, r.interval_source
-                );
+        if let (true, Some(setup)) = (first, &self.setup) {
+            if let Some(w) = setup.rate_warning(&report.get()) {
+                eprintln!("warning: {w}");
             }
         }
         *self.last.borrow_mut() = Some(report);
@@ -189,13 +171,7 @@ impl ImuLog {
 
     /// A log that can be read only once may not be asked for `passes` > 1.
     pub fn check_passes(&self, passes: usize, why: &str) -> Result<()> {
-        if passes > 1 && self.is_stream() {
-            bail!(
-                "{}: a pipe or standard input can be read only once, and {why} reads the log up to {passes} times: save the log to a file",
-                self.path.display()
-            );
-        }
-        Ok(())
+        Ok(session::check_passes(&self.path, passes, why)?)
     }
 
     /// The plan with absolute times: as written when it carries them, else
@@ -205,19 +181,16 @@ impl ImuLog {
         if plan.has_times() {
             return Ok(plan);
         }
-        self.check_passes(2, "finding the operation times (a plan without start_s)")?;
-        let samples = self.open()?;
-        let seg = sinscal::segment::segment(&plan, samples).with_context(|| {
-            format!(
-                "segmenting {} against the plan (it has no start_s times)",
-                self.path.display()
-            )
-        })?;
-        eprintln!(
-            "{} has no operation times: found them in the log\n{seg}",
-            plan.name
-        );
-        Ok(seg.plan)
+        match session::timed_plan(&plan, &self.path, || self.open())? {
+            Timeline::Given(p) => Ok(p),
+            Timeline::Found(seg) => {
+                eprintln!(
+                    "{} has no operation times: found them in the log\n{seg}",
+                    plan.name
+                );
+                Ok(seg.plan)
+            }
+        }
     }
 
     fn last_summary(&self) -> Option<LogSummary> {

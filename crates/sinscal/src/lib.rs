@@ -114,6 +114,7 @@ pub mod plan;
 pub mod report;
 pub mod sample;
 pub mod segment;
+pub mod session;
 pub mod sim;
 pub mod study;
 pub mod telescope;
