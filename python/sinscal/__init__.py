@@ -637,6 +637,7 @@ def noise(
     sample_rate_hz: Optional[float] = None,
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
+    vibration_sigma_m_s: Optional[float] = None,
 ) -> Dict[str, Any]:
     """Noise identification (as ``sinscal noise``): the overlapping Allan
     deviation of the six sensors with 95 % χ² intervals and the fit of the
@@ -644,13 +645,18 @@ def noise(
     walk, ramp; SI units in each term's ``unit``). ``imu``: a static log, or
     with ``plan`` a calibration log whose rest segments are analysed.
 
-    Returns {"samples", "segments", "sensors": [{"name", "kind", "unit" (of
-    σ: rad/s or m/s^2), "tau" (s), "adev", "adev_lo", "adev_hi", "edf" (numpy
-    arrays), "fit": {"terms": {key: {"value", "sigma", "fitted", "unit"}},
-    "chi2", "dof", "tau_min", "tau_max"} or None}], "warnings",
+    Returns the document ``sinscal noise --json`` prints (docs/formats.md):
+    {"tool", "log", "confidence", "tau0_s", "samples", "segments": [{"name",
+    "start_s", "end_s", "samples"}], "vibration_sigma_m_s", "sensors":
+    [{"name", "kind", "unit" (of σ: rad/s or m/s^2), "tau" (s), "adev",
+    "adev_lo", "adev_hi", "edf" (numpy arrays), "fit": {"terms": {key:
+    {"value", "sigma", "fitted", "unit"}}, "chi2", "dof", "tau_min_s",
+    "tau_max_s"} or None, "sensor_quantization"}], "warnings",
     "unit_fragment" (a unit file's [noise] TOML)}. ``sample_rate_hz``
     (without ``plan``), ``format``, ``log_spec``: how a log file is read
-    (see :func:`read_log`)."""
+    (see :func:`read_log`). ``vibration_sigma_m_s``: the bench's vibration
+    velocity σ (m/s; default: the plan's), whose share is kept out of the
+    accelerometers' quantization in ``unit_fragment``."""
     if isinstance(per_octave, bool) or int(per_octave) < 1:
         raise ValueError(f"argument 'per_octave': expected a positive integer, got {per_octave!r}")
     doc = json.loads(
@@ -660,6 +666,7 @@ def noise(
             int(per_octave),
             _rate(sample_rate_hz),
             *_log_args(format, log_spec),
+            None if vibration_sigma_m_s is None else float(vibration_sigma_m_s),
         )
     )
     for s in doc["sensors"]:

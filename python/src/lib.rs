@@ -22,7 +22,9 @@ use sinscal::imu::{AlignmentMode, Compensator, InstrumentErrors, TermSet, UnitSp
 use sinscal::io::{open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
-use sinscal::session::{timed_plan, timed_plan_in, LogSetup};
+use sinscal::session::{
+    timed_plan, timed_plan_in, AnalysisDocument, DesignDocument, LogSetup, NoiseDocument,
+};
 use sinscal::sim::truth_file::TruthFile;
 
 create_exception!(
@@ -924,23 +926,8 @@ fn analyze(
             plan.with_nav_time(*t)?.check_sample_rate()?;
         }
         plan.check_sample_rate()?;
-        let mut runs = Vec::new();
-        for a in sinscal::analysis::analyze_sweep(&plan, &unit, &opts, &taus)? {
-            runs.push(serde_json::json!({
-                "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
-                "parameters": a.rows.iter().map(|r| serde_json::json!({
-                    "name": r.name, "unit": r.unit,
-                    "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma,
-                })).collect::<Vec<_>>(),
-                "weakest": a.weakest.iter().map(|d| serde_json::json!({
-                    "ratio": d.ratio,
-                    "combination": d.combination.iter()
-                        .map(|(n, c)| serde_json::json!({"name": n, "coefficient": c}))
-                        .collect::<Vec<_>>(),
-                })).collect::<Vec<_>>(),
-            }));
-        }
-        Ok(serde_json::to_string(&serde_json::json!({ "runs": runs }))?)
+        let runs = sinscal::analysis::analyze_sweep(&plan, &unit, &opts, &taus)?;
+        Ok(serde_json::to_string(&AnalysisDocument::new(&plan, &runs))?)
     })
     .map_err(fail)
 }
@@ -990,7 +977,10 @@ fn design(
         let c = Candidates::prepare(&bench, &unit, &calibration, &quiet)?;
         let budget = budget_s.unwrap_or(c.default_duration_s);
         let d = sinscal::design::design(&c, budget, &opts, &quiet)?;
-        Ok((d.plan.to_toml(), serde_json::to_string(&d.to_json(&c))?))
+        Ok((
+            d.plan.to_toml(),
+            serde_json::to_string(&DesignDocument::new(&c, &d))?,
+        ))
     })
     .map_err(fail)
 }
@@ -1065,10 +1055,13 @@ fn navigate<'py>(
 
 /// Noise identification (Allan deviation and noise-term fit) of a static
 /// log, or of the rest segments of `plan` when given (as `sinscal noise`):
-/// the report as JSON text. `sample_rate_hz` (without a plan) as the
-/// command line's `--sample-rate-hz`.
+/// the noise document as JSON text. `sample_rate_hz` (without a plan) and
+/// `vibration_sigma_m_s` (default: the plan's) as the command line's
+/// `--sample-rate-hz` and `--vibration-sigma-m-s`.
+// The Python keyword arguments, one by one.
+#[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (imu, plan = None, per_octave = 1, sample_rate_hz = None, format = None, log_spec = None))]
+#[pyo3(signature = (imu, plan = None, per_octave = 1, sample_rate_hz = None, format = None, log_spec = None, vibration_sigma_m_s = None))]
 fn noise(
     py: Python<'_>,
     imu: &Bound<'_, PyAny>,
@@ -1077,12 +1070,20 @@ fn noise(
     sample_rate_hz: Option<f64>,
     format: Option<String>,
     log_spec: Option<PathBuf>,
+    vibration_sigma_m_s: Option<f64>,
 ) -> PyResult<String> {
-    use sinscal::noise::{self as nz, NoiseOptions, SensorKind, Term};
+    use sinscal::noise::{self as nz, NoiseOptions};
     if per_octave == 0 {
         return Err(value_err(
             "argument 'per_octave': expected a positive integer".into(),
         ));
+    }
+    if let Some(v) = vibration_sigma_m_s {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(value_err(format!(
+                "argument 'vibration_sigma_m_s': {v}: expected a velocity σ ≥ 0 in m/s"
+            )));
+        }
     }
     let nominal_dt = rate_dt(sample_rate_hz)?;
     let imu = imu_arg(imu)?;
@@ -1096,11 +1097,13 @@ fn noise(
         };
         let name = src.name();
         let mut src = src;
+        let mut vibration = vibration_sigma_m_s;
         let segments = match &plan {
             Some(p) => {
                 let plan = timed(p, &src, &LogOptions::default())?;
                 let (segs, o) = nz::plan_rests(&plan, per_octave);
                 opts = o;
+                vibration = vibration.or(Some(plan.vibration_sigma));
                 if let Source::Arrays(a) = &mut src {
                     if a.dt.is_none() {
                         a.nominal = 1.0 / plan.sample_rate_hz;
@@ -1119,43 +1122,9 @@ fn noise(
             )?,
             Source::Arrays(a) => nz::analyse(a.samples(), &name, segments.as_deref(), &opts)?,
         };
-        let sensors: Vec<serde_json::Value> = report
-            .sensors
-            .iter()
-            .map(|r| {
-                let fit = r.fit.as_ref().map(|f| {
-                    let mut terms = serde_json::Map::new();
-                    for t in Term::ALL {
-                        let c = f.get(t);
-                        terms.insert(
-                            t.key().into(),
-                            serde_json::json!({"value": c.value, "sigma": c.sigma,
-                                "fitted": c.fitted, "unit": r.kind.term_unit(t)}),
-                        );
-                    }
-                    serde_json::json!({"terms": terms, "chi2": f.chi2, "dof": f.dof,
-                        "tau_min": f.tau_min, "tau_max": f.tau_max})
-                });
-                serde_json::json!({
-                    "name": r.name,
-                    "kind": match r.kind { SensorKind::Gyro => "gyro", SensorKind::Accel => "accel" },
-                    "unit": r.kind.rate_unit(),
-                    "tau": r.tau, "adev": r.adev, "adev_lo": r.adev_lo, "adev_hi": r.adev_hi,
-                    "edf": r.edf,
-                    "fit": fit,
-                })
-            })
-            .collect();
-        let doc = serde_json::json!({
-            "samples": report.samples,
-            "segments": report.segments.iter().map(|s| serde_json::json!({
-                "name": s.name, "start": s.start, "end": s.end, "samples": s.samples,
-            })).collect::<Vec<_>>(),
-            "sensors": sensors,
-            "warnings": report.warnings,
-            "unit_fragment": nz::unit_fragment(&report, &name, plan.as_ref().map(|p| p.vibration_sigma)),
-        });
-        Ok(serde_json::to_string(&doc)?)
+        Ok(serde_json::to_string(&NoiseDocument::new(
+            &report, &name, vibration,
+        ))?)
     })
     .map_err(fail)
 }

@@ -37,6 +37,24 @@ turn = { axis = "E", angle_deg = 90.0 }
 
 SEED = 5
 
+# Today's bench with one turn angle and fixed alignment and rest: few
+# candidates, a design in about a second.
+SMALL_BENCH = """name = "small"
+[axes]
+bench = ["U", "E", "N"]
+max_rate_deg_s = 30.0
+max_accel_deg_s2 = 100.0
+angles_deg = [180.0]
+
+[timing]
+gap_s = 60.0
+remount_s = 300.0
+align_min_s = 60.0
+align_max_s = 60.0
+rest_min_s = 120.0
+rest_max_s = 120.0
+"""
+
 
 def _binary():
     env = os.environ.get("SINSCAL_BIN")

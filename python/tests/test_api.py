@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sinscal
-from conftest import ROOT, SHORT_PLAN
+from conftest import ROOT, SHORT_PLAN, SMALL_BENCH
 
 
 def test_version_is_the_workspace_version():
@@ -188,23 +188,6 @@ def test_innovation_statistics_of_clean_data():
     assert overall["dof"] > 100
     assert 0.5 < overall["nis"] / overall["dof"] < 2.0
     assert overall["lower"] < overall["dof"] < overall["upper"]
-
-
-SMALL_BENCH = """name = "small"
-[axes]
-bench = ["U", "E", "N"]
-max_rate_deg_s = 30.0
-max_accel_deg_s2 = 100.0
-angles_deg = [180.0]
-
-[timing]
-gap_s = 60.0
-remount_s = 300.0
-align_min_s = 60.0
-align_max_s = 60.0
-rest_min_s = 120.0
-rest_max_s = 120.0
-"""
 
 
 def test_design_returns_a_plan_whose_analysis_is_the_reported_accuracy():

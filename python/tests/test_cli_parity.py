@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import sinscal
-from conftest import SEED, SHORT_PLAN
+from conftest import SEED, SHORT_PLAN, SMALL_BENCH
 
 
 def load_csv(path):
@@ -20,6 +20,17 @@ def load_csv(path):
         header = f.readline().strip().split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, dtype=np.float64, ndmin=2)
     return header, data
+
+
+def plain(doc):
+    """A document with its numpy arrays as lists, as JSON holds them."""
+    if isinstance(doc, dict):
+        return {k: plain(v) for k, v in doc.items()}
+    if isinstance(doc, list):
+        return [plain(v) for v in doc]
+    if isinstance(doc, np.ndarray):
+        return doc.tolist()
+    return doc
 
 
 def params(doc):
@@ -106,6 +117,54 @@ def test_analyze_matches_cli(cli, short_plan_path):
     out = json.loads(cli("analyze", "--plan", short_plan_path, "--prior", "nav", "--tau", "10,20", "--json"))
     runs = sinscal.analyze(short_plan_path, "nav", tau=[10, 20])
     assert runs == out["runs"]
+
+
+def test_analyze_default_tau_matches_cli(cli, short_plan_path):
+    out = json.loads(cli("analyze", "--plan", short_plan_path, "--prior", "nav-31", "--json"))
+    assert {"runs": sinscal.analyze(short_plan_path, "nav-31")} == out
+
+
+def test_noise_document_matches_cli(cli, cli_run, tmp_path):
+    """One schema: Python's noise document is the command line's, printed
+    and written (noise.json, noise-unit.toml), with the plan's vibration
+    or a given one."""
+    imu, plan = str(cli_run / "imu.csv"), cli_run / "plan.toml"
+    out = json.loads(cli("noise", "--imu", imu, "--plan", plan, "--out", tmp_path, "--json"))
+    doc = plain(sinscal.noise(imu, plan))
+    assert doc == out
+    assert json.loads((tmp_path / "noise.json").read_text()) == out
+    assert (tmp_path / "noise-unit.toml").read_text() == doc["unit_fragment"]
+    assert doc["vibration_sigma_m_s"] == 1e-4
+    out = json.loads(cli("noise", "--imu", imu, "--plan", plan, "--vibration-sigma-m-s", "2e-4", "--json"))
+    assert plain(sinscal.noise(imu, plan, vibration_sigma_m_s=2e-4)) == out
+    assert [s["sensor_quantization"] is None for s in out["sensors"]] == [True] * 3 + [False] * 3
+
+
+def test_noise_of_a_static_log_matches_cli(cli, tmp_path):
+    """Without a plan: the whole log, its interval from the time stamps."""
+    rng = np.random.default_rng(3)
+    n, dt = 4000, 0.01
+    t = (np.arange(n) + 1) * dt
+    dtheta = 1e-5 * np.sqrt(dt) * rng.standard_normal((n, 3))
+    dv = 1e-4 * np.sqrt(dt) * rng.standard_normal((n, 3))
+    dv[:, 2] += 9.8 * dt
+    path = tmp_path / "static.csv"
+    rows = np.column_stack([t, dtheta, dv])
+    np.savetxt(path, rows, delimiter=",", header=",".join(sinscal.LOG_COLUMNS), comments="", fmt="%.17g")
+    out = json.loads(cli("noise", "--imu", path, "--json"))
+    assert plain(sinscal.noise(str(path))) == out
+    assert out["vibration_sigma_m_s"] is None and len(out["segments"]) == 1
+
+
+def test_design_document_matches_cli(cli, tmp_path):
+    bench = tmp_path / "bench.toml"
+    bench.write_text(SMALL_BENCH)
+    d = tmp_path / "design"
+    cli("design", "--unit", "nav", "--bench", bench, "--budget-s", "3000", "--exclude", "s_a",
+        "--max-vs-default", "0", "--out", d)
+    out = sinscal.design("nav", bench=str(bench), budget_s=3000.0, exclude=["s_a"], max_vs_default=0.0)
+    assert out["design"] == json.loads((d / "design.json").read_text())
+    assert out["plan"].to_toml() == (d / "plan.toml").read_text()
 
 
 def test_navigate_matches_cli(cli, cli_run, tmp_path):

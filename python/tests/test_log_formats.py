@@ -188,14 +188,11 @@ def test_export_errors(cli_run, tmp_path):
 
 def test_noise_of_a_psins_log_matches_cli(cli, cli_run, logs):
     """The Allan deviation of the rests of the PSINS copy (the interval the
-    plan's): the command line's numbers."""
-    out = json.loads(cli("noise", "--imu", logs / "imu.psins", "--plan", cli_run / "plan.toml", "--json"))
-    doc = sinscal.noise(logs / "imu.psins", cli_run / "plan.toml")
-    assert doc["samples"] == out["samples"]
-    assert [s["name"] for s in doc["sensors"]] == [s["name"] for s in out["sensors"]]
-    for mine, theirs in zip(doc["sensors"], out["sensors"]):
-        for k in ("tau", "adev", "adev_lo", "adev_hi"):
-            assert np.array_equal(mine[k], np.array(theirs[k], dtype=np.float64)), (mine["name"], k)
-        for key, term in theirs["fit"].items():
-            got = mine["fit"]["terms"][key]["value"] if mine["fit"] else None
-            assert got == term["value"], (mine["name"], key)
+    plan's): the command line's document."""
+    imu = str(logs / "imu.psins")
+    out = json.loads(cli("noise", "--imu", imu, "--plan", cli_run / "plan.toml", "--json"))
+    doc = sinscal.noise(imu, cli_run / "plan.toml")
+    for s in doc["sensors"]:
+        for k in ("tau", "adev", "adev_lo", "adev_hi", "edf"):
+            s[k] = s[k].tolist()
+    assert doc == out

@@ -124,7 +124,7 @@ fn static_log_json_shape_fragment_and_plots() {
             assert!(lo <= a && a <= hi, "{}: interval {lo} {a} {hi}", s["name"]);
         }
         for key in ["white", "bias_instability", "random_walk", "quantization"] {
-            let t = &s["fit"][key];
+            let t = &s["fit"]["terms"][key];
             assert!(
                 t["value"].is_number() && t["sigma"].is_number(),
                 "{key}: {t}"
@@ -132,7 +132,7 @@ fn static_log_json_shape_fragment_and_plots() {
             assert!(t["unit"].is_string());
         }
         assert_eq!(
-            s["fit"]["white"]["unit"],
+            s["fit"]["terms"]["white"]["unit"],
             if gyro { "rad/sqrt(s)" } else { "m/s/sqrt(s)" }
         );
         // The simulated unit's white noise (nav preset: ARW 0.003 °/√h,
@@ -143,7 +143,7 @@ fn static_log_json_shape_fragment_and_plots() {
         } else {
             5e-5
         };
-        let w = &s["fit"]["white"];
+        let w = &s["fit"]["terms"]["white"];
         let (v, sg) = (w["value"].as_f64().unwrap(), w["sigma"].as_f64().unwrap());
         assert!(
             (v - truth).abs() <= 2.0 * sg,

@@ -4,13 +4,13 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use serde_json::{json, Value};
 
 use sinscal::analysis::{analyze_sweep, Analysis};
-use sinscal::calibration::{CalibrationOptions, WeakDirection};
+use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::UnitSpec;
 use sinscal::plan::Plan;
 use sinscal::report::tables::analysis_table;
+use sinscal::session::AnalysisDocument;
 
 use crate::args::{load_plan, positive_seconds};
 use crate::output::warn_unobserved;
@@ -55,19 +55,6 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     analyze(&plan, &unit, &opts, &args.tau, args.json)
 }
 
-fn weak_json(w: &[WeakDirection]) -> Value {
-    Value::Array(
-        w.iter()
-            .map(|d| {
-                json!({
-                    "ratio": d.ratio,
-                    "combination": d.combination.iter().map(|(n, c)| json!({"name": n, "coefficient": c})).collect::<Vec<_>>(),
-                })
-            })
-            .collect(),
-    )
-}
-
 fn analyze(
     plan: &Plan,
     unit: &UnitSpec,
@@ -82,11 +69,7 @@ fn analyze(
     };
     let runs: Vec<Analysis> = analyze_sweep(plan, unit, opts, &taus)?;
     if as_json {
-        let doc = json!({"runs": runs.iter().map(|a| json!({
-            "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
-            "parameters": a.rows.iter().map(|r| json!({"name": r.name, "unit": r.unit, "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma})).collect::<Vec<_>>(),
-            "weakest": weak_json(&a.weakest),
-        })).collect::<Vec<_>>()});
+        let doc = AnalysisDocument::new(plan, &runs);
         println!("{}", serde_json::to_string_pretty(&doc)?);
         return Ok(());
     }

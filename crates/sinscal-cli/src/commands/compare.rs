@@ -14,6 +14,7 @@ use sinscal::calibration::{Linearization, ONE_PASS_ENVELOPE};
 use sinscal::imu::UnitSpec;
 use sinscal::io::Outputs;
 use sinscal::report::compare::{compare_charts, compare_csv, compare_tables};
+use sinscal::session::CompareDocument;
 use sinscal::study::{Study, StudyConfig, StudyModel};
 
 use crate::args::{at_least, load_plan, positive_seconds};
@@ -164,15 +165,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let csv_path = args.out.join("compare.csv");
     outputs.add(&csv_path, compare_csv(&result)?.as_bytes())?;
     let json_path = args.out.join("compare.json");
-    let mut doc = result.to_json();
-    doc["tool"] = serde_json::json!(sinscal::TOOL);
-    doc["linearization"] = serde_json::json!({
-        "passes": 1,
-        "envelope": ONE_PASS_ENVELOPE,
-        "prior_ratio": prior_ratio,
-        "prior_worst": prior_worst.name(),
-        "prior_inside": one_pass_inside,
-    });
+    let doc = CompareDocument::new(&result, &study.config.unit);
     outputs.add(&json_path, serde_json::to_string_pretty(&doc)?.as_bytes())?;
     let charts = compare_charts(&result);
     for (name, svg) in &charts {

@@ -14,6 +14,8 @@ use sinscal::design::{
 };
 use sinscal::imu::{AlignmentMode, Param, UnitSpec};
 use sinscal::io::write_atomic;
+use sinscal::session::documents::sweep_folder;
+use sinscal::session::{DesignDocument, DesignSweepDocument};
 
 use crate::output::progress_bar;
 
@@ -128,7 +130,7 @@ fn run_inner(args: &DesignArgs) -> Result<()> {
         let dir = if single {
             args.out.clone()
         } else {
-            args.out.join(format!("budget-{:.0}", d.budget_s))
+            args.out.join(sweep_folder(d.budget_s))
         };
         write_design(&cands, d, &dir)?;
     }
@@ -170,7 +172,7 @@ fn write_design(c: &Candidates, d: &Design, dir: &Path) -> Result<()> {
     write_atomic(&dir.join("plan.toml"), d.plan.to_toml().as_bytes())?;
     write_atomic(
         &dir.join("design.json"),
-        serde_json::to_string_pretty(&d.to_json(c))?.as_bytes(),
+        serde_json::to_string_pretty(&DesignDocument::new(c, d))?.as_bytes(),
     )?;
     let mut md = format!(
         "# Designed plan: objective {}, budget {:.0} s\n\n{} operations, {:.0} s of bench time (default plan: {} operations, {:.0} s). Objective σ/prior over the included parameters: designed {:.2}%, default {:.2}% (exact covariance analysis of each plan).\n\n![designed vs default](design.svg)\n\n| parameter | unit | prior σ | designed σ | default σ | designed/default | in objective |\n|---|---|---:|---:|---:|---:|:---:|\n",
@@ -278,25 +280,8 @@ fn compare_svg(c: &Candidates, d: &Design) -> Result<String> {
 
 /// The accuracy-vs-bench-time curve: sweep.json and sweep.svg.
 fn write_sweep(c: &Candidates, designs: &[Design], dir: &Path) -> Result<()> {
-    let rows: Vec<_> = designs
-        .iter()
-        .map(|d| {
-            serde_json::json!({
-                "budget_s": d.budget_s,
-                "plan_duration_s": d.duration_s,
-                "operations": d.plan.operations.len(),
-                "objective_value": d.objective_value,
-                "plan": format!("budget-{:.0}/plan.toml", d.budget_s),
-            })
-        })
-        .collect();
-    let objective = designs.first().map_or("worst", |d| d.objective.name());
-    let json = serde_json::json!({
-        "objective": objective,
-        "default_plan_duration_s": c.default_duration_s,
-        "default_objective_value": designs.first().map(|d| d.default_objective_value),
-        "budgets": rows,
-    });
+    let json = DesignSweepDocument::new(c, designs);
+    let objective = json.objective.as_str();
     write_atomic(
         &dir.join("sweep.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),

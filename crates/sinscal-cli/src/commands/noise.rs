@@ -5,11 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use plotters::prelude::*;
-use serde_json::{json, Value};
 
 use sinscal::io::write_atomic;
 use sinscal::noise::{self, NoiseOptions, NoiseReport, SensorKind, SensorResult, Term};
 use sinscal::plan::Plan;
+use sinscal::session::NoiseDocument;
 
 use crate::args::LogArgs;
 use crate::imu_log::ImuLog;
@@ -80,9 +80,9 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    let doc = report_json(&report, &source, vibration);
+    let doc = NoiseDocument::new(&report, &source, vibration);
     if let Some(out) = &args.out {
-        write_outputs(&report, &doc, &source, out, vibration)?;
+        write_outputs(&report, &doc, out)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -98,69 +98,7 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     Ok(())
 }
 
-/// The JSON document (SI): the shape plus the run's context.
-pub fn report_json(r: &NoiseReport, source: &str, vibration_sigma_m_s: Option<f64>) -> Value {
-    let sensors: Vec<Value> = r
-        .sensors
-        .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let mut fit = serde_json::Map::new();
-            for t in Term::ALL {
-                let c = s.fit.as_ref().map(|f| f.get(t));
-                fit.insert(
-                    t.key().to_string(),
-                    json!({
-                        "value": c.map(|c| c.value),
-                        "sigma": c.map(|c| c.sigma),
-                        "unit": s.kind.term_unit(t),
-                    }),
-                );
-            }
-            let mut doc = json!({
-                "name": s.name,
-                "unit": s.kind.rate_unit(),
-                "tau": s.tau,
-                "adev": s.adev,
-                "adev_lo": s.adev_lo,
-                "adev_hi": s.adev_hi,
-                "fit": fit,
-            });
-            // The accelerometer's own quantization, the bench's vibration
-            // removed (what noise-unit.toml writes).
-            if let Some(c) =
-                vibration_sigma_m_s.and_then(|sv| noise::quantization_without_vibration(r, k, sv))
-            {
-                doc["sensor_quantization"] = json!({
-                    "value": c.value,
-                    "sigma": c.sigma,
-                    "unit": s.kind.term_unit(Term::Quantization),
-                    "horizontal_share": noise::horizontal_fraction(r, k - 3),
-                });
-            }
-            doc
-        })
-        .collect();
-    json!({
-        "sensors": sensors,
-        "confidence": 0.95,
-        "tau0_s": r.tau0,
-        "samples": r.samples,
-        "segments": r.segments.iter().map(|s| json!({"name": s.name, "start_s": s.start, "end_s": s.end, "samples": s.samples})).collect::<Vec<_>>(),
-        "warnings": r.warnings,
-        "vibration_sigma_m_s": vibration_sigma_m_s,
-        "log": source,
-        "tool": format!("sinscal {}", env!("CARGO_PKG_VERSION")),
-    })
-}
-
-fn write_outputs(
-    r: &NoiseReport,
-    doc: &Value,
-    source: &str,
-    out: &Path,
-    vibration_sigma_m_s: Option<f64>,
-) -> Result<()> {
+fn write_outputs(r: &NoiseReport, doc: &NoiseDocument, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create folder", out.display()))?;
     let write = |name: &str, bytes: &[u8]| -> Result<()> {
@@ -168,10 +106,7 @@ fn write_outputs(
         write_atomic(&p, bytes).with_context(|| format!("{}: write failed", p.display()))
     };
     write("noise.json", serde_json::to_string_pretty(doc)?.as_bytes())?;
-    write(
-        "noise-unit.toml",
-        noise::unit_fragment(r, source, vibration_sigma_m_s).as_bytes(),
-    )?;
+    write("noise-unit.toml", doc.unit_fragment.as_bytes())?;
     for kind in [SensorKind::Gyro, SensorKind::Accel] {
         let svg = plot_group(r, kind)?;
         let name = match kind {

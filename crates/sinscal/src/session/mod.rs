@@ -7,6 +7,9 @@
 //!   sample-rate limit and interval, the sensor range its turns imply).
 //! - [`timed_plan`], [`timed_plan_in`]: the plan with absolute times,
 //!   found in the log ([`crate::segment`]) when the plan has none.
+//! - [`documents`]: the JSON documents of the analysis, the noise
+//!   identification, the design and the comparison, one schema each
+//!   (docs/formats.md), built from the library's results.
 
 use std::path::Path;
 
@@ -15,6 +18,12 @@ use crate::io::{is_stream, LogError, LogOptions, LogSummary, SampleBounds};
 use crate::plan::{Plan, PlanError};
 use crate::sample::ImuSample;
 use crate::segment::{segment, SegmentError, Segmentation};
+
+pub mod documents;
+
+pub use documents::{
+    AnalysisDocument, CompareDocument, DesignDocument, DesignSweepDocument, NoiseDocument,
+};
 
 /// How a run of a plan reads its IMU log.
 #[derive(Debug, Clone)]
