@@ -5,15 +5,15 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use plotters::prelude::*;
 
 use sinscal::calibration::CalibrationOptions;
 use sinscal::design::{
     design_sweep, parse_group, Bench, Candidates, Design, DesignError, DesignOptions, Objective,
     Stage,
 };
-use sinscal::imu::{AlignmentMode, Param, UnitSpec};
+use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::write_atomic;
+use sinscal::report::design::{design_markdown, design_svg, sweep_markdown, sweep_svg};
 use sinscal::session::documents::sweep_folder;
 use sinscal::session::{DesignDocument, DesignSweepDocument};
 
@@ -174,179 +174,22 @@ fn write_design(c: &Candidates, d: &Design, dir: &Path) -> Result<()> {
         &dir.join("design.json"),
         serde_json::to_string_pretty(&DesignDocument::new(c, d))?.as_bytes(),
     )?;
-    let mut md = format!(
-        "# Designed plan: objective {}, budget {:.0} s\n\n{} operations, {:.0} s of bench time (default plan: {} operations, {:.0} s). Objective σ/prior over the included parameters: designed {:.2}%, default {:.2}% (exact covariance analysis of each plan).\n\n![designed vs default](design.svg)\n\n| parameter | unit | prior σ | designed σ | default σ | designed/default | in objective |\n|---|---|---:|---:|---:|---:|:---:|\n",
-        d.objective.name(),
-        d.budget_s,
-        d.plan.operations.len(),
-        d.duration_s,
-        c.default_plan.operations.len(),
-        c.default_duration_s,
-        100.0 * d.objective_value,
-        100.0 * d.default_objective_value
-    );
-    for p in Param::ALL {
-        let i = p.index();
-        let (u, f) = p.group().dimension().engineering_unit();
-        let prior = d.analysis.rows[i].prior_sigma;
-        let post = d.analysis.rows[i].posterior_sigma;
-        let def = c.default_analysis.rows[i].posterior_sigma;
-        md += &format!(
-            "| {} | {u} | {:.4} | {:.4} | {:.4} | {:.2} | {} |\n",
-            p.name(),
-            prior / f,
-            post / f,
-            def / f,
-            post / def,
-            if d.included.contains(&i) { "yes" } else { "no" }
-        );
-    }
-    md += "\n## Operations\n\n";
-    for (k, op) in d.plan.operations.iter().enumerate() {
-        md += &format!("{}. {}\n", k + 1, op.name);
-    }
-    write_atomic(&dir.join("report.md"), md.as_bytes())?;
-    write_atomic(&dir.join("design.svg"), compare_svg(c, d)?.as_bytes())?;
+    write_atomic(&dir.join("report.md"), design_markdown(c, d).as_bytes())?;
+    write_atomic(&dir.join("design.svg"), design_svg(c, d).as_bytes())?;
     Ok(())
-}
-
-/// σ/prior per parameter, designed vs default, log scale.
-fn compare_svg(c: &Candidates, d: &Design) -> Result<String> {
-    let n = Param::ALL.len();
-    let ratio = |s: f64, i: usize| s / d.analysis.rows[i].prior_sigma;
-    let designed: Vec<(f64, f64)> = (0..n)
-        .map(|i| (i as f64, ratio(d.analysis.rows[i].posterior_sigma, i)))
-        .collect();
-    let default: Vec<(f64, f64)> = (0..n)
-        .map(|i| {
-            (
-                i as f64,
-                ratio(c.default_analysis.rows[i].posterior_sigma, i),
-            )
-        })
-        .collect();
-    let lo = designed
-        .iter()
-        .chain(&default)
-        .map(|p| p.1)
-        .fold(1.0, f64::min)
-        / 2.0;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 480)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "σ/prior per parameter: designed ({:.0} s) vs default ({:.0} s)",
-                    d.duration_s, c.default_duration_s
-                ),
-                ("sans-serif", 15),
-            )
-            .margin(12)
-            .x_label_area_size(70)
-            .y_label_area_size(60)
-            .build_cartesian_2d(-0.5..(n as f64 - 0.5), (lo..1.5).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_labels(n)
-            .x_label_formatter(&|v| {
-                let i = v.round();
-                if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
-                    Param::ALL[i as usize].name().to_string()
-                } else {
-                    String::new()
-                }
-            })
-            .y_desc("σ / prior σ")
-            .draw()?;
-        for (pts, color, label) in [(&designed, BLUE, "designed"), (&default, RED, "default")] {
-            chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(1)))?
-                .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
-            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
-        root.present()?;
-    }
-    Ok(svg)
 }
 
 /// The accuracy-vs-bench-time curve: sweep.json and sweep.svg.
 fn write_sweep(c: &Candidates, designs: &[Design], dir: &Path) -> Result<()> {
     let json = DesignSweepDocument::new(c, designs);
-    let objective = json.objective.as_str();
     write_atomic(
         &dir.join("sweep.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
-    let pts: Vec<(f64, f64)> = designs
-        .iter()
-        .map(|d| (d.duration_s, d.objective_value))
-        .collect();
-    let x_hi = pts.iter().map(|p| p.0).fold(c.default_duration_s, f64::max) * 1.1;
-    let y_hi = pts
-        .iter()
-        .map(|p| p.1)
-        .chain(designs.first().map(|d| d.default_objective_value))
-        .fold(0.0, f64::max)
-        * 1.2;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (700, 460)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("{objective} σ/prior vs bench time (cross: default plan)"),
-                ("sans-serif", 15),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..x_hi, 0.0..y_hi.max(1e-6))?;
-        chart
-            .configure_mesh()
-            .x_desc("bench time (s)")
-            .y_desc("σ / prior")
-            .draw()?;
-        chart.draw_series(LineSeries::new(pts.clone(), BLUE.stroke_width(2)))?;
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))?;
-        if let Some(d) = designs.first() {
-            chart.draw_series(std::iter::once(Cross::new(
-                (c.default_duration_s, d.default_objective_value),
-                6,
-                RED.stroke_width(2),
-            )))?;
-        }
-        root.present()?;
-    }
-    write_atomic(&dir.join("sweep.svg"), svg.as_bytes())?;
-    let mut md = format!(
-        "# Accuracy vs bench time ({objective})\n\n![curve](sweep.svg)\n\n| budget (s) | plan (s) | operations | σ/prior (%) |\n|---:|---:|---:|---:|\n"
-    );
-    for d in designs {
-        md += &format!(
-            "| {:.0} | {:.0} | {} | {:.2} |\n",
-            d.budget_s,
-            d.duration_s,
-            d.plan.operations.len(),
-            100.0 * d.objective_value
-        );
-    }
-    if let Some(d) = designs.first() {
-        md += &format!(
-            "| default plan | {:.0} | {} | {:.2} |\n",
-            c.default_duration_s,
-            c.default_plan.operations.len(),
-            100.0 * d.default_objective_value
-        );
-    }
-    write_atomic(&dir.join("report.md"), md.as_bytes())?;
+    write_atomic(&dir.join("sweep.svg"), sweep_svg(c, designs).as_bytes())?;
+    write_atomic(
+        &dir.join("report.md"),
+        sweep_markdown(c, designs).as_bytes(),
+    )?;
     Ok(())
 }

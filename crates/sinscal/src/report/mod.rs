@@ -33,8 +33,10 @@ use crate::units::Dimension;
 
 pub mod allan;
 pub mod compare;
+pub mod design;
 mod html;
 mod markdown;
+pub mod noise;
 mod plots;
 pub mod tables;
 
