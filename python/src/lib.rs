@@ -20,11 +20,12 @@ use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::Compensator;
 use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, InstrumentErrors, TermSet, UnitSpec};
-use sinscal::io::{
-    open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec, SampleBounds,
-};
+use sinscal::io::{open_log_with, ImuSample, LogError, LogFormat, LogOptions, LogSamples, LogSpec};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
+use sinscal::session::{
+    timed_plan, timed_plan_in, AnalysisDocument, DesignDocument, LogSetup, NoiseDocument,
+};
 use sinscal::sim::truth_file::TruthFile;
 
 create_exception!(
@@ -672,14 +673,10 @@ fn fail(e: Failure) -> PyErr {
 /// The plan with absolute times: as given when it has them, else found in
 /// the samples (as the command line does), a file read with `opts`.
 fn timed(plan: &Plan, src: &Source, opts: &LogOptions) -> Result<Plan, Failure> {
-    if plan.has_times() {
-        return Ok(plan.clone());
-    }
-    let seg = match src {
-        Source::Path(p, spec) => sinscal::segment::segment(plan, open_path(p, spec, opts)?)?,
-        Source::Arrays(a) => sinscal::segment::segment(plan, a.samples())?,
-    };
-    Ok(seg.plan)
+    Ok(match src {
+        Source::Path(p, spec) => timed_plan(plan, p, || open_path(p, spec, opts))?.into_plan(),
+        Source::Arrays(a) => timed_plan_in(plan, a.samples())?.into_plan(),
+    })
 }
 
 fn options(
@@ -704,29 +701,15 @@ fn options(
     Ok(opts)
 }
 
-/// How the command line reads the log of a run of `plan`: the plan's
-/// sample-rate limit, its interval for a log whose time stamps cannot give
-/// one (PSINS), and the sensor range its turns imply for `unit` (default:
-/// the noisier preset's, as the command line's `navigate`).
-fn plan_log_options(plan: &Plan, unit: Option<&UnitSpec>) -> LogOptions {
-    let mems;
-    let unit = match unit {
-        Some(u) => u,
-        None => {
-            mems = UnitSpec::preset("mems").expect("a built-in preset");
-            &mems
-        }
-    };
-    let dt = 1.0 / plan.sample_rate_hz;
-    let limit = plan.sample_rate_limit();
-    LogOptions {
-        nominal_dt: None,
-        bounds: Some(SampleBounds::for_unit(plan, unit, dt)),
-        reject_outliers: false,
-        min_rate: (limit.refuse_below_hz > 0.0).then_some((limit.refuse_below_hz, limit.why)),
-        spec: None,
-        fallback_dt: Some(dt),
-    }
+/// How the command line reads the log of a run of `plan` ([`LogSetup`]):
+/// the plan's sample-rate limit, its interval for a log whose time stamps
+/// cannot give one (PSINS), and the sensor range its turns imply for
+/// `unit` (default: the noisier preset's, as the command line's
+/// `navigate`). Refuses the plan's own sample rate when too low.
+fn plan_log_options(plan: &Plan, unit: Option<&UnitSpec>) -> PyResult<LogOptions> {
+    LogSetup::for_plan(plan, unit)
+        .map(|s| s.options)
+        .map_err(|e| lib_err(&e))
 }
 
 /// The nominal interval of a `sample_rate_hz` argument (positive, Hz).
@@ -825,8 +808,7 @@ fn calibrate<'py>(
 ) -> PyResult<(String, String, History<'py>)> {
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;
-    plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
-    let log_opts = plan_log_options(&plan.inner, Some(&prior.inner));
+    let log_opts = plan_log_options(&plan.inner, Some(&prior.inner))?;
     let unit = prior.inner.clone();
     let mut opts = options(&unit, iterate, gravity_measurement, alignment)?;
     if let Source::Path(p, _) = &src {
@@ -945,23 +927,8 @@ fn analyze(
             plan.with_nav_time(*t)?.check_sample_rate()?;
         }
         plan.check_sample_rate()?;
-        let mut runs = Vec::new();
-        for a in sinscal::analysis::analyze_sweep(&plan, &unit, &opts, &taus)? {
-            runs.push(serde_json::json!({
-                "tau": a.tau_s.unwrap_or_else(|| plan.operations.first().map_or(0.0, |o| o.nav_s())),
-                "parameters": a.rows.iter().map(|r| serde_json::json!({
-                    "name": r.name, "unit": r.unit,
-                    "prior_sigma": r.prior_sigma, "posterior_sigma": r.posterior_sigma,
-                })).collect::<Vec<_>>(),
-                "weakest": a.weakest.iter().map(|d| serde_json::json!({
-                    "ratio": d.ratio,
-                    "combination": d.combination.iter()
-                        .map(|(n, c)| serde_json::json!({"name": n, "coefficient": c}))
-                        .collect::<Vec<_>>(),
-                })).collect::<Vec<_>>(),
-            }));
-        }
-        Ok(serde_json::to_string(&serde_json::json!({ "runs": runs }))?)
+        let runs = sinscal::analysis::analyze_sweep(&plan, &unit, &opts, &taus)?;
+        Ok(serde_json::to_string(&AnalysisDocument::new(&plan, &runs))?)
     })
     .map_err(fail)
 }
@@ -1011,7 +978,10 @@ fn design(
         let c = Candidates::prepare(&bench, &unit, &calibration, &quiet)?;
         let budget = budget_s.unwrap_or(c.default_duration_s);
         let d = sinscal::design::design(&c, budget, &opts, &quiet)?;
-        Ok((d.plan.to_toml(), serde_json::to_string(&d.to_json(&c))?))
+        Ok((
+            d.plan.to_toml(),
+            serde_json::to_string(&DesignDocument::new(&c, &d))?,
+        ))
     })
     .map_err(fail)
 }
@@ -1040,8 +1010,7 @@ fn navigate<'py>(
 ) -> PyResult<NavArrays<'py>> {
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;
-    plan.inner.check_sample_rate().map_err(|e| lib_err(&e))?;
-    let log_opts = plan_log_options(&plan.inner, None);
+    let log_opts = plan_log_options(&plan.inner, None)?;
     let mode = alignment
         .parse::<AlignmentMode>()
         .map_err(|e| value_err(format!("argument 'alignment': {e}")))?;
@@ -1087,10 +1056,13 @@ fn navigate<'py>(
 
 /// Noise identification (Allan deviation and noise-term fit) of a static
 /// log, or of the rest segments of `plan` when given (as `sinscal noise`):
-/// the report as JSON text. `sample_rate_hz` (without a plan) as the
-/// command line's `--sample-rate-hz`.
+/// the noise document as JSON text. `sample_rate_hz` (without a plan) and
+/// `vibration_sigma_m_s` (default: the plan's) as the command line's
+/// `--sample-rate-hz` and `--vibration-sigma-m-s`.
+// The Python keyword arguments, one by one.
+#[allow(clippy::too_many_arguments)]
 #[pyfunction]
-#[pyo3(signature = (imu, plan = None, per_octave = 1, sample_rate_hz = None, format = None, log_spec = None))]
+#[pyo3(signature = (imu, plan = None, per_octave = 1, sample_rate_hz = None, format = None, log_spec = None, vibration_sigma_m_s = None))]
 fn noise(
     py: Python<'_>,
     imu: &Bound<'_, PyAny>,
@@ -1099,12 +1071,20 @@ fn noise(
     sample_rate_hz: Option<f64>,
     format: Option<String>,
     log_spec: Option<PathBuf>,
+    vibration_sigma_m_s: Option<f64>,
 ) -> PyResult<String> {
-    use sinscal::noise::{self as nz, NoiseOptions, SensorKind, Term};
+    use sinscal::noise::{self as nz, NoiseOptions};
     if per_octave == 0 {
         return Err(value_err(
             "argument 'per_octave': expected a positive integer".into(),
         ));
+    }
+    if let Some(v) = vibration_sigma_m_s {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(value_err(format!(
+                "argument 'vibration_sigma_m_s': {v}: expected a velocity σ ≥ 0 in m/s"
+            )));
+        }
     }
     let nominal_dt = rate_dt(sample_rate_hz)?;
     let imu = imu_arg(imu)?;
@@ -1118,11 +1098,13 @@ fn noise(
         };
         let name = src.name();
         let mut src = src;
+        let mut vibration = vibration_sigma_m_s;
         let segments = match &plan {
             Some(p) => {
                 let plan = timed(p, &src, &LogOptions::default())?;
                 let (segs, o) = nz::plan_rests(&plan, per_octave);
                 opts = o;
+                vibration = vibration.or(Some(plan.vibration_sigma));
                 if let Source::Arrays(a) = &mut src {
                     if a.dt.is_none() {
                         a.nominal = 1.0 / plan.sample_rate_hz;
@@ -1141,43 +1123,9 @@ fn noise(
             )?,
             Source::Arrays(a) => nz::analyse(a.samples(), &name, segments.as_deref(), &opts)?,
         };
-        let sensors: Vec<serde_json::Value> = report
-            .sensors
-            .iter()
-            .map(|r| {
-                let fit = r.fit.as_ref().map(|f| {
-                    let mut terms = serde_json::Map::new();
-                    for t in Term::ALL {
-                        let c = f.get(t);
-                        terms.insert(
-                            t.key().into(),
-                            serde_json::json!({"value": c.value, "sigma": c.sigma,
-                                "fitted": c.fitted, "unit": r.kind.term_unit(t)}),
-                        );
-                    }
-                    serde_json::json!({"terms": terms, "chi2": f.chi2, "dof": f.dof,
-                        "tau_min": f.tau_min, "tau_max": f.tau_max})
-                });
-                serde_json::json!({
-                    "name": r.name,
-                    "kind": match r.kind { SensorKind::Gyro => "gyro", SensorKind::Accel => "accel" },
-                    "unit": r.kind.rate_unit(),
-                    "tau": r.tau, "adev": r.adev, "adev_lo": r.adev_lo, "adev_hi": r.adev_hi,
-                    "edf": r.edf,
-                    "fit": fit,
-                })
-            })
-            .collect();
-        let doc = serde_json::json!({
-            "samples": report.samples,
-            "segments": report.segments.iter().map(|s| serde_json::json!({
-                "name": s.name, "start": s.start, "end": s.end, "samples": s.samples,
-            })).collect::<Vec<_>>(),
-            "sensors": sensors,
-            "warnings": report.warnings,
-            "unit_fragment": nz::unit_fragment(&report, &name, plan.as_ref().map(|p| p.vibration_sigma)),
-        });
-        Ok(serde_json::to_string(&doc)?)
+        Ok(serde_json::to_string(&NoiseDocument::new(
+            &report, &name, vibration,
+        ))?)
     })
     .map_err(fail)
 }
