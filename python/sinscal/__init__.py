@@ -16,7 +16,12 @@ term set: the presets ``nav-31``, ``mems-46``, ... or a unit file's
 Errors of the library (a bad plan or unit file, a log line, a failed
 calibration) raise :class:`SinscalError`, a ``ValueError`` carrying the
 library's message (file, line, field); bad arrays from Python raise
-``ValueError`` naming the argument and the row.
+``ValueError`` naming the argument and the row. The calls release the
+GIL while the library works.
+
+The annotations and docstrings here are the package's types and
+documentation (no stub shadows this file); ``_sinscal.pyi`` types the
+compiled module.
 """
 
 from __future__ import annotations
@@ -150,7 +155,7 @@ class Log:
         """(t, dtheta, dv, dt)."""
         return self.t, self.dtheta, self.dv, self.dt
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         """The log as a DataFrame with the log file's column names
         (``t, dtheta_x, ..., dv_z, dt``); needs pandas."""
         pd = _pandas()
@@ -171,7 +176,13 @@ class Simulation(Log):
     """A simulated calibration run: the log, the truth and the plan with the
     absolute start times the simulator used (pass it to :func:`calibrate`)."""
 
-    def __init__(self, arrays, truth_json: str, plan: Plan, seed: int):
+    def __init__(
+        self,
+        arrays: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        truth_json: str,
+        plan: Plan,
+        seed: int,
+    ):
         super().__init__(*arrays)
         #: truth.json as a dict (the structure ``sinscal simulate`` writes).
         self.truth_file: Dict[str, Any] = json.loads(truth_json)
@@ -180,7 +191,7 @@ class Simulation(Log):
         self.plan = plan
         self.seed = seed
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         df = super().to_dataframe()
         df.attrs["truth"] = dict(self.truth)
         df.attrs["plan_toml"] = self.plan.to_toml()
@@ -260,7 +271,7 @@ def read_log(
     return Log(*_core.read_log(os.fspath(path), _rate(sample_rate_hz), fmt, spec))
 
 
-def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: bool = False):
+def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: bool = False) -> Any:
     """Simulates a calibration experiment.
 
     ``plan``: a Plan, path, TOML text or None (the default plan); ``unit``: a
@@ -281,7 +292,12 @@ class Calibration:
     """The result of :func:`calibrate`: ``calibration.json`` as the library
     writes it, with numpy views of the numbers (SI, library order)."""
 
-    def __init__(self, data: Dict[str, Any], history=None, innovation=None):
+    def __init__(
+        self,
+        data: Dict[str, Any],
+        history: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+        innovation: Optional[Dict[str, Any]] = None,
+    ):
         self._data = data
         params = data["parameters"]
         #: Parameter names in the library's order.
@@ -341,7 +357,7 @@ class Calibration:
         :func:`export`."""
         return export(self, format)
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         """One row per parameter: unit, estimate, sigma, prior_sigma,
         estimated (index: names); needs pandas."""
         pd = _pandas()
@@ -512,7 +528,7 @@ def navigate(
     dataframe: bool = False,
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
-):
+) -> Any:
     """Aligns and navigates every operation of the log: the output records
     (at the plan's output rate) as a dict of arrays ``t`` (s), ``op`` (from
     1), ``v_e``, ``v_n`` (m/s), ``x_e``, ``x_n`` (m), ``q`` (N, 4) attitude
