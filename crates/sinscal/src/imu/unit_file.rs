@@ -1,6 +1,6 @@
 //! The unit file (TOML, see docs/formats.md): a file struct whose
 //! quantities accept an SI number or a string with a unit, validated into
-//! a [`UnitSpec`] the way `plan.rs` turns a `PlanFile` into a `Plan`.
+//! a [`UnitSpec`] the way `plan/convert.rs` turns a `PlanFile` into a `Plan`.
 
 use std::collections::BTreeMap;
 
