@@ -159,9 +159,6 @@ impl From<OutputError> for std::io::Error {
     }
 }
 
-/// The folders of `dir` and its parents that do not exist, innermost first;
-/// an error if one of them is not a folder.
-
 pub(crate) fn io_error(path: &Path, action: &'static str, err: std::io::Error) -> OutputError {
     OutputError::Io {
         path: path.display().to_string(),

@@ -36,6 +36,8 @@ pub use crate::journal::{
 };
 use crate::journal::{journal_text, normalize, InFlight, TEMP_PREFIX, TEMP_SUFFIX};
 
+/// The folders of `dir` and its parents that do not exist, innermost first;
+/// an error if one of them is not a folder.
 fn missing_folders(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
     let mut missing = Vec::new();
     let mut d = Some(dir);
