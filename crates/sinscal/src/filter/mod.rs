@@ -131,7 +131,7 @@ pub struct ScaledInterval {
 }
 
 impl FilterSetup {
-    /// [`Scaling::scale_start`] as dynamic matrices over the n_c constants.
+    /// [`OperationStart::scaled`](crate::errmodel::OperationStart::scaled) as dynamic matrices over the n_c constants.
     pub fn scale_start<const C: usize>(&self, s: &OperationStart<C>) -> ScaledStart {
         let nc = self.layout.n_const();
         let s = s.scaled(&self.scaling);
@@ -144,7 +144,7 @@ impl FilterSetup {
         }
     }
 
-    /// [`Scaling::scale_interval`] as dynamic matrices over the n_c constants.
+    /// [`Interval::scaled`](crate::errmodel::Interval::scaled) as dynamic matrices over the n_c constants.
     pub fn scale_interval<const C: usize>(&self, m: &Interval<C>) -> ScaledInterval {
         let nc = self.layout.n_const();
         let m = m.scaled(&self.scaling);
