@@ -16,7 +16,12 @@ term set: the presets ``nav-31``, ``mems-46``, ... or a unit file's
 Errors of the library (a bad plan or unit file, a log line, a failed
 calibration) raise :class:`SinscalError`, a ``ValueError`` carrying the
 library's message (file, line, field); bad arrays from Python raise
-``ValueError`` naming the argument and the row.
+``ValueError`` naming the argument and the row. The calls release the
+GIL while the library works.
+
+The annotations and docstrings here are the package's types and
+documentation (no stub shadows this file); ``_sinscal.pyi`` types the
+compiled module.
 """
 
 from __future__ import annotations
@@ -150,7 +155,7 @@ class Log:
         """(t, dtheta, dv, dt)."""
         return self.t, self.dtheta, self.dv, self.dt
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         """The log as a DataFrame with the log file's column names
         (``t, dtheta_x, ..., dv_z, dt``); needs pandas."""
         pd = _pandas()
@@ -171,7 +176,13 @@ class Simulation(Log):
     """A simulated calibration run: the log, the truth and the plan with the
     absolute start times the simulator used (pass it to :func:`calibrate`)."""
 
-    def __init__(self, arrays, truth_json: str, plan: Plan, seed: int):
+    def __init__(
+        self,
+        arrays: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        truth_json: str,
+        plan: Plan,
+        seed: int,
+    ):
         super().__init__(*arrays)
         #: truth.json as a dict (the structure ``sinscal simulate`` writes).
         self.truth_file: Dict[str, Any] = json.loads(truth_json)
@@ -180,7 +191,7 @@ class Simulation(Log):
         self.plan = plan
         self.seed = seed
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         df = super().to_dataframe()
         df.attrs["truth"] = dict(self.truth)
         df.attrs["plan_toml"] = self.plan.to_toml()
@@ -260,7 +271,7 @@ def read_log(
     return Log(*_core.read_log(os.fspath(path), _rate(sample_rate_hz), fmt, spec))
 
 
-def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: bool = False):
+def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: bool = False) -> Any:
     """Simulates a calibration experiment.
 
     ``plan``: a Plan, path, TOML text or None (the default plan); ``unit``: a
@@ -281,7 +292,12 @@ class Calibration:
     """The result of :func:`calibrate`: ``calibration.json`` as the library
     writes it, with numpy views of the numbers (SI, library order)."""
 
-    def __init__(self, data: Dict[str, Any], history=None, innovation=None):
+    def __init__(
+        self,
+        data: Dict[str, Any],
+        history: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+        innovation: Optional[Dict[str, Any]] = None,
+    ):
         self._data = data
         params = data["parameters"]
         #: Parameter names in the library's order.
@@ -341,7 +357,7 @@ class Calibration:
         :func:`export`."""
         return export(self, format)
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         """One row per parameter: unit, estimate, sigma, prior_sigma,
         estimated (index: names); needs pandas."""
         pd = _pandas()
@@ -512,7 +528,7 @@ def navigate(
     dataframe: bool = False,
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
-):
+) -> Any:
     """Aligns and navigates every operation of the log: the output records
     (at the plan's output rate) as a dict of arrays ``t`` (s), ``op`` (from
     1), ``v_e``, ``v_n`` (m/s), ``x_e``, ``x_n`` (m), ``q`` (N, 4) attitude
@@ -637,6 +653,7 @@ def noise(
     sample_rate_hz: Optional[float] = None,
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
+    vibration_sigma_m_s: Optional[float] = None,
 ) -> Dict[str, Any]:
     """Noise identification (as ``sinscal noise``): the overlapping Allan
     deviation of the six sensors with 95 % χ² intervals and the fit of the
@@ -644,13 +661,18 @@ def noise(
     walk, ramp; SI units in each term's ``unit``). ``imu``: a static log, or
     with ``plan`` a calibration log whose rest segments are analysed.
 
-    Returns {"samples", "segments", "sensors": [{"name", "kind", "unit" (of
-    σ: rad/s or m/s^2), "tau" (s), "adev", "adev_lo", "adev_hi", "edf" (numpy
-    arrays), "fit": {"terms": {key: {"value", "sigma", "fitted", "unit"}},
-    "chi2", "dof", "tau_min", "tau_max"} or None}], "warnings",
+    Returns the document ``sinscal noise --json`` prints (docs/formats.md):
+    {"tool", "log", "confidence", "tau0_s", "samples", "segments": [{"name",
+    "start_s", "end_s", "samples"}], "vibration_sigma_m_s", "sensors":
+    [{"name", "kind", "unit" (of σ: rad/s or m/s^2), "tau" (s), "adev",
+    "adev_lo", "adev_hi", "edf" (numpy arrays), "fit": {"terms": {key:
+    {"value", "sigma", "fitted", "unit"}}, "chi2", "dof", "tau_min_s",
+    "tau_max_s"} or None, "sensor_quantization"}], "warnings",
     "unit_fragment" (a unit file's [noise] TOML)}. ``sample_rate_hz``
     (without ``plan``), ``format``, ``log_spec``: how a log file is read
-    (see :func:`read_log`)."""
+    (see :func:`read_log`). ``vibration_sigma_m_s``: the bench's vibration
+    velocity σ (m/s; default: the plan's), whose share is kept out of the
+    accelerometers' quantization in ``unit_fragment``."""
     if isinstance(per_octave, bool) or int(per_octave) < 1:
         raise ValueError(f"argument 'per_octave': expected a positive integer, got {per_octave!r}")
     doc = json.loads(
@@ -660,6 +682,7 @@ def noise(
             int(per_octave),
             _rate(sample_rate_hz),
             *_log_args(format, log_spec),
+            None if vibration_sigma_m_s is None else float(vibration_sigma_m_s),
         )
     )
     for s in doc["sensors"]:

@@ -20,8 +20,9 @@ use crate::common::*;
 
 use std::path::Path;
 
+use sinscal::calibration::Compensator;
 use sinscal::calibration::{calibrate_once, CalibrationOptions};
-use sinscal::imu::{Compensator, InstrumentErrors, Param, ParamVector, UnitSpec};
+use sinscal::imu::{InstrumentErrors, Param, ParamVector, UnitSpec};
 use sinscal::io::{ImuSample, LogError};
 use sinscal::nav::{run_plan, NavOptions, NavRecord, RecordCollector};
 use sinscal::plan::Plan;
@@ -241,7 +242,8 @@ fn calibrated_unit(seed: u64) -> (UnitSpec, ParamVector, ParamVector, nalgebra::
     (unit, truth.params, estimate, p_bg)
 }
 
-/// The check, and what of it physics supports.
+/// Compensation against the navigation error it should remove: how much of
+/// a tenfold reduction physics supports, and what is asserted.
 ///
 /// Turned: aligned tilted 30° about N and 20° about E (an attitude of no
 /// default-plan operation), turned 60° about Up, an hour at rest. The

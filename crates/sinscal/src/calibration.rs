@@ -4,6 +4,7 @@
 //! filter compiled for its size), optionally iterated (compensate the log with the estimate and
 //! recalibrate) for units whose errors are too large for one linearization.
 
+pub mod compensate;
 pub mod detailed;
 pub mod export;
 pub mod file;
@@ -11,7 +12,7 @@ pub mod linearization;
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
-use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink, NC, NC_31, NC_46};
+use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink};
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, TelescopicFilter};
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
@@ -19,6 +20,8 @@ use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
+use crate::telescope::{NC, NC_31, NC_46};
+pub use compensate::{Compensator, SingularCompensation, RATE_SMOOTHING_HZ};
 pub use linearization::{Linearization, AUTO_MAX_ITERATIONS, ONE_PASS_ENVELOPE};
 
 #[derive(Debug, thiserror::Error)]
@@ -183,7 +186,7 @@ pub fn build_model<const C: usize, I, S>(
     opts: &CalibrationOptions,
     samples: I,
     sink: &mut S,
-    about: Option<crate::errmodel::VecC<C>>,
+    about: Option<crate::telescope::VecC<C>>,
 ) -> Result<(), CalibrationError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
@@ -200,7 +203,7 @@ pub fn build_model_observed<const C: usize, I, S, E>(
     opts: &CalibrationOptions,
     samples: I,
     sink: &mut S,
-    about: Option<crate::errmodel::VecC<C>>,
+    about: Option<crate::telescope::VecC<C>>,
     extra: &mut E,
 ) -> Result<(), CalibrationError>
 where
@@ -398,7 +401,7 @@ where
         } else {
             let errors = InstrumentErrors::new(total);
             // ω̇ of the size effect from the plan, as the model takes it.
-            let mut comp = crate::imu::Compensator::new(errors).with_plan(plan);
+            let mut comp = Compensator::new(errors).with_plan(plan);
             let compensated = samples.map(move |s| s.map(|s| comp.apply(&s)));
             calibrate_once_with_innovations(plan, unit, opts, compensated, Some(mean))?
         };

@@ -11,6 +11,12 @@
 //! gravity error), with the links each alignment creates between attitude
 //! errors and instrument errors, so that one filter uses all the data and
 //! a covariance analysis tells the best achievable accuracy of a plan.
+//! The telescopic system and the original algorithm it is compared with
+//! ([`baseline`]) are those of A. V. Derevyankin, A. I. Matasov,
+//! "«Телескопическая» система в задаче калибровки бесплатформенных
+//! инерциальных навигационных систем" ("A 'telescopic' system in the problem
+//! of calibrating strapdown inertial navigation systems"), manuscript
+//! received by the editors on 18 April 2011.
 //!
 //! The data flow, one module per stage:
 //!
@@ -107,6 +113,7 @@ pub mod file_error;
 pub mod filter;
 pub mod imu;
 pub mod io;
+pub mod journal;
 pub mod nav;
 pub mod noise;
 pub mod orientation;
@@ -114,6 +121,7 @@ pub mod plan;
 pub mod report;
 pub mod sample;
 pub mod segment;
+pub mod session;
 pub mod sim;
 pub mod study;
 pub mod telescope;

@@ -3,13 +3,13 @@
 //! σ, and its velocity residuals are at the measurement-noise level.
 
 use sinscal::calibration::filter_setup;
-use sinscal::errmodel::PHI_E;
 use sinscal::filter::smoother::smooth;
 use sinscal::filter::StoredModel;
 use sinscal::imu::UnitSpec;
 use sinscal::nav::attitude_error;
 use sinscal::plan::Plan;
 use sinscal::sim;
+use sinscal::telescope::PHI_E;
 
 use crate::common;
 

@@ -9,6 +9,7 @@ mod alignment;
 mod allan;
 mod allan_report;
 mod analysis;
+mod architecture;
 mod bad_input;
 mod baseline;
 mod baseline_sigma;

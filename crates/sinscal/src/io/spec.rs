@@ -30,11 +30,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::LogFormat;
+use crate::earth::STANDARD_GRAVITY;
 use crate::file_error::FileError;
 use crate::units::{parse_quantity, Dimension};
-
-/// Standard gravity (m/s²), the default value of 1 g in a log spec.
-pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
 /// What a sample's values are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -615,10 +613,10 @@ impl UnitCheck {
     /// them when the log is that long), `dt` their nominal interval.
     pub(crate) fn judge<'a>(
         &self,
-        records: impl Iterator<Item = &'a super::stream::RawRecord>,
+        records: impl Iterator<Item = &'a super::record::RawRecord>,
         dt: f64,
         kind: SampleKind,
-        place: super::stream::Place,
+        place: super::record::Place,
     ) -> Result<(), LogSpecError> {
         let mut first = None;
         let (mut last, mut t_first, mut t_last) = (0u64, 0.0, 0.0);

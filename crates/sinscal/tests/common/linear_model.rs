@@ -1,10 +1,10 @@
 //! The linear error model against the nonlinear simulator + navigator.
 
 use sinscal::calibration::{build_model, CalibrationOptions};
-use sinscal::errmodel::{Vec7, VecC};
 use sinscal::filter::StoredModel;
 use sinscal::imu::{Param, ParamVector, UnitSpec};
 use sinscal::plan::Plan;
+use sinscal::telescope::{Vec7, VecC};
 
 /// Worst relative mismatch over the operations of `plan` between the linear
 /// error model of `model_unit` (C constants, linearized about and driven by
