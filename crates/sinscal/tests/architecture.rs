@@ -51,7 +51,9 @@ fn modules(dir: &Path, prefix: &[String], out: &mut Vec<(Vec<String>, PathBuf)>)
             let mut p = prefix.to_vec();
             p.push(name);
             modules(&path, &p, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
+        } else if path.extension().is_some_and(|e| e == "rs") && name != "tests" {
+            // A module's `tests.rs` holds its unit tests, which may use any
+            // module to build their cases.
             let mut p = prefix.to_vec();
             if name != "mod" && !(prefix.is_empty() && name == "lib") {
                 p.push(name);
