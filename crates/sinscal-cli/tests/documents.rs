@@ -3,8 +3,7 @@
 //! serializes back to the same JSON, and the analysis and noise documents
 //! equal the ones the library builds from the same inputs.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 

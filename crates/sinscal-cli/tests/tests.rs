@@ -10,6 +10,7 @@ mod bad_input_cli;
 mod binlog;
 mod compare_model;
 mod design;
+mod documents;
 mod extended_cli;
 mod golden;
 mod innovation_cli;
