@@ -330,7 +330,7 @@ fn compensation_closes_the_loop() {
 /// The same figures over several units (truth seeds), for the record:
 /// `cargo test --release -p sinscal-cli --test tests -- --ignored --nocapture apply::closed_loop_over_units`.
 #[test]
-#[ignore = "study: 6 calibrations and 108 one-hour navigations, ~2 min on 2 cores"]
+#[ignore = "study of 6 calibrations and 108 one-hour navigations, ~2 min on 2 cores: cargo test --release -p sinscal-cli --test tests -- --ignored --nocapture apply::closed_loop_over_units"]
 fn closed_loop_over_units() {
     for seed in 1..=6u64 {
         let (unit, truth, estimate, p_bg) = calibrated_unit(seed);
@@ -423,17 +423,12 @@ fn apply_writes_what_the_compensator_computes() {
         ("imu.bin", "d.bin"),
     ] {
         let out = dir.path().join(to);
-        let run = sinscal(&[
-            "apply",
-            "--calibration",
-            s(&cal),
-            "--imu",
-            s(&dir.path().join(from)),
-            "--out",
-            s(&out),
-            "--sample-rate-hz",
-            "100",
-        ]);
+        let run = sinscal_apply(
+            &cal,
+            &dir.path().join(from),
+            &["--sample-rate-hz", "100"],
+            &out,
+        );
         assert_ok(&run);
         let got = read_all(&out);
         assert_eq!(got.len(), expected.len(), "{from} -> {to}");
@@ -455,19 +450,12 @@ fn apply_writes_what_the_compensator_computes() {
     let mut comp = Compensator::new(InstrumentErrors::new(read_back)).with_plan(&read_plan);
     let with_plan: Vec<ImuSample> = input.iter().map(|x| comp.apply(x)).collect();
     let out = dir.path().join("p.bin");
-    let run = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&dir.path().join("imu.csv")),
-        "--plan",
-        s(&plan_file),
-        "--out",
-        s(&out),
-        "--sample-rate-hz",
-        "100",
-    ]);
+    let run = sinscal_apply(
+        &cal,
+        &dir.path().join("imu.csv"),
+        &["--plan", s(&plan_file), "--sample-rate-hz", "100"],
+        &out,
+    );
     assert_ok(&run);
     assert!(String::from_utf8_lossy(&run.stdout).contains("ω̇ from the plan"));
     let got = read_all(&out);
@@ -504,26 +492,14 @@ fn apply_writes_what_the_compensator_computes() {
 fn apply_reads_what_calibrate_writes() {
     let dir = tempfile::tempdir().unwrap();
     let run = simulate_plan(dir.path(), &short_plan(), "nav", "3");
-    assert_ok(&sinscal(&[
-        "calibrate",
-        "--plan",
-        s(&run.join("plan.toml")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--out",
-        s(&run),
-        "--json",
-    ]));
+    assert_ok(&sinscal_on_run("calibrate", &run, &["--json"], &run));
     let out = run.join("comp.bin");
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&run.join("calibration.json")),
-        "--imu",
-        s(&run.join("imu.csv")),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(
+        &run.join("calibration.json"),
+        &run.join("imu.csv"),
+        &[],
+        &out,
+    );
     assert_ok(&r);
     assert!(String::from_utf8_lossy(&r.stdout).contains("compensated"));
     assert_eq!(read_all(&out).len(), read_all(&run.join("imu.csv")).len());
@@ -634,15 +610,7 @@ fn bad_calibration_files_are_refused_naming_file_and_field() {
         edit(&mut doc);
         let cal = dir.path().join("bad.json");
         std::fs::write(&cal, doc.to_string()).unwrap();
-        let r = sinscal(&[
-            "apply",
-            "--calibration",
-            s(&cal),
-            "--imu",
-            s(&imu),
-            "--out",
-            s(&out),
-        ]);
+        let r = sinscal_apply(&cal, &imu, &[], &out);
         let stderr = String::from_utf8_lossy(&r.stderr);
         assert_eq!(r.status.code(), Some(1), "{what}: {stderr}");
         assert!(
@@ -657,37 +625,13 @@ fn bad_calibration_files_are_refused_naming_file_and_field() {
     // Not JSON at all, a missing file, the input as output.
     let cal = dir.path().join("bad.json");
     std::fs::write(&cal, "{\"schema\": ").unwrap();
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&imu),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(&cal, &imu, &[], &out);
     assert!(String::from_utf8_lossy(&r.stderr).contains("not valid JSON"));
     let missing = dir.path().join("none.json");
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&missing),
-        "--imu",
-        s(&imu),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(&missing, &imu, &[], &out);
     assert!(String::from_utf8_lossy(&r.stderr).contains(&format!("{}: cannot read", s(&missing))));
     std::fs::write(&cal, good.to_string()).unwrap();
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&imu),
-        "--out",
-        s(&imu),
-    ]);
+    let r = sinscal_apply(&cal, &imu, &[], &imu);
     assert!(String::from_utf8_lossy(&r.stderr).contains("is the input log itself"));
     // A log that breaks half-way: no output, no temporary, the old file kept.
     std::fs::write(&out, "keep me").unwrap();
@@ -696,15 +640,7 @@ fn bad_calibration_files_are_refused_naming_file_and_field() {
     lines[2000] = "not,a,sample,at,all,here,x";
     let broken = dir.path().join("broken.csv");
     std::fs::write(&broken, lines.join("\n")).unwrap();
-    let r = sinscal(&[
-        "apply",
-        "--calibration",
-        s(&cal),
-        "--imu",
-        s(&broken),
-        "--out",
-        s(&out),
-    ]);
+    let r = sinscal_apply(&cal, &broken, &[], &out);
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert!(
         stderr.contains("line 2001") && stderr.contains("compensating"),

@@ -6,6 +6,7 @@
 //! navigator must run on the segmented plan. Plans that do not match the
 //! data must be refused with a message that says what did not match.
 
+use crate::common;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -14,7 +15,6 @@ use sinscal::io::{ImuSample, LogError};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::plan::Plan;
 use sinscal::segment::{segment, SegmentError};
-use sinscal::sim;
 
 /// Five short operations at 100 Hz: turns about U, E, N of 180°, 90°,
 /// −135° and 90° from several mountings (one tilted), one with a pre-turn
@@ -76,19 +76,6 @@ fn jittered(plan: &Plan, seed: u64) -> Plan {
     plan.with_start_times(&starts).unwrap()
 }
 
-/// Simulates `plan` into memory; returns the samples and the timed plan
-/// (the simulator's true start times on its sample grid).
-fn simulate(plan: &Plan, unit: &UnitSpec, seed: u64) -> (Vec<ImuSample>, Plan) {
-    let truth = sim::draw_truth(plan, unit, seed);
-    let mut v = Vec::new();
-    let run = sim::simulate(plan, unit, &truth, seed, |s| {
-        v.push(*s);
-        Ok::<(), ()>(())
-    })
-    .unwrap();
-    (v, run.plan)
-}
-
 /// As the CSV reader would deliver them: dt is the time since the previous
 /// sample, or the nominal interval after a gap.
 fn as_read(samples: &[ImuSample], nominal: f64) -> Vec<ImuSample> {
@@ -133,9 +120,9 @@ fn drop_edges(
 }
 
 /// Segments, checks the starts against the truth within `tol_samples`,
-/// navigates with the segmented plan and returns the final horizontal
-/// velocity of each operation with both plans (segmented, true).
-fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64) {
+/// navigates with the segmented plan and, where the true plan runs on the
+/// log, compares the aligned attitudes of both; returns whether it did.
+fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64) -> bool {
     let dt = 1.0 / timed.sample_rate_hz;
     let read = as_read(samples, dt);
     let seg = segment(&plan(), ok(&read)).unwrap_or_else(|e| panic!("{e}"));
@@ -177,25 +164,28 @@ fn check(unit: &UnitSpec, samples: &[ImuSample], timed: &Plan, tol_samples: f64)
     run_plan(&seg.plan, ok(&read), opts, &mut on_seg)
         .unwrap_or_else(|e| panic!("navigation on the segmented plan: {e}"));
     let mut on_truth = RecordCollector::default();
-    run_plan(timed, ok(&as_read(samples, dt)), opts, &mut on_truth).ok();
+    let truth_ran = run_plan(timed, ok(&as_read(samples, dt)), opts, &mut on_truth);
     assert_eq!(on_seg.alignments.len(), timed.operations.len());
     // Same data, start within two samples: the aligned attitudes agree to
     // far below the alignment's own noise (a few µrad from 2 of 6000
-    // samples), when the true plan runs at all on the edited log.
-    if on_truth.alignments.len() == on_seg.alignments.len() {
-        for (a, b) in on_seg.alignments.iter().zip(&on_truth.alignments) {
-            let d = sinscal::nav::attitude_error(&a.attitude, &b.attitude).norm();
-            assert!(d < 1e-4, "aligned attitudes differ by {d:.2e} rad");
-        }
+    // samples), when the true plan aligns every operation of the log.
+    if on_truth.alignments.len() != on_seg.alignments.len() {
+        eprintln!("the true plan does not align every operation: {truth_ran:?}");
+        return false;
     }
+    for (a, b) in on_seg.alignments.iter().zip(&on_truth.alignments) {
+        let d = sinscal::nav::attitude_error(&a.attitude, &b.attitude).norm();
+        assert!(d < 1e-4, "aligned attitudes differ by {d:.2e} rad");
+    }
+    true
 }
 
 #[test]
 fn jittered_timing_nav_unit() {
     let unit = UnitSpec::preset("nav").unwrap();
     for seed in [1, 2, 3] {
-        let (samples, timed) = simulate(&jittered(&plan(), seed), &unit, seed);
-        check(&unit, &samples, &timed, 1.0);
+        let (timed, samples) = common::simulated_log(&jittered(&plan(), seed), &unit, seed);
+        assert!(check(&unit, &samples, &timed, 1.0), "seed {seed}");
     }
 }
 
@@ -208,15 +198,15 @@ fn jittered_timing_mems_unit() {
     // 20σ and still below the one-sample error of the threshold alone.
     let unit = UnitSpec::preset("mems").unwrap();
     for seed in [4, 5] {
-        let (samples, timed) = simulate(&jittered(&plan(), seed), &unit, seed);
-        check(&unit, &samples, &timed, 0.5);
+        let (timed, samples) = common::simulated_log(&jittered(&plan(), seed), &unit, seed);
+        assert!(check(&unit, &samples, &timed, 0.5), "seed {seed}");
     }
 }
 
 #[test]
 fn missing_samples_at_the_edges() {
     let unit = UnitSpec::preset("nav").unwrap();
-    let (samples, timed) = simulate(&jittered(&plan(), 11), &unit, 11);
+    let (timed, samples) = common::simulated_log(&jittered(&plan(), 11), &unit, 11);
     // First samples missing in operations 1, 2, 5; last ones in 1, 3, 4, 5.
     let head = [3, 5, 0, 0, 7];
     let tail = [4, 0, 6, 3, 2];
@@ -237,7 +227,7 @@ fn segment_error(plan_text: &str, samples: &[ImuSample]) -> String {
 #[test]
 fn mismatches_say_what_did_not_match() {
     let unit = UnitSpec::preset("nav").unwrap();
-    let (samples, _) = simulate(&jittered(&plan(), 21), &unit, 21);
+    let (_, samples) = common::simulated_log(&jittered(&plan(), 21), &unit, 21);
     let cases: [(&str, &str, &str); 6] = [
         (
             "angle_deg = 90.0 }\n\n[[operation]]\norientation = \"E=+z",
@@ -308,17 +298,9 @@ fn untimed_against_timed(
     seed: u64,
 ) -> (Vec<f64>, f64) {
     use sinscal::calibration::{calibrate, CalibrationOptions};
-    let mut file = Plan::default_plan().to_file();
-    file.bench.sample_rate_hz = rate_hz;
-    file.defaults.accel_deg_s2 = accel_deg_s2;
-    file.defaults.align_s = align_s;
-    file.defaults.nav_s = nav_s;
-    for o in &mut file.operations {
-        o.start_s = None;
-    }
-    let plan = Plan::from_file(file, "mems-accel").unwrap();
+    let plan = common::default_geometry(rate_hz, accel_deg_s2, align_s, nav_s);
     let unit = UnitSpec::preset("mems").unwrap();
-    let (samples, timed) = simulate(&plan, &unit, seed);
+    let (timed, samples) = common::simulated_log(&plan, &unit, seed);
     let seg =
         segment(&timed.without_times().unwrap(), ok(&samples)).unwrap_or_else(|e| panic!("{e}"));
     let start_error = seg
@@ -370,7 +352,7 @@ fn untimed_mems_calibration_matches_timed_short() {
 /// Full version: the default plan's durations and rate, 10 to 100 °/s².
 /// cargo test --release -p sinscal --test tests -- --ignored segment::untimed
 #[test]
-#[ignore = "ten MEMS calibrations at 400 Hz, ~40 s on 2 cores; measured: 10 °/s² 0.061σ (turn starts within 1.64 ms), 20: 0.004σ, 30: 0.003σ, 50: 0.002σ, 100 °/s²: 0.003σ"]
+#[ignore = "ten MEMS calibrations at 400 Hz, ~40 s on 2 cores: cargo test --release -p sinscal --test tests -- --ignored segment::untimed_mems_calibration_matches_timed_full; measured: 10 °/s² 0.061σ (turn starts within 1.64 ms), 20: 0.004σ, 30: 0.003σ, 50: 0.002σ, 100 °/s²: 0.003σ"]
 fn untimed_mems_calibration_matches_timed_full() {
     check_untimed(&[10.0, 20.0, 30.0, 50.0, 100.0], 400.0, 300.0, 120.0);
 }
