@@ -61,7 +61,7 @@ pub fn progress_bar(template: &str, len: u64) -> ProgressBar {
 pub fn warn_unobserved(n_params: usize, prior: &[f64], post: impl Fn(usize) -> f64) {
     for (i, &p) in prior.iter().enumerate().take(n_params) {
         if post(i) > 0.9 * p {
-            let name = Param::EXTENDED[i].name();
+            let name = Param::ALL[i].name();
             eprintln!("warning: {name} is not observable in this plan (posterior σ = {:.0}% of the prior)", 100.0 * post(i) / p);
         }
     }

@@ -360,7 +360,7 @@ fn read_all(path: &Path) -> Vec<ImuSample> {
 /// A calibration file as `calibrate` writes it (the fields `apply` reads).
 fn calibration_doc(p: &ParamVector) -> serde_json::Value {
     let prior = UnitSpec::preset("nav").unwrap().prior_sigma;
-    let params: Vec<_> = Param::ALL
+    let params: Vec<_> = Param::BASE
         .iter()
         .map(|q| {
             // The nav preset's prior σ, as calibrate writes it (apply

@@ -80,7 +80,7 @@ fn apply_compensates_every_term_of_a_46_parameter_file() {
     let p = ParamVector::from_fn(|i, _| {
         3.0 * nav46.prior_sigma[i] * if i % 2 == 0 { 1.0 } else { -1.0 }
     });
-    for q in Param::EXTENDED {
+    for q in Param::ALL {
         unit_toml.push_str(&format!("{} = {:e}\n", q.name(), p[q.index()]));
     }
     let unit_file = dir.path().join("unit.toml");
@@ -98,7 +98,7 @@ fn apply_compensates_every_term_of_a_46_parameter_file() {
         s(&run),
     ]));
     // The truth as a calibration file (every parameter, nav-46 priors).
-    let params: Vec<_> = Param::EXTENDED
+    let params: Vec<_> = Param::ALL
         .iter()
         .map(|q| {
             serde_json::json!({"name": q.name(), "unit": q.unit(), "estimate": p[q.index()],

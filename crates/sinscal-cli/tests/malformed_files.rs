@@ -15,7 +15,7 @@ fn good_calibration() -> serde_json::Value {
     serde_json::json!({
         "schema": "sinscal-calibration",
         "schema_version": 1,
-        "parameters": Param::ALL.iter().map(|p| serde_json::json!({"name": p.name(), "unit": p.unit(), "estimate": 0.0, "sigma": 1.0})).collect::<Vec<_>>(),
+        "parameters": Param::BASE.iter().map(|p| serde_json::json!({"name": p.name(), "unit": p.unit(), "estimate": 0.0, "sigma": 1.0})).collect::<Vec<_>>(),
     })
 }
 

@@ -37,7 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "parameter", "unit", "truth", "estimate", "sigma", "err/sig"
     );
     let mut worst: f64 = 0.0;
-    for p in Param::ALL {
+    for p in Param::BASE {
         let i = p.index();
         let (u, f) = constant_unit(i);
         let (e, s, t) = (

@@ -27,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         print!(" {t:>8}");
     }
     println!();
-    for p in Param::ALL {
+    for p in Param::BASE {
         print!("{:<12}", p.name());
         for a in &runs {
             print!(" {:>8.2}", 100.0 * a.rows[p.index()].ratio());

@@ -324,7 +324,7 @@ impl StudyResult {
                 "worst": c.worst.name(),
                 "limit_rms_sigma": NOMINAL_MAX_RMS_SIGMA,
             })),
-            "prior_sigma": Param::ALL.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": self.prior_sigma[p.index()]})).collect::<Vec<_>>(),
+            "prior_sigma": Param::BASE.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": self.prior_sigma[p.index()]})).collect::<Vec<_>>(),
         })
     }
 }
@@ -367,8 +367,8 @@ pub const NOMINAL_MAX_RMS_SIGMA: f64 = 0.5;
 impl NominalCheck {
     /// From the check run's posterior with its own model and the nominal one.
     fn between(own: &Posterior, nominal: &Posterior) -> NominalCheck {
-        let (mut sum, mut worst, mut which) = (0.0, 0.0f64, Param::ALL[0]);
-        for p in Param::ALL {
+        let (mut sum, mut worst, mut which) = (0.0, 0.0f64, Param::BASE[0]);
+        for p in Param::BASE {
             let i = p.index();
             let d = (nominal.estimate[i] - own.estimate[i]) / own.sigma(i).max(f64::MIN_POSITIVE);
             sum += d * d;
@@ -628,7 +628,7 @@ impl Study {
         let mut rows = Vec::with_capacity(self.windows.taus.len() * N_PARAMS);
         let mut combinations = Vec::new();
         for (w, &tau) in self.windows.taus.iter().enumerate() {
-            for p in Param::ALL {
+            for p in Param::BASE {
                 let i = p.index();
                 rows.push(Row {
                     tau,

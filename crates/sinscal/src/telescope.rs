@@ -11,7 +11,7 @@
 //!
 //! n_p is the number of instrument parameters of the unit's
 //! [`crate::imu::TermSet`] (27, 31 or 46), the first n_p of
-//! [`Param::EXTENDED`].
+//! [`Param::ALL`].
 //!
 //! On operation k only x_k moves; every other block is constant; p is
 //! constant. Because x_k is constant before its operation, x_k(T_0) =
@@ -159,7 +159,7 @@ impl Layout {
         if i < c0 {
             format!("x{}.{}", i / NX + 1, BLOCK_NAMES[i % NX])
         } else if i - c0 < self.n_params() {
-            Param::EXTENDED[i - c0].name().to_string()
+            Param::ALL[i - c0].name().to_string()
         } else {
             "dg".to_string()
         }
@@ -169,7 +169,7 @@ impl Layout {
         if i < c0 {
             BLOCK_UNITS[i % NX]
         } else if i - c0 < self.n_params() {
-            Param::EXTENDED[i - c0].unit()
+            Param::ALL[i - c0].unit()
         } else {
             "m/s^2"
         }

@@ -233,7 +233,7 @@ fn each_parameter_alone_at_ten_sigma() {
     let mut worst_rel: f64 = 0.0;
     let mut worst_exact: f64 = 0.0;
     let mut nonzero = 0;
-    for q in Param::ALL {
+    for q in Param::BASE {
         let mut truth = ParamVector::zeros();
         truth[q.index()] = 10.0 * sigma[q.index()];
         let cases = run(&plan, truth, AlignmentMode::SelfAlign);

@@ -100,7 +100,7 @@ fn the_subset_is_what_the_physics_allows() {
     for a in &s.aliases {
         eprintln!("  combination: {}", a.describe());
     }
-    for p in Param::ALL {
+    for p in Param::BASE {
         let expected = matches!(
             p.group(),
             Group::AccelBias
@@ -148,7 +148,7 @@ fn noise_free_estimates_are_within_the_neglected_terms() {
     })
     .unwrap();
     assert_eq!(r.selection.params.len(), 15);
-    for p in Param::ALL {
+    for p in Param::BASE {
         let i = p.index();
         match r.parameter(p) {
             Some((est, sigma)) => {

@@ -137,7 +137,7 @@ fn check_findings(r: &StudyResult) {
     //    difference d̄ of e_b² − e_a² must not exceed 4.5·s_d/√N, the
     //    one-sided 0.05% point of Student's t with N−1 ≥ 11 degrees of
     //    freedom (4.44 at 11, 3.4 at 99).
-    for p in Param::ALL {
+    for p in Param::BASE {
         let i = p.index();
         for b in 1..r.taus.len() {
             let (sa, sb) = (r.row(b - 1, p).kf_sigma_rel, r.row(b, p).kf_sigma_rel);
@@ -185,7 +185,7 @@ fn check_findings(r: &StudyResult) {
         (chi2_quantile(n, 3.9) / n).sqrt(),
     );
     for (w, tau) in r.taus.iter().enumerate() {
-        for p in Param::ALL {
+        for p in Param::BASE {
             let row = r.row(w, p);
             let ratio = row.kf_rms_rel / row.kf_sigma_rel;
             assert!(
@@ -200,7 +200,7 @@ fn check_findings(r: &StudyResult) {
 
 fn print_summary(r: &StudyResult) {
     for (w, tau) in r.taus.iter().enumerate() {
-        let kf: Vec<String> = Param::ALL
+        let kf: Vec<String> = Param::BASE
             .iter()
             .map(|&p| format!("{:.2}", 100.0 * r.row(w, p).kf_rms_rel))
             .collect();

@@ -301,11 +301,11 @@ fn check_mc(ratio: &[f64], runs: u64) {
         (chi.inverse_cdf(0.9995) / n).sqrt(),
     );
     for (i, &r) in ratio.iter().enumerate() {
-        eprintln!("{:12} RMS error / predicted σ {r:.3}", Param::ALL[i].name());
+        eprintln!("{:12} RMS error / predicted σ {r:.3}", Param::BASE[i].name());
         assert!(
             (lo..=hi).contains(&r),
             "{}: {r:.3} outside [{lo:.3}, {hi:.3}]",
-            Param::ALL[i].name()
+            Param::BASE[i].name()
         );
     }
     let pooled = (ratio.iter().map(|r| r * r).sum::<f64>() / ratio.len() as f64).sqrt();

@@ -56,7 +56,7 @@ fn short_plan() -> Plan {
 
 fn each_new_term_alone(plan: &Plan) {
     let unit = UnitSpec::preset("nav-46").unwrap();
-    each_alone_at_ten_sigma::<NC_46>(plan, &unit, &Param::EXTENDED[27..]);
+    each_alone_at_ten_sigma::<NC_46>(plan, &unit, &Param::ALL[27..]);
 }
 
 #[test]
@@ -189,9 +189,9 @@ fn compensating_with_the_true_extended_errors_gives_an_error_free_unit() {
     // The floor allowed below: rounding and the time grid, ~1e-8 m/s.
     assert!(base_err < 1e-7, "the 27 alone left {base_err:e} m/s");
     let mut left_alone = 0.0;
-    for g in &sinscal::imu::Group::EXTENDED[7..] {
+    for g in &sinscal::imu::Group::ALL[7..] {
         let one = ParamVector::from_fn(|i, _| {
-            if Param::EXTENDED[i].group() == *g {
+            if Param::ALL[i].group() == *g {
                 p[i]
             } else {
                 0.0

@@ -63,7 +63,7 @@ fn monte_carlo(runs: u64, seed0: u64, run: impl Fn(u64) -> Outcome + Sync) -> St
     for i in 0..N_PARAMS {
         eprintln!(
             "{:12} mean {:+.3} std {:.3}",
-            sinscal::imu::Param::ALL[i].name(),
+            sinscal::imu::Param::BASE[i].name(),
             mean[i],
             std[i]
         );

@@ -100,7 +100,7 @@ fn structured_dense_and_sequential_agree_on_the_default_plan() {
         let z = (s.estimate[i] - truth.params[i]) / s.sigma(i);
         eprintln!(
             "{:12} truth {:+.3e} est {:+.3e} sigma {:.3e} prior {:.3e} z {:+.2}",
-            sinscal::imu::Param::ALL[i].name(),
+            sinscal::imu::Param::BASE[i].name(),
             truth.params[i],
             s.estimate[i],
             s.sigma(i),

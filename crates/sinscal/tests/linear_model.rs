@@ -19,7 +19,7 @@ fn mismatch(plan: &Plan, p: ParamVector) -> (f64, usize) {
 #[test]
 fn each_parameter_alone_at_ten_sigma() {
     let nav = UnitSpec::preset("nav").unwrap();
-    each_alone_at_ten_sigma::<28>(&Plan::default_plan(), &nav, &Param::ALL);
+    each_alone_at_ten_sigma::<28>(&Plan::default_plan(), &nav, &Param::BASE);
 }
 
 #[test]

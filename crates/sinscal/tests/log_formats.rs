@@ -224,7 +224,7 @@ fn float32_layout_calibrates_like_the_csv_within_float32_precision() {
     );
     let (ea, eb) = (a.estimate(), b.estimate());
     let mut worst = (0.0f64, "");
-    for p in sinscal::imu::Param::ALL {
+    for p in sinscal::imu::Param::BASE {
         let d = (eb[p.index()] - ea[p.index()]).abs() / a.sigma(p);
         if d > worst.0 {
             worst = (d, p.name());

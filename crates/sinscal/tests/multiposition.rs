@@ -311,8 +311,8 @@ fn linear_model_matches_on_body_axis_turns() {
         })
         .collect();
     for (i, m) in results {
-        eprintln!("{:12} mismatch {:.2}%", Param::ALL[i].name(), 100.0 * m);
-        assert!(m < 0.03, "{}: {:.2}%", Param::ALL[i].name(), 100.0 * m);
+        eprintln!("{:12} mismatch {:.2}%", Param::BASE[i].name(), 100.0 * m);
+        assert!(m < 0.03, "{}: {:.2}%", Param::BASE[i].name(), 100.0 * m);
     }
 }
 
@@ -369,7 +369,7 @@ fn untimed_19_positions_are_segmented_and_calibrate_like_the_timed_plan() {
         calibrate_once(plan, &unit, &opts, samples.iter().copied().map(Ok), None).unwrap()
     };
     let (a, b) = (run(&timed), run(&seg.plan));
-    for prm in Param::ALL {
+    for prm in Param::BASE {
         let i = prm.index();
         let d = (a.estimate[i] - b.estimate[i]).abs() / a.sigma(i);
         // A timeline a few ms off moves the estimates by far less than σ.
@@ -436,7 +436,7 @@ fn bad_axis_and_negative_rest_name_file_and_field() {
 fn compensating_the_size_effect_has_no_lag() {
     let plan = plan19();
     let p = ParamVector::from_fn(|i, _| {
-        let prm = Param::EXTENDED[i];
+        let prm = Param::ALL[i];
         match prm.group() {
             sinscal::imu::Group::ProofMassOffset => 0.03 * if i % 2 == 0 { 1.0 } else { -1.0 },
             _ => 0.0,

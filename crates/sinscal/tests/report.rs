@@ -32,7 +32,7 @@ fn synthetic() -> ReportData {
     let final_ratio: Vec<f64> = (0..27)
         .map(|i| 10f64.powf(-3.0 + 3.0 * i as f64 / 26.0))
         .collect();
-    let rows = Param::ALL
+    let rows = Param::BASE
         .iter()
         .map(|p| {
             let prior = unit.prior_sigma[p.index()];
@@ -51,7 +51,7 @@ fn synthetic() -> ReportData {
         .collect();
     let n = 3000;
     let t: Vec<f64> = (0..n).map(|i| 6000.0 * i as f64 / (n - 1) as f64).collect();
-    let sigma = Param::ALL
+    let sigma = Param::BASE
         .iter()
         .map(|p| {
             let prior = unit.prior_sigma[p.index()];
@@ -126,13 +126,13 @@ fn residual(op: usize, t: Vec<f64>, res_e: Vec<f64>, res_n: Vec<f64>) -> Operati
 fn plot_ids() -> Vec<String> {
     // The group's one slug, as in unit files and compare charts.
     let slug = |g: Group| g.key();
-    let mut ids: Vec<String> = Group::ALL
+    let mut ids: Vec<String> = Group::BASE
         .iter()
         .map(|g| format!("plot-sigma-{}", slug(*g)))
         .collect();
     ids.extend((1..=N_OPS).map(|k| format!("plot-residual-op{k:02}")));
     ids.extend(
-        Group::ALL
+        Group::BASE
             .iter()
             .map(|g| format!("plot-accuracy-{}", slug(*g))),
     );
@@ -165,7 +165,7 @@ fn html_is_self_contained_and_complete() {
         html.contains("Calibration of unit &lt;nav&gt; &amp; co"),
         "title not escaped"
     );
-    for p in Param::ALL {
+    for p in Param::BASE {
         assert!(
             html.contains(&format!(">{}<", p.name())),
             "parameter {} missing",
@@ -187,7 +187,7 @@ fn html_is_self_contained_and_complete() {
             "column header {hd} missing"
         );
     }
-    for g in Group::ALL {
+    for g in Group::BASE {
         let unit = g.dimension().engineering_unit().0;
         assert!(
             html.contains(&format!("<td class=\"unit\">{unit}</td>")),
@@ -227,7 +227,7 @@ fn markdown_references_every_svg() {
         );
         assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
     }
-    for p in Param::ALL {
+    for p in Param::BASE {
         assert!(md.contains(&format!("`{}`", p.name())));
     }
     assert!(md.contains("\\<script\\>"), "markdown notes not escaped");
@@ -394,7 +394,7 @@ fn headless_chromium_renders_the_report() {
             "rendered DOM lacks {table}"
         );
     }
-    for p in Param::ALL {
+    for p in Param::BASE {
         assert!(
             dom.contains(&format!(">{}<", p.name())),
             "rendered DOM lacks {}",

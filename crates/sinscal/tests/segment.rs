@@ -317,7 +317,7 @@ fn untimed_against_timed(
             .unwrap_or_else(|e| panic!("{e}"))
     };
     let (a, b) = (cal(&timed), cal(&seg.plan));
-    let z = sinscal::imu::Param::ALL
+    let z = sinscal::imu::Param::BASE
         .iter()
         .map(|&p| (b.estimate()[p.index()] - a.estimate()[p.index()]).abs() / a.sigma(p))
         .collect();
@@ -329,7 +329,7 @@ fn check_untimed(accels: &[f64], rate_hz: f64, align_s: f64, nav_s: f64) {
         let (z, start_error) = untimed_against_timed(acc, rate_hz, align_s, nav_s, 40 + i as u64);
         let (worst, name) = z
             .iter()
-            .zip(sinscal::imu::Param::ALL)
+            .zip(sinscal::imu::Param::BASE)
             .map(|(z, p)| (*z, p.name()))
             .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
         eprintln!(

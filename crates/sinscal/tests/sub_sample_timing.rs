@@ -84,7 +84,7 @@ fn calibration_moves(
         .iter()
         .map(|&frac| {
             let r = cal(&shifted(&run.plan, frac / rate_hz));
-            Param::ALL
+            Param::BASE
                 .iter()
                 .map(|&p| (r.estimate()[p.index()] - base.estimate()[p.index()]) / base.sigma(p))
                 .collect()
@@ -109,8 +109,8 @@ fn check_continuous(
     for (i, &frac) in shifts.iter().enumerate() {
         let (worst, p) = z[i]
             .iter()
-            .zip(Param::ALL)
-            .fold((0.0f64, Param::ALL[0]), |a, (v, p)| {
+            .zip(Param::BASE)
+            .fold((0.0f64, Param::BASE[0]), |a, (v, p)| {
                 if v.abs() > a.0 {
                     (v.abs(), p)
                 } else {
@@ -127,7 +127,7 @@ fn check_continuous(
             p.name()
         );
         if i > 0 {
-            for (j, p) in Param::ALL.iter().enumerate() {
+            for (j, p) in Param::BASE.iter().enumerate() {
                 let d = (z[i][j] - z[i - 1][j]).abs();
                 assert!(
                     d <= step,

@@ -1001,7 +1001,7 @@ fn proof_mass_offsets_transient_during_turn() {
     for i in 0..6 {
         let mut rho = [0.0; 6];
         rho[i] = r;
-        let name = Param::ALL[Param::RhoXy.index() + i].name();
+        let name = Param::BASE[Param::RhoXy.index() + i].name();
         let peak = check_rho(name, rho, &mut worst);
         // Non-vacuous: each offset leaves a transient of at least ~1 cm/s in
         // one of the two turns (ρθ̇² ~ 0.1·0.27 m/s² over seconds).

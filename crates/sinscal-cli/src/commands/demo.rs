@@ -112,7 +112,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             .as_bytes(),
     )?;
 
-    let rows: Vec<ParamRow> = Param::ALL
+    let rows: Vec<ParamRow> = Param::BASE
         .iter()
         .map(|p| {
             let i = p.index();

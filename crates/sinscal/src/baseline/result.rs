@@ -30,7 +30,7 @@ impl OriginalResult {
     /// The file of an original-algorithm calibration: the parameters it
     /// does not estimate carry `estimated: false`, estimate 0, prior σ.
     pub fn to_file(&self, plan: &Plan, unit: &UnitSpec, log: &str) -> CalibrationFile {
-        let parameters = Param::ALL
+        let parameters = Param::BASE
             .iter()
             .map(|p| {
                 let prior = unit.prior_sigma[p.index()];

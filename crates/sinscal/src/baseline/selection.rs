@@ -93,7 +93,7 @@ impl Selection {
     }
     /// The parameters not estimated on their own, in state order.
     pub fn excluded(&self) -> Vec<Param> {
-        Param::ALL
+        Param::BASE
             .iter()
             .copied()
             .filter(|p| !self.contains(*p))
@@ -130,7 +130,7 @@ fn condition_number(a: &DMatrix<f64>, cols: &[usize]) -> f64 {
 /// signature; it is fitted while the condition number of the fitted
 /// columns stays at or below `max_condition`. The pivot order is completed
 /// for the report. Pivots within [`PIVOT_TIE_TOLERANCE`] (relative) of the
-/// largest are a tie, broken by the parameter order (`Param::ALL`): on the
+/// largest are a tie, broken by the parameter order (`Param::BASE`): on the
 /// default plan s_ax and s_ay have the same signature to 13 digits, and the
 /// rounding of the sums must not decide which one is fitted. Then the alias matrix M = (A_SᵀA_S)⁻¹A_SᵀA_O tells how
 /// the left-out parameters shift each fitted estimate; a fitted parameter
@@ -197,13 +197,13 @@ pub fn select_identifiable(
         .flatten();
     for (r, &j) in kept.iter().enumerate() {
         let Some(m) = alias.as_ref() else {
-            params.push(Param::ALL[j]);
+            params.push(Param::BASE[j]);
             continue;
         };
         let row = m.row(r);
         let rms = row.norm();
         if rms <= ALIAS_LIMIT {
-            params.push(Param::ALL[j]);
+            params.push(Param::BASE[j]);
         } else {
             // Sorted by the shift in prior-σ units, reported in SI.
             let mut scaled: Vec<(usize, f64)> = others
@@ -215,22 +215,22 @@ pub fn select_identifiable(
             scaled.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
             let terms = scaled
                 .into_iter()
-                .map(|(o, c)| (Param::ALL[o], c * prior_sigma[j] / prior_sigma[o]))
+                .map(|(o, c)| (Param::BASE[o], c * prior_sigma[j] / prior_sigma[o]))
                 .collect();
             aliases.push(Alias {
-                param: Param::ALL[j],
+                param: Param::BASE[j],
                 rms,
                 terms,
             });
         }
     }
     Selection {
-        fitted: kept.iter().map(|&j| Param::ALL[j]).collect(),
+        fitted: kept.iter().map(|&j| Param::BASE[j]).collect(),
         params,
         aliases,
         pivots: order
             .iter()
-            .map(|&(j, n)| (Param::ALL[j], n / first))
+            .map(|&(j, n)| (Param::BASE[j], n / first))
             .collect(),
         condition,
         max_condition,
@@ -272,7 +272,7 @@ mod tie_tests {
     #[test]
     fn a_pivot_tie_is_broken_by_the_parameter_order() {
         // A difference of rounding size either way is a tie: s_ax (first in
-        // Param::ALL) is taken, whichever sum rounded up. The largest norm
+        // Param::BASE) is taken, whichever sum rounded up. The largest norm
         // alone took s_ay at ε = +1e-14.
         for eps in [0.0, 1e-14, -1e-14, 3e-10, -3e-10] {
             assert_eq!(first_pivot(eps), Param::SAx, "ε = {eps:e}");

@@ -21,7 +21,7 @@ use super::{
 pub struct SigmaHistory {
     /// Time since calibration start (s).
     pub t: Vec<f64>,
-    /// Per parameter index (as [`crate::imu::Param::EXTENDED`], the unit's
+    /// Per parameter index (as [`crate::imu::Param::ALL`], the unit's
     /// parameters), same length as `t`.
     pub sigma: Vec<Vec<f64>>,
 }

@@ -107,7 +107,7 @@ impl ExtendedTerms {
         }
     }
 
-    /// Writes the present terms into `p` (SI, [`Param::EXTENDED`] order).
+    /// Writes the present terms into `p` (SI, [`Param::ALL`] order).
     fn write_into(&self, p: &mut ParamVector) {
         let mut put3 = |first: Param, v: &Option<[f64; 3]>| {
             if let Some(v) = v {
@@ -292,7 +292,7 @@ impl CompensationExport {
         self.extended.write_into(&mut p);
         if let Some((i, v)) = p.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(field(
-                Param::EXTENDED[i].name(),
+                Param::ALL[i].name(),
                 format!("{v} is not finite"),
             ));
         }

@@ -653,7 +653,7 @@ impl CalibrationFile {
             .unwrap_or(TermSet::Full46)
     }
 
-    /// Every estimate (SI), in [`Param::EXTENDED`] order; terms the file
+    /// Every estimate (SI), in [`Param::ALL`] order; terms the file
     /// does not have are zero.
     pub fn estimates(&self) -> ParamVector {
         let mut p = ParamVector::zeros();
@@ -680,7 +680,7 @@ impl CalibrationFile {
         let p = self.estimates();
         // With every extended term, so that none of them has a zero σ.
         let wide = UnitSpec::preset("mems-46").expect("built-in preset");
-        let bad: Vec<String> = Param::EXTENDED
+        let bad: Vec<String> = Param::ALL
             .iter()
             .filter_map(|q| {
                 let i = q.index();
@@ -751,7 +751,7 @@ mod tests {
         serde_json::json!({
             "schema": CALIBRATION_SCHEMA,
             "schema_version": CALIBRATION_SCHEMA_VERSION,
-            "parameters": Param::ALL.iter().enumerate().map(|(i, p)| serde_json::json!({
+            "parameters": Param::BASE.iter().enumerate().map(|(i, p)| serde_json::json!({
                 "name": p.name(), "unit": p.unit(), "estimate": i as f64 * 1e-6,
             })).collect::<Vec<_>>(),
         })

@@ -160,15 +160,15 @@ mod tests {
     fn a_large_estimate_on_a_nav_prior_leaves_the_envelope() {
         let u = UnitSpec::preset("nav").unwrap();
         let mut e = ParamVector::zeros();
-        let i = Param::ALL[0].index();
+        let i = Param::BASE[0].index();
         // 3σ of the nav prior: ratio 1, inside; 7σ: ratio 7/3 > 2, outside.
         e[i] = 3.0 * u.prior_sigma[i];
         assert!(Linearization::check(&u, &e).one_pass_enough());
         e[i] = 7.0 * u.prior_sigma[i];
         let c = Linearization::check(&u, &e);
         assert!(!c.one_pass_enough());
-        assert_eq!(c.estimate_worst, Param::ALL[0]);
-        assert!(c.outside().unwrap().contains(Param::ALL[0].name()));
+        assert_eq!(c.estimate_worst, Param::BASE[0]);
+        assert!(c.outside().unwrap().contains(Param::BASE[0].name()));
         // Iterated to convergence it stands.
         let iterated = Linearization {
             converged: true,

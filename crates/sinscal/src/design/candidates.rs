@@ -204,7 +204,7 @@ impl Candidates {
     /// Included parameters (indices into the constants): the 27 minus the
     /// excluded groups; δg never counts.
     pub fn included(&self, exclude: &[Group]) -> Vec<usize> {
-        Param::ALL
+        Param::BASE
             .iter()
             .filter(|p| !exclude.contains(&p.group()))
             .map(|p| p.index())

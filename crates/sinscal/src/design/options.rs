@@ -37,7 +37,7 @@ impl Objective {
 
 /// A parameter group by its key (`s_a`, `b_g`, …).
 pub fn parse_group(name: &str) -> Result<Group, DesignError> {
-    Group::ALL
+    Group::BASE
         .iter()
         .copied()
         .find(|g| g.key() == name)

@@ -236,7 +236,7 @@ fn design_from(
         return Err(DesignError::Undeterminable {
             names: bad
                 .iter()
-                .map(|&(i, _)| Param::ALL[i].name().into())
+                .map(|&(i, _)| Param::BASE[i].name().into())
                 .collect(),
             fractions: bad.iter().map(|&(_, q)| q).collect(),
         });
@@ -346,7 +346,7 @@ fn design_from(
 impl Design {
     /// design.json: objective, budget, duration and per-parameter σ (SI).
     pub fn to_json(&self, c: &Candidates) -> serde_json::Value {
-        let params: Vec<_> = Param::ALL
+        let params: Vec<_> = Param::BASE
             .iter()
             .map(|p| {
                 let i = p.index();

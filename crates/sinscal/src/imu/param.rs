@@ -11,7 +11,7 @@ pub const N_PARAMS: usize = 27;
 pub const N_MAX: usize = 46;
 
 /// Every parameter as a fixed-size vector in SI, ordered as
-/// [`Param::EXTENDED`]; the first 27 are the base model ([`Param::ALL`]),
+/// [`Param::ALL`]; the first 27 are the base model ([`Param::BASE`]),
 /// entries of terms a unit does not have are zero.
 pub type ParamVector = SVector<f64, N_MAX>;
 
@@ -39,7 +39,7 @@ pub enum Group {
 
 impl Group {
     /// Every group, base then extended, in parameter order.
-    pub const EXTENDED: [Group; 12] = [
+    pub const ALL: [Group; 12] = [
         Group::AccelBias,
         Group::AccelScale,
         Group::AccelMisalignment,
@@ -54,7 +54,7 @@ impl Group {
         Group::GyroGSensitivity,
     ];
     /// The groups of the base model (the 27).
-    pub const ALL: [Group; 7] = [
+    pub const BASE: [Group; 7] = [
         Group::AccelBias,
         Group::AccelScale,
         Group::AccelMisalignment,
@@ -115,7 +115,7 @@ impl Group {
 
     /// Whether the group belongs to the extended model.
     pub fn is_extended(self) -> bool {
-        !Group::ALL.contains(&self)
+        !Group::BASE.contains(&self)
     }
 }
 
@@ -127,7 +127,7 @@ macro_rules! params {
         pub enum Param { $($variant),* }
         impl Param {
             /// Every parameter, base then extended, in state order.
-            pub const EXTENDED: [Param; N_MAX] = [$(Param::$variant),*];
+            pub const ALL: [Param; N_MAX] = [$(Param::$variant),*];
             /// ASCII name used in files (`b_ax`, `gamma_a_yx`, `rho_xy`, …).
             pub fn name(self) -> &'static str {
                 match self { $(Param::$variant => $name),* }
@@ -189,7 +189,7 @@ params! {
 }
 
 /// Which terms a unit's model has. The sets nest (their parameters are
-/// prefixes of [`Param::EXTENDED`]), so a parameter's index is the same in
+/// prefixes of [`Param::ALL`]), so a parameter's index is the same in
 /// every set and the filters' constants are the first n parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum TermSet {
@@ -216,14 +216,14 @@ impl TermSet {
     }
     /// The parameters, in state order.
     pub fn params(self) -> &'static [Param] {
-        &Param::EXTENDED[..self.n_params()]
+        &Param::ALL[..self.n_params()]
     }
     /// The extended groups the set adds to the base model.
     pub fn extended_groups(self) -> &'static [Group] {
         match self {
             TermSet::Base => &[],
             TermSet::Toolbox31 => &[Group::AccelQuadratic, Group::TimeOffset],
-            TermSet::Full46 => &Group::EXTENDED[7..],
+            TermSet::Full46 => &Group::ALL[7..],
         }
     }
     pub fn contains(self, p: Param) -> bool {
@@ -251,11 +251,11 @@ impl TermSet {
 
 impl Param {
     /// The 27 parameters of the base model, in state order.
-    pub const ALL: [Param; N_PARAMS] = {
+    pub const BASE: [Param; N_PARAMS] = {
         let mut a = [Param::BAx; N_PARAMS];
         let mut i = 0;
         while i < N_PARAMS {
-            a[i] = Param::EXTENDED[i];
+            a[i] = Param::ALL[i];
             i += 1;
         }
         a
@@ -270,6 +270,6 @@ impl Param {
     }
     /// Any parameter (base or extended) by its file name.
     pub fn from_name(name: &str) -> Option<Param> {
-        Param::EXTENDED.iter().copied().find(|p| p.name() == name)
+        Param::ALL.iter().copied().find(|p| p.name() == name)
     }
 }

@@ -27,7 +27,7 @@ const PPM: f64 = 1e-6;
 const UG_PER_G2: f64 = 1e-6 / G0;
 const DEG_H_PER_G: f64 = DEG_H / G0;
 
-/// Prior σ of the extended groups, SI, in [`Group::EXTENDED`] order after
+/// Prior σ of the extended groups, SI, in [`Group::ALL`] order after
 /// the base groups: k2, τ, as, asg, G. The reasons are in docs/model.md §2b.
 const PRESET_EXTENDED_PRIORS: &[(&str, [f64; 5])] = &[
     // k2, tau_ga, as, asg, gs
@@ -85,8 +85,8 @@ const PRESET_NOISE: &[(&str, f64, f64, AlignmentMode, bool)] = &[
 /// Prior σ vector from one σ per base group (the extended entries zero).
 pub fn sigma_from_groups(group_sigma: &[f64; 7]) -> ParamVector {
     ParamVector::from_fn(|i, _| {
-        let g = Param::EXTENDED[i].group();
-        Group::ALL
+        let g = Param::ALL[i].group();
+        Group::BASE
             .iter()
             .position(|x| *x == g)
             .map_or(0.0, |k| group_sigma[k])
@@ -135,12 +135,12 @@ impl UnitSpec {
             .iter()
             .find(|p| p.0 == base)
             .unwrap_or(&PRESET_EXTENDED_PRIORS[0]);
-        for p in &Param::EXTENDED[N_PARAMS..] {
+        for p in &Param::ALL[N_PARAMS..] {
             let i = p.index();
             if !terms.contains(*p) {
                 self.prior_sigma[i] = 0.0;
             } else if !self.terms.contains(*p) {
-                let k = Group::EXTENDED[7..]
+                let k = Group::ALL[7..]
                     .iter()
                     .position(|g| *g == p.group())
                     .unwrap_or(0);

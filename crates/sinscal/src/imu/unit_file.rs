@@ -216,7 +216,7 @@ impl UnitFile {
         if let Some(keys) = &self.terms {
             let mut groups = Vec::new();
             for (i, k) in keys.iter().enumerate() {
-                let g = Group::EXTENDED[7..]
+                let g = Group::ALL[7..]
                     .iter()
                     .copied()
                     .find(|g| g.key() == k)
@@ -312,14 +312,14 @@ impl UnitFile {
         for (k, q) in self.prior.iter().flatten() {
             let field = format!("prior.{k}");
             let (dim, params): (Dimension, Vec<Param>) = if let Some(g) =
-                Group::EXTENDED.iter().find(|g| g.key() == k)
+                Group::ALL.iter().find(|g| g.key() == k)
             {
                 if !terms.has_group(*g) {
                     return Err(not_selected(&field, k));
                 }
                 (
                     g.dimension(),
-                    Param::EXTENDED
+                    Param::ALL
                         .iter()
                         .copied()
                         .filter(|p| p.group() == *g)

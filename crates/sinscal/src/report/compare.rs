@@ -65,7 +65,7 @@ pub fn compare_tables(r: &StudyResult) -> String {
             let _ = write!(o, " {:>8}", t);
         }
         o.push('\n');
-        for p in Param::ALL {
+        for p in Param::BASE {
             let _ = write!(o, "{:<12}", p.name());
             for w in 0..r.taus.len() {
                 let cell = value(w, p).map_or("-".to_string(), percent);
@@ -133,11 +133,11 @@ pub fn compare_csv(r: &StudyResult) -> Result<String, csv::Error> {
 /// filter's σ (dashed) and the original's RMS error (triangles), in % of
 /// the prior σ against τ on log axes.
 pub fn compare_charts(r: &StudyResult) -> Vec<(String, String)> {
-    Group::ALL
+    Group::BASE
         .iter()
         .map(|&group| {
             let mut series = Vec::new();
-            for (k, p) in Param::ALL.iter().filter(|p| p.group() == group).enumerate() {
+            for (k, p) in Param::BASE.iter().filter(|p| p.group() == group).enumerate() {
                 let points = |f: &dyn Fn(usize) -> Option<f64>| -> Vec<(f64, f64)> {
                     r.taus
                         .iter()
@@ -210,7 +210,7 @@ mod tests {
             .iter()
             .enumerate()
             .flat_map(|(w, &tau)| {
-                Param::ALL.iter().map(move |&param| {
+                Param::BASE.iter().map(move |&param| {
                     let v = 0.1
                         * 0.01f64.powf(w as f64 / 3.0)
                         * (1.0 + 0.05 * (param.index() % 3) as f64);
@@ -250,7 +250,7 @@ mod tests {
     #[test]
     fn compare_charts_label_each_tau_and_fit_their_curves() {
         let charts = compare_charts(&study());
-        assert_eq!(charts.len(), Group::ALL.len());
+        assert_eq!(charts.len(), Group::BASE.len());
         for (name, svg) in &charts {
             let r = svg_read::assert_reads_well(svg, true, true, 170);
             for t in TAU {

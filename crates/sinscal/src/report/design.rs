@@ -25,7 +25,7 @@ pub fn design_markdown(c: &Candidates, d: &Design) -> String {
         100.0 * d.objective_value,
         100.0 * d.default_objective_value
     );
-    for p in Param::ALL {
+    for p in Param::BASE {
         let i = p.index();
         let (u, f) = p.group().dimension().engineering_unit();
         let prior = d.analysis.rows[i].prior_sigma;
@@ -73,7 +73,7 @@ fn draw_design(
     d: &Design,
 ) -> Result<(), String> {
     let e = |e: &dyn std::fmt::Display| e.to_string();
-    let n = Param::ALL.len();
+    let n = Param::BASE.len();
     let ratio = |s: f64, i: usize| s / d.analysis.rows[i].prior_sigma;
     let designed: Vec<(f64, f64)> = (0..n)
         .map(|i| (i as f64, ratio(d.analysis.rows[i].posterior_sigma, i)))
@@ -113,7 +113,7 @@ fn draw_design(
         .x_label_formatter(&|v| {
             let i = v.round();
             if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
-                Param::ALL[i as usize].name().to_string()
+                Param::BASE[i as usize].name().to_string()
             } else {
                 String::new()
             }

@@ -263,7 +263,7 @@ pub fn render_html(data: &ReportData) -> String {
         }
         o.push_str("</tr></thead><tbody>\n");
         for (i, row) in a.ratio.iter().enumerate() {
-            let name = Param::EXTENDED
+            let name = Param::ALL
                 .get(i)
                 .map_or_else(|| format!("#{i}"), |p| p.name().to_string());
             let _ = write!(o, "<tr><td class=\"name\">{}</td>", h(&name));

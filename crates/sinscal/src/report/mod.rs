@@ -73,7 +73,7 @@ pub struct ParamRow {
 pub struct AccuracySweep {
     /// Navigation times τ (s).
     pub tau: Vec<f64>,
-    /// Per parameter index (as [`crate::imu::Param::ALL`]): posterior/prior σ at each τ.
+    /// Per parameter index (as [`crate::imu::Param::BASE`]): posterior/prior σ at each τ.
     pub ratio: Vec<Vec<f64>>,
 }
 
@@ -86,7 +86,7 @@ pub struct ReportData {
     /// One line per operation: orientation, tilt, turn, times.
     pub plan_operations: Vec<String>,
     pub unit_name: String,
-    /// The parameter table, normally the 27 of [`crate::imu::Param::ALL`] in order.
+    /// The parameter table, normally the 27 of [`crate::imu::Param::BASE`] in order.
     pub rows: Vec<ParamRow>,
     pub history: Option<SigmaHistory>,
     pub residuals: Vec<OperationResidual>,

@@ -598,16 +598,16 @@ pub(super) fn sigma_plots(rows: &[ParamRow], h: &SigmaHistory) -> Vec<Plot> {
     let (tu, ts) = time_unit(t_max);
     let t: Vec<f64> = h.t.iter().map(|t| t / ts).collect();
     // Extended groups only when the calibration has them.
-    Group::EXTENDED
+    Group::ALL
         .iter()
         .filter(|g| {
             !g.is_extended()
-                || Param::EXTENDED
+                || Param::ALL
                     .iter()
                     .any(|p| p.group() == **g && p.index() < h.sigma.len())
         })
         .map(|&g| {
-            let series = Param::EXTENDED
+            let series = Param::ALL
                 .iter()
                 .filter(|p| p.group() == g && p.index() < h.sigma.len())
                 .map(|p| {
@@ -728,16 +728,16 @@ pub(super) fn scaled(v: &[f64], unit: f64) -> Vec<f64> {
 }
 
 pub(super) fn accuracy_plots(a: &AccuracySweep) -> Vec<Plot> {
-    Group::EXTENDED
+    Group::ALL
         .iter()
         .filter(|g| {
             !g.is_extended()
-                || Param::EXTENDED
+                || Param::ALL
                     .iter()
                     .any(|p| p.group() == **g && p.index() < a.ratio.len())
         })
         .map(|&g| {
-            let series = Param::EXTENDED
+            let series = Param::ALL
                 .iter()
                 .filter(|p| p.group() == g && p.index() < a.ratio.len())
                 .map(|p| Series::line(p.name(), decimate(&a.tau, &a.ratio[p.index()], MAX_POINTS)))
@@ -1020,7 +1020,7 @@ mod tests {
     #[test]
     fn accuracy_panels_label_each_tau_and_fit_their_curves() {
         // Per group: σ/prior spanning 1e-3..1e-1, a narrow band, a flat line.
-        let ratio = Param::ALL
+        let ratio = Param::BASE
             .iter()
             .map(|p| match p.group() {
                 Group::GyroBias => vec![1e-1, 2e-2, 4e-3, 1e-3],
@@ -1078,7 +1078,7 @@ mod tests {
         let t: Vec<f64> = (0..2000).map(|i| 3.0 * i as f64).collect();
         // From 1 down to each parameter's final ratio: 0.22..0.26 for the
         // gyro biases, 1e-2..0.25 for the others.
-        let sigma = Param::ALL
+        let sigma = Param::BASE
             .iter()
             .map(|p| {
                 let k = (p.index() % 3) as f64;

@@ -141,7 +141,7 @@ pub fn constant_unit(i: usize) -> (&'static str, f64) {
 /// [`constant_unit`] when the model has `n_params` parameters.
 pub fn constant_unit_of(n_params: usize, i: usize) -> (&'static str, f64) {
     if i < n_params {
-        Param::EXTENDED[i].group().dimension().engineering_unit()
+        Param::ALL[i].group().dimension().engineering_unit()
     } else {
         Dimension::Acceleration.engineering_unit()
     }
@@ -158,7 +158,7 @@ fn unit_by_name(name: &str) -> (&'static str, f64) {
 /// Name of a constant by index (δg last).
 fn constant_name(n_params: usize, i: usize) -> &'static str {
     if i < n_params {
-        Param::EXTENDED[i].name()
+        Param::ALL[i].name()
     } else {
         "dg"
     }

@@ -302,7 +302,7 @@ impl DesignDocument {
             default_objective_value: d.default_objective_value,
             operations: d.plan.operations.len(),
             additivity_error: d.additivity_error,
-            parameters: Param::ALL
+            parameters: Param::BASE
                 .iter()
                 .map(|p| {
                     let i = p.index();
@@ -504,7 +504,7 @@ impl CompareDocument {
                 worst: c.worst.name().to_string(),
                 limit_rms_sigma: NOMINAL_MAX_RMS_SIGMA,
             }),
-            prior_sigma: Param::ALL
+            prior_sigma: Param::BASE
                 .iter()
                 .map(|p| PriorSigma {
                     name: p.name().to_string(),

@@ -117,7 +117,7 @@ impl TruthFile {
         Ok(f)
     }
 
-    /// The true values (SI), in [`Param::EXTENDED`] order (zero for terms
+    /// The true values (SI), in [`Param::ALL`] order (zero for terms
     /// the unit does not have).
     pub fn params(&self) -> ParamVector {
         let mut p = ParamVector::zeros();

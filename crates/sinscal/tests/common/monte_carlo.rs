@@ -63,7 +63,7 @@ pub fn normalized_error_stats(
         eprintln!(
             "{} {:12} mean {:+.3} std {:.3}",
             unit.name,
-            Param::EXTENDED[i].name(),
+            Param::ALL[i].name(),
             mean[i],
             std[i]
         );
@@ -84,7 +84,7 @@ pub fn assert_standard_normal_small(
     let n = runs as f64;
     let (lo, hi) = ((chi2_lo / (n - 1.0)).sqrt(), (chi2_hi / (n - 1.0)).sqrt());
     for i in 0..mean.len() {
-        let name = Param::EXTENDED[i].name();
+        let name = Param::ALL[i].name();
         assert!(mean[i].abs() < 3.29 / n.sqrt(), "{name}: mean {}", mean[i]);
         assert!(std[i] > lo && std[i] < hi, "{name}: std {}", std[i]);
     }
@@ -93,7 +93,7 @@ pub fn assert_standard_normal_small(
 /// The bounds for ≥ 100 runs: |mean| < 0.25, std in [0.8, 1.25].
 pub fn assert_standard_normal_100(mean: &[f64], std: &[f64]) {
     for i in 0..mean.len() {
-        let name = Param::EXTENDED[i].name();
+        let name = Param::ALL[i].name();
         assert!(mean[i].abs() < 0.25, "{name}: mean {}", mean[i]);
         assert!(std[i] >= 0.8 && std[i] <= 1.25, "{name}: std {}", std[i]);
     }
