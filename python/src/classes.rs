@@ -97,7 +97,7 @@ impl PyPlan {
     /// "shape": "trapezoid" | "raised-cosine"}`.
     #[getter]
     fn steps<'py>(&self, py: Python<'py>) -> PyResult<Vec<Vec<Bound<'py, PyDict>>>> {
-        use sinscal::bench::{Shape, TurnAxis};
+        use sinscal::motion::{Shape, TurnAxis};
         let mut out = Vec::with_capacity(self.inner.operations.len());
         for op in &self.inner.operations {
             let mut steps = Vec::with_capacity(op.steps.len());

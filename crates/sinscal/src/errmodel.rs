@@ -27,7 +27,7 @@
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
-use crate::bench::BenchMotion;
+use crate::motion::BenchMotion;
 use crate::nav::skew;
 
 use crate::earth::{Site, WGS84_OMEGA};

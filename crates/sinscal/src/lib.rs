@@ -103,9 +103,8 @@ macro_rules! named_choices {
 pub const TOOL: &str = concat!("sinscal ", env!("CARGO_PKG_VERSION"));
 
 pub mod analysis;
-pub mod baseline;
-pub mod bench;
 pub mod calibration;
+pub mod compare;
 pub mod design;
 pub mod earth;
 pub mod errmodel;
@@ -114,16 +113,17 @@ pub mod filter;
 pub mod imu;
 pub mod io;
 pub mod journal;
+pub mod motion;
 pub mod nav;
 pub mod noise;
 pub mod orientation;
+pub mod original;
 pub mod plan;
 pub mod report;
 pub mod sample;
 pub mod segment;
 pub mod session;
 pub mod sim;
-pub mod study;
 pub mod telescope;
 pub mod units;
 

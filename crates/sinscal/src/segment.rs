@@ -54,9 +54,9 @@ use std::fmt;
 
 use nalgebra::Vector3;
 
-use crate::bench::Shape;
 use crate::earth::WGS84_OMEGA;
 use crate::io::{ImuSample, LogError};
+use crate::motion::Shape;
 use crate::plan::{Plan, PlanError};
 
 /// Thresholds and tolerances of the segmentation.

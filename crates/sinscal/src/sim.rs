@@ -155,7 +155,7 @@ enum Integration {
 /// The interval of the operation's timeline (s from its start) at rest that
 /// contains [a, b], if any: before the first turn, between two turns or
 /// after the last.
-fn rest_span(motion: &crate::bench::BenchMotion, a: f64, b: f64) -> Option<(f64, f64)> {
+fn rest_span(motion: &crate::motion::BenchMotion, a: f64, b: f64) -> Option<(f64, f64)> {
     let mut lo = f64::NEG_INFINITY;
     for st in motion.steps().iter().filter(|st| st.profile.angle != 0.0) {
         let (t0, t1) = (st.turn_start, st.turn_start + st.profile.duration());

@@ -10,13 +10,13 @@
 //! full-size comparison (default plan, 8 τ × 100 runs) is the ignored test
 //! at the end and the source of docs/comparison.md.
 
-use sinscal::baseline::{self, SlopeObserver};
 use sinscal::calibration::{calibrate_once, model_noise, CalibrationOptions};
+use sinscal::compare::{compare, Study, StudyConfig, StudyResult};
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
 use sinscal::nav::{run_plan, NavOptions};
+use sinscal::original::{self, SlopeObserver};
 use sinscal::plan::Plan;
 use sinscal::sim;
-use sinscal::study::{compare, Study, StudyConfig, StudyResult};
 
 use crate::common::posterior_differences as differences;
 use crate::common::reduced_default_plan as reduced_plan;
@@ -81,7 +81,7 @@ fn a_window_of_a_long_run_is_the_short_experiment() {
     let ops = obs.finish().unwrap();
     let fitted = &study.selection.fitted;
     assert!(!fitted.is_empty());
-    let original = baseline::solve(
+    let original = original::solve(
         &ops,
         0,
         fitted,

@@ -137,7 +137,7 @@ fn search_finds_the_brute_force_optimum_on_a_small_bench() {
     // Designed operations have one turn each: the original algorithm (and
     // `compare`) takes a designed plan (docs/comparison.md, plans it refuses).
     assert!(d.plan.operations.iter().all(|o| o.steps.len() == 1));
-    sinscal::baseline::check_plan(&d.plan).unwrap();
+    sinscal::original::check_plan(&d.plan).unwrap();
     let included = c.included(&opts.exclude);
     let n = c.prior_sigma.len();
     let mut best = f64::INFINITY;
@@ -301,7 +301,10 @@ fn check_mc(ratio: &[f64], runs: u64) {
         (chi.inverse_cdf(0.9995) / n).sqrt(),
     );
     for (i, &r) in ratio.iter().enumerate() {
-        eprintln!("{:12} RMS error / predicted σ {r:.3}", Param::BASE[i].name());
+        eprintln!(
+            "{:12} RMS error / predicted σ {r:.3}",
+            Param::BASE[i].name()
+        );
         assert!(
             (lo..=hi).contains(&r),
             "{}: {r:.3} outside [{lo:.3}, {hi:.3}]",

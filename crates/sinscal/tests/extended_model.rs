@@ -324,7 +324,7 @@ fn the_original_algorithm_refuses_extended_terms() {
     let plan = short_plan();
     let unit = UnitSpec::preset("nav-31").unwrap();
     let opts = CalibrationOptions::for_unit(&unit);
-    let e = sinscal::baseline::calibrate_original(&plan, &unit, &opts, std::iter::empty())
+    let e = sinscal::original::calibrate_original(&plan, &unit, &opts, std::iter::empty())
         .unwrap_err()
         .to_string();
     assert!(e.contains("31") && e.contains("27"), "{e}");

@@ -66,7 +66,7 @@ fn the_19_positions_turn_about_the_current_body_axes() {
         let k = motion.kinematics(mid);
         let turning = k.rate - k.attitude.transpose() * plan.site.earth_rate_enu();
         let body_axis = match step.axis {
-            sinscal::bench::TurnAxis::Body(u) => u.into_inner(),
+            sinscal::motion::TurnAxis::Body(u) => u.into_inner(),
             _ => panic!("step {j} is not a body-axis turn"),
         };
         assert!((turning.normalize() - body_axis).norm() < 1e-12, "step {j}");

@@ -6,10 +6,10 @@
 //! carries the same check.
 
 use crate::common;
-use sinscal::baseline::calibrate_original_observed;
 use sinscal::calibration::{calibrate_observed, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::noise::{self, WhiteNoiseCheck};
+use sinscal::original::calibrate_original_observed;
 use sinscal::plan::Plan;
 use sinscal::sim;
 

@@ -16,7 +16,7 @@
 //! with classical RK4 at 1 ms steps (0.1 ms through the turns), split at the
 //! profile's breakpoints (where θ̈ and with it ω̇ jump), directly from the
 //! analytic body rate ω, its derivative ω̇ and the specific force
-//! f = C_trueᵀ(0, 0, g) of `bench::BenchMotion::kinematics`, with the
+//! f = C_trueᵀ(0, 0, g) of `motion::BenchMotion::kinematics`, with the
 //! instrument errors applied analytically (docs/model.md §2, written out here):
 //! ω̃ = ω + b_g + (diag s_g + Γ_g)ω, f̃ = f + b_a + (diag s_a + Γ_a)f +
 //! Δf_size(ω, ω̇). Both start from the navigator's own alignment (the same

@@ -17,8 +17,8 @@ use crate::common;
 
 use std::f64::consts::PI;
 
-use sinscal::bench::{Shape, TurnProfile};
 use sinscal::imu::UnitSpec;
+use sinscal::motion::{Shape, TurnProfile};
 use sinscal::plan::Plan;
 
 /// θ, θ̇, θ̈ of a raised-cosine turn from its closed form: ramp up over

@@ -107,16 +107,16 @@ fn check_continuous(
     let shifts = [-0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4];
     let z = calibration_moves(rate_hz, align_s, nav_s, iterations, &shifts);
     for (i, &frac) in shifts.iter().enumerate() {
-        let (worst, p) = z[i]
-            .iter()
-            .zip(Param::BASE)
-            .fold((0.0f64, Param::BASE[0]), |a, (v, p)| {
-                if v.abs() > a.0 {
-                    (v.abs(), p)
-                } else {
-                    a
-                }
-            });
+        let (worst, p) =
+            z[i].iter()
+                .zip(Param::BASE)
+                .fold((0.0f64, Param::BASE[0]), |a, (v, p)| {
+                    if v.abs() > a.0 {
+                        (v.abs(), p)
+                    } else {
+                        a
+                    }
+                });
         eprintln!(
             "shift {frac:+.1} samples: worst |Δ|/σ = {worst:.4} ({})",
             p.name()

@@ -94,8 +94,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     let plan = load_plan(args.plan.as_deref())?;
     if args.algorithm == Algorithm::Original {
         // Refused before the log is read (or segmented).
-        sinscal::baseline::check_base_terms(&unit)?;
-        sinscal::baseline::check_plan(&plan)?;
+        sinscal::original::check_base_terms(&unit)?;
+        sinscal::original::check_plan(&plan)?;
     }
     let log = log.for_plan(&plan, Some(&unit), args.reject_outliers)?;
     Outputs::new(&refs(&inputs)).check_planned(&args.out.join("calibration.json"))?;
@@ -283,9 +283,9 @@ fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
     let mut check = noise_check(job.plan, job.unit, imu);
     let r = match check.as_mut() {
         Some(c) => {
-            sinscal::baseline::calibrate_original_observed(job.plan, job.unit, job.opts, reader, c)
+            sinscal::original::calibrate_original_observed(job.plan, job.unit, job.opts, reader, c)
         }
-        None => sinscal::baseline::calibrate_original(job.plan, job.unit, job.opts, reader),
+        None => sinscal::original::calibrate_original(job.plan, job.unit, job.opts, reader),
     }
     .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
     if let Some(c) = check {

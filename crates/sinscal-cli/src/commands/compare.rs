@@ -1,6 +1,6 @@
 //! The `compare` command: the Monte Carlo comparison of the telescopic
 //! Kalman filter with the original algorithm over a sweep of τ
-//! ([`sinscal::study`]). Prints the tables, writes compare.csv,
+//! ([`sinscal::compare`]). Prints the tables, writes compare.csv,
 //! compare.json and one SVG plot per parameter group into the output
 //! folder, committed together at the end: a failure leaves no file and no
 //! folder behind (`sinscal::io::Outputs`).
@@ -9,13 +9,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use sinscal::baseline::DEFAULT_MAX_CONDITION;
 use sinscal::calibration::{Linearization, ONE_PASS_ENVELOPE};
+use sinscal::compare::{Study, StudyConfig, StudyModel};
 use sinscal::imu::UnitSpec;
 use sinscal::io::Outputs;
+use sinscal::original::DEFAULT_MAX_CONDITION;
 use sinscal::report::compare::{compare_charts, compare_csv, compare_tables};
 use sinscal::session::CompareDocument;
-use sinscal::study::{Study, StudyConfig, StudyModel};
 
 use crate::args::{at_least, load_plan, positive_seconds};
 use crate::output::{plan_input, progress_bar, refs, unit_input};
@@ -106,11 +106,11 @@ pub fn run(args: CompareArgs) -> Result<()> {
     if study.model() != requested {
         eprintln!(
             "compare: the nominal model of this plan would take more than {} MiB; each run builds its own (--model per-run)",
-            sinscal::study::NOMINAL_MEMORY_LIMIT >> 20
+            sinscal::compare::NOMINAL_MEMORY_LIMIT >> 20
         );
     }
     // A comparison in which the original estimates nothing is refused.
-    sinscal::baseline::check_selection(&study.config.plan, &study.selection)?;
+    sinscal::original::check_selection(&study.config.plan, &study.selection)?;
     // Each run's filter is one pass; `calibrate` iterates outside the
     // one-pass envelope, so the table would not be its accuracy.
     let (prior_ratio, prior_worst) = Linearization::prior_ratio(&study.config.unit);
@@ -158,7 +158,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
             c.rms_sigma,
             c.worst_sigma,
             c.worst.name(),
-            sinscal::study::NOMINAL_MAX_RMS_SIGMA
+            sinscal::compare::NOMINAL_MAX_RMS_SIGMA
         );
     }
     let mut outputs = Outputs::new(&refs(&inputs));

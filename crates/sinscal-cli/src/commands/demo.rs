@@ -12,13 +12,13 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use sinscal::analysis::analyze;
-use sinscal::baseline::calibrate_original;
 use sinscal::calibration::detailed::calibrate_detailed;
 use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Param, UnitSpec, N_PARAMS};
 use sinscal::io::{ImuSample, Outputs};
 use sinscal::noise;
+use sinscal::original::calibrate_original;
 use sinscal::plan::Plan;
 use sinscal::report::tables::truth_table;
 use sinscal::report::{

@@ -4,8 +4,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::bench::BenchMotion;
 use crate::imu::{InstrumentErrors, RateProducts};
+use crate::motion::BenchMotion;
 use crate::plan::Plan;
 use crate::sample::ImuSample;
 

@@ -291,10 +291,7 @@ impl CompensationExport {
         }
         self.extended.write_into(&mut p);
         if let Some((i, v)) = p.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(field(
-                Param::ALL[i].name(),
-                format!("{v} is not finite"),
-            ));
+            return Err(field(Param::ALL[i].name(), format!("{v} is not finite")));
         }
         Ok(p)
     }

@@ -8,8 +8,8 @@ use super::error::DesignError;
 use super::file::{BenchFile, LogFile};
 use crate::file_error::FileError;
 use crate::plan::{
-    parse_orientation, parse_tilts, BenchFile as PlanBenchFile, DefaultsFile, OperationFile, Plan,
-    PlanFile, SiteFile, TurnFile,
+    parse_orientation, parse_tilts, DefaultsFile, OperationFile, Plan, PlanFile, RecordingFile,
+    SiteFile, TurnFile,
 };
 
 /// Alignment durations tried per geometry (geometric grid from min to max).
@@ -291,7 +291,7 @@ impl Bench {
             name: Some(name.to_string()),
             reference_on_axes: None,
             site: self.site.clone(),
-            bench: PlanBenchFile {
+            bench: RecordingFile {
                 sample_rate_hz: self.log.sample_rate_hz,
                 output_rate_hz: self.log.output_rate_hz,
                 gap_s: self.gap_s,

@@ -11,10 +11,10 @@ use super::error::DesignError;
 use super::options::Stage;
 use super::score::{scaled, spd_inverse};
 use crate::analysis::{analyze, Analysis, NominalModel};
-use crate::bench::TurnProfile;
 use crate::calibration::{CalibrationError, CalibrationOptions};
 use crate::file_error::FileError;
 use crate::imu::{Group, Param, UnitSpec, N_PARAMS};
+use crate::motion::TurnProfile;
 use crate::plan::{parse_axis, OperationFile, Plan, TurnFile};
 
 /// A parameter whose variance keeps more than this fraction of its prior

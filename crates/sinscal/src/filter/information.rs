@@ -1,6 +1,6 @@
 //! The telescopic filter's posterior of the constants in information form,
 //! read off at several cut-off times in one pass (the Monte Carlo study
-//! sweeps the post-turn navigation time τ this way, [`crate::study`]).
+//! sweeps the post-turn navigation time τ this way, [`crate::compare`]).
 //!
 //! Same factored block as the structured filter ([`BlockGivenConstants`]):
 //! per operation k, x_k = M c + m + ε, each velocity output is whitened into

@@ -17,7 +17,7 @@ pub struct PlanFile {
     #[serde(default)]
     pub site: SiteFile,
     #[serde(default)]
-    pub bench: BenchFile,
+    pub bench: RecordingFile,
     #[serde(default)]
     pub defaults: DefaultsFile,
     #[serde(rename = "operation")]
@@ -50,9 +50,11 @@ impl Default for SiteFile {
     }
 }
 
+/// The plan's `[bench]` table: how the bench records the unit (rates, the
+/// gap between operations, the base's vibration), not how it turns.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct BenchFile {
+pub struct RecordingFile {
     /// IMU sample rate (Hz).
     pub sample_rate_hz: f64,
     /// Navigation output rate (Hz).
@@ -63,9 +65,9 @@ pub struct BenchFile {
     pub vibration_sigma_m_s: f64,
 }
 
-impl Default for BenchFile {
+impl Default for RecordingFile {
     fn default() -> Self {
-        BenchFile {
+        RecordingFile {
             sample_rate_hz: 400.0,
             output_rate_hz: 10.0,
             gap_s: 60.0,

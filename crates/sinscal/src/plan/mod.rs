@@ -24,8 +24,8 @@ mod size;
 pub use convert::DEFAULT_PLAN_TOML;
 pub use error::PlanError;
 pub use file::{
-    AttitudeFile, AxisFile, BenchFile, DefaultsFile, OperationFile, PlanFile, SiteFile, StepFile,
-    TurnFile,
+    AttitudeFile, AxisFile, DefaultsFile, OperationFile, PlanFile, RecordingFile, SiteFile,
+    StepFile, TurnFile,
 };
 pub use model::{Operation, Plan, Step};
 pub use parse::{parse_axis, parse_orientation, parse_tilts, parse_turn_axis, AXIS_NORM_TOLERANCE};

@@ -4,8 +4,8 @@
 use nalgebra::{Rotation3, Unit, Vector3};
 
 use super::file::PlanFile;
-use crate::bench::{BenchMotion, MotionStep, TurnAxis, TurnProfile};
 use crate::earth::Site;
+use crate::motion::{BenchMotion, MotionStep, TurnAxis, TurnProfile};
 
 /// A validated plan, SI inside.
 #[derive(Debug, Clone, PartialEq)]

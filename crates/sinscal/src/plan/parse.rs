@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 use super::file::{AxisFile, DefaultsFile, TurnFile};
-use crate::bench::{ProfileError, Shape, TurnAxis, TurnProfile};
+use crate::motion::{ProfileError, Shape, TurnAxis, TurnProfile};
 
 /// A turn's axis and profile; on error the field (below the operation)
 /// and the message.

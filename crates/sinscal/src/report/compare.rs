@@ -4,8 +4,8 @@
 use std::fmt::Write as _;
 
 use super::plots::{render_panel, PanelSpec, Series, SeriesStyle};
+use crate::compare::StudyResult;
 use crate::imu::{Group, Param};
-use crate::study::StudyResult;
 
 /// A relative error as a percentage with sensible digits.
 pub fn percent(x: f64) -> String {
@@ -137,7 +137,11 @@ pub fn compare_charts(r: &StudyResult) -> Vec<(String, String)> {
         .iter()
         .map(|&group| {
             let mut series = Vec::new();
-            for (k, p) in Param::BASE.iter().filter(|p| p.group() == group).enumerate() {
+            for (k, p) in Param::BASE
+                .iter()
+                .filter(|p| p.group() == group)
+                .enumerate()
+            {
                 let points = |f: &dyn Fn(usize) -> Option<f64>| -> Vec<(f64, f64)> {
                     r.taus
                         .iter()
@@ -196,10 +200,10 @@ pub fn compare_charts(r: &StudyResult) -> Vec<(String, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::baseline::Selection;
+    use crate::compare::{Row, StudyModel};
     use crate::imu::ParamVector;
+    use crate::original::Selection;
     use crate::report::plots::svg_read;
-    use crate::study::{Row, StudyModel};
 
     const TAU: [f64; 4] = [30.0, 120.0, 600.0, 1800.0];
 

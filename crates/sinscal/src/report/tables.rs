@@ -5,9 +5,9 @@ use std::fmt::Write as _;
 
 use super::ParamRow;
 use crate::analysis::Analysis;
-use crate::baseline::OriginalResult;
 use crate::calibration::{CalibrationResult, WeakDirection};
 use crate::imu::{Group, Param, N_PARAMS};
+use crate::original::OriginalResult;
 use crate::units::Dimension;
 
 /// `sig` significant digits; fixed notation for 1e-3 ≤ |x| < 1e6.

@@ -9,11 +9,11 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::Analysis;
 use crate::calibration::file::{CombinationTerm, PriorSigma, WeakDirectionEntry};
 use crate::calibration::{Linearization, WeakDirection, ONE_PASS_ENVELOPE};
+use crate::compare::{StudyResult, NOMINAL_MAX_RMS_SIGMA};
 use crate::design::{Candidates, Design};
 use crate::imu::{Param, UnitSpec};
 use crate::noise::{self, Coefficient, NoiseReport, SensorKind, Term};
 use crate::plan::Plan;
-use crate::study::{StudyResult, NOMINAL_MAX_RMS_SIGMA};
 
 fn weak_entries(w: &[WeakDirection]) -> Vec<WeakDirectionEntry> {
     w.iter()

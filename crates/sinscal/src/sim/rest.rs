@@ -28,8 +28,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::bench::Kinematics;
 use crate::imu::{InstrumentErrors, RateProducts};
+use crate::motion::Kinematics;
 
 /// One rest phase of an operation: the constant attitude and body rate.
 #[derive(Debug, Clone, Copy)]

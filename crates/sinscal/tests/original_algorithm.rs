@@ -8,12 +8,12 @@
 //! rest do not depend on the sample rate; the turns are still resolved to
 //! 0.3° per sample), to keep the test time small.
 
-use sinscal::baseline::{
-    calibrate_original, select_identifiable, OperationSlopes, SlopeObserver, DEFAULT_MAX_CONDITION,
-};
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::{Group, Param, ParamVector, UnitSpec};
 use sinscal::nav::{run_plan, NavOptions};
+use sinscal::original::{
+    calibrate_original, select_identifiable, OperationSlopes, SlopeObserver, DEFAULT_MAX_CONDITION,
+};
 use sinscal::plan::{Plan, DEFAULT_PLAN_TOML};
 use sinscal::sim;
 
@@ -187,7 +187,7 @@ fn a_plan_with_several_turns_per_operation_is_refused() {
     assert!(
         matches!(
             err,
-            sinscal::baseline::BaselineError::SeveralTurns {
+            sinscal::original::OriginalError::SeveralTurns {
                 op: 1,
                 turns: 18,
                 ..
@@ -203,7 +203,7 @@ fn a_plan_with_several_turns_per_operation_is_refused() {
     ] {
         assert!(text.contains(part), "{part:?} not in: {text}");
     }
-    let study = sinscal::study::Study::prepare(sinscal::study::StudyConfig::new(
+    let study = sinscal::compare::Study::prepare(sinscal::compare::StudyConfig::new(
         plan,
         unit,
         vec![40.0],
@@ -241,7 +241,7 @@ fn a_plan_whose_slopes_estimate_nothing_is_refused() {
     assert!(
         matches!(
             err,
-            sinscal::baseline::BaselineError::NothingEstimated { slopes: 2, .. }
+            sinscal::original::OriginalError::NothingEstimated { slopes: 2, .. }
         ),
         "{err:?}"
     );

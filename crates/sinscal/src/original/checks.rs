@@ -4,7 +4,7 @@
 use crate::imu::UnitSpec;
 use crate::plan::Plan;
 
-use super::error::BaselineError;
+use super::error::OriginalError;
 use super::selection::Selection;
 use super::slopes::SLOPES_PER_OPERATION;
 
@@ -16,11 +16,11 @@ use super::slopes::SLOPES_PER_OPERATION;
 /// the attitude error carried through the turns and rests between them —
 /// not the algorithm of docs/comparison.md, whose σ also covers only the τ
 /// after the single turn.
-pub fn check_plan(plan: &Plan) -> Result<(), BaselineError> {
+pub fn check_plan(plan: &Plan) -> Result<(), OriginalError> {
     for (k, o) in plan.operations.iter().enumerate() {
         let turns = o.steps.iter().filter(|s| s.profile.angle != 0.0).count();
         if turns > 1 {
-            return Err(BaselineError::SeveralTurns {
+            return Err(OriginalError::SeveralTurns {
                 plan: plan.name.clone(),
                 op: k + 1,
                 name: o.name.clone(),
@@ -36,9 +36,9 @@ pub fn check_plan(plan: &Plan) -> Result<(), BaselineError> {
 /// parameter of the original's) is a silent empty result. (The study
 /// itself accepts such a plan: its windows and its fitted columns are
 /// still defined, and tests use one-operation plans.)
-pub fn check_selection(plan: &Plan, selection: &Selection) -> Result<(), BaselineError> {
+pub fn check_selection(plan: &Plan, selection: &Selection) -> Result<(), OriginalError> {
     if selection.params.is_empty() {
-        return Err(BaselineError::NothingEstimated {
+        return Err(OriginalError::NothingEstimated {
             plan: plan.name.clone(),
             slopes: SLOPES_PER_OPERATION * plan.operations.len(),
             fitted: selection.fitted.len(),
@@ -50,9 +50,9 @@ pub fn check_selection(plan: &Plan, selection: &Selection) -> Result<(), Baselin
 /// The original algorithm works on the 27 only: a unit with extended terms
 /// is refused (not silently reduced), since its slopes would carry terms
 /// the short-time formulas do not model.
-pub fn check_base_terms(unit: &UnitSpec) -> Result<(), BaselineError> {
+pub fn check_base_terms(unit: &UnitSpec) -> Result<(), OriginalError> {
     if unit.terms != crate::imu::TermSet::Base {
-        return Err(BaselineError::ExtendedTerms {
+        return Err(OriginalError::ExtendedTerms {
             unit: unit.name.clone(),
             n: unit.terms.n_params(),
         });

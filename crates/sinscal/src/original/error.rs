@@ -5,7 +5,7 @@ use crate::nav::NavError;
 
 /// What is wrong with a baseline estimation.
 #[derive(Debug, thiserror::Error)]
-pub enum BaselineError {
+pub enum OriginalError {
     #[error(transparent)]
     Nav(#[from] NavError),
     #[error(transparent)]

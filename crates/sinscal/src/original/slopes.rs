@@ -14,7 +14,7 @@ use crate::nav::{Alignment, NavError, NavObserver, NavRecord, StepView};
 use crate::plan::Plan;
 use crate::telescope::NC;
 
-use super::error::BaselineError;
+use super::error::OriginalError;
 
 /// Slope equations per operation (V_E and V_N).
 pub const SLOPES_PER_OPERATION: usize = 2;
@@ -181,10 +181,10 @@ impl SlopeObserver {
     }
 
     /// The operations, once the navigation has ended.
-    pub fn finish(mut self) -> Result<Vec<OperationSlopes>, BaselineError> {
+    pub fn finish(mut self) -> Result<Vec<OperationSlopes>, OriginalError> {
         self.close();
         if self.operations.len() != self.timing.len() {
-            return Err(BaselineError::NoAlignment {
+            return Err(OriginalError::NoAlignment {
                 op: self.operations.len() + 1,
             });
         }
@@ -192,7 +192,7 @@ impl SlopeObserver {
             for (w, f) in o.fits.iter().enumerate() {
                 let records = f[0].count;
                 if records < 3 {
-                    return Err(BaselineError::ShortWindow {
+                    return Err(OriginalError::ShortWindow {
                         op: k + 1,
                         window: w + 1,
                         records,

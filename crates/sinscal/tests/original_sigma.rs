@@ -7,9 +7,9 @@
 //! Default plan at 100 Hz (the slopes at rest do not depend on the rate),
 //! navigation-grade unit, self-alignment.
 
-use sinscal::baseline::{calibrate_original, neglected_slope};
 use sinscal::calibration::CalibrationOptions;
 use sinscal::imu::UnitSpec;
+use sinscal::original::{calibrate_original, neglected_slope};
 use sinscal::plan::{Plan, DEFAULT_PLAN_TOML};
 use sinscal::sim;
 
@@ -82,9 +82,9 @@ fn neglected_terms_bound_covers_the_error_quick() {
 }
 
 /// Larger version over τ:
-/// cargo test --release -p sinscal --test tests -- --ignored --nocapture baseline_sigma::
+/// cargo test --release -p sinscal --test tests -- --ignored --nocapture original_sigma::
 #[test]
-#[ignore = "Monte Carlo of 4 τ × 30 runs, a few minutes on 2 cores: cargo test --release -p sinscal --test tests -- --ignored --nocapture baseline_sigma::neglected_terms_bound_covers_the_error_sweep"]
+#[ignore = "Monte Carlo of 4 τ × 30 runs, a few minutes on 2 cores: cargo test --release -p sinscal --test tests -- --ignored --nocapture original_sigma::neglected_terms_bound_covers_the_error_sweep"]
 fn neglected_terms_bound_covers_the_error_sweep() {
     for tau in [30.0, 120.0, 300.0, 600.0] {
         let (_, new, worst) = report(tau, 30);

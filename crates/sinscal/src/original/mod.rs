@@ -54,7 +54,7 @@ mod slopes;
 
 pub use calibrate::{calibrate_original, calibrate_original_observed};
 pub use checks::{check_base_terms, check_plan, check_selection};
-pub use error::BaselineError;
+pub use error::OriginalError;
 pub use least_squares::{neglected_slope, slope_variance, solve, OriginalEstimate};
 pub use result::OriginalResult;
 pub use selection::{

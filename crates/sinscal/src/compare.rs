@@ -1,6 +1,6 @@
 //! The article's comparison (docs/comparison.md, §9): a Monte Carlo on simulated data,
 //! truth drawn from the prior and noise on, that runs the telescopic Kalman
-//! filter and the original algorithm ([`crate::baseline`]) on the same data
+//! filter and the original algorithm ([`crate::original`]) on the same data
 //! for a sweep of post-turn navigation times τ, and reports for each τ and
 //! each parameter the RMS error of both and the filter's own σ, all as
 //! fractions of the prior σ.
@@ -35,7 +35,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::baseline::{self, BaselineError, OriginalEstimate, Selection, SlopeObserver};
 use crate::calibration::{
     check_prior, filter_setup, model_noise, CalibrationError, CalibrationOptions,
 };
@@ -47,6 +46,7 @@ use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
 pub use crate::nav::FanOut;
 use crate::nav::{run_plan, NavError, NavOptions};
+use crate::original::{self, OriginalError, OriginalEstimate, Selection, SlopeObserver};
 use crate::plan::{Plan, PlanError};
 use crate::sim::{self, Truth};
 
@@ -64,7 +64,7 @@ pub enum StudyError {
     #[error(transparent)]
     Calibration(#[from] CalibrationError),
     #[error(transparent)]
-    Baseline(#[from] BaselineError),
+    Baseline(#[from] OriginalError),
     #[error(transparent)]
     Nav(#[from] NavError),
     #[error("the nominal model does not hold for this unit: on a noise-free run with errors drawn from its prior it moves the filter's estimates by {rms:.2} σ RMS ({worst:.1} σ at most, {param}) from the run's own model, more than the {limit} σ it may; its second-order terms are too large: use the per-run model (--model per-run)")]
@@ -205,7 +205,7 @@ impl StudyConfig {
             runs,
             seed,
             options,
-            max_condition: baseline::DEFAULT_MAX_CONDITION,
+            max_condition: original::DEFAULT_MAX_CONDITION,
             model: StudyModel::PerRun,
         }
     }
@@ -397,8 +397,8 @@ impl Study {
             return Err(StudyError::TooFewRuns(config.runs));
         }
         // The comparison runs the original algorithm: 27 parameters only.
-        baseline::check_base_terms(&config.unit)?;
-        baseline::check_plan(&config.plan)?;
+        original::check_base_terms(&config.unit)?;
+        original::check_plan(&config.plan)?;
         check_prior(&config.unit)?;
         let windows = Windows::new(&config.plan, &config.taus)?;
         let longest = *windows.taus.last().expect("at least one τ (checked)");
@@ -417,7 +417,7 @@ impl Study {
         })?;
         let ops = observer.finish()?;
         let selection =
-            baseline::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
+            original::select_identifiable(&ops, &config.unit.prior_sigma, config.max_condition);
         let fits = nominal_outputs(&timed) * NOMINAL_BYTES_PER_OUTPUT <= NOMINAL_MEMORY_LIMIT;
         let mut study = Study {
             config,
@@ -556,7 +556,7 @@ impl Study {
         let noise = model_noise(plan, unit);
         let original = (0..self.windows.taus.len())
             .map(|w| {
-                baseline::solve(
+                original::solve(
                     &ops,
                     w,
                     &self.selection.fitted,
@@ -565,7 +565,7 @@ impl Study {
                     plan.gravity,
                 )
             })
-            .collect::<Result<Vec<_>, BaselineError>>()?;
+            .collect::<Result<Vec<_>, OriginalError>>()?;
         Ok(WindowResults { kf, original })
     }
 

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector, SMatrix};
 use crate::errmodel::ModelNoise;
 use crate::imu::{Param, ParamVector, N_PARAMS};
 
-use super::error::BaselineError;
+use super::error::OriginalError;
 use super::slopes::{
     slope_variance_integrated_walk, slope_variance_random_walk, LineFit, OperationSlopes,
     SLOPES_PER_OPERATION,
@@ -122,7 +122,7 @@ pub fn solve(
     prior_sigma: &ParamVector,
     noise: &ModelNoise,
     g: f64,
-) -> Result<OriginalEstimate, BaselineError> {
+) -> Result<OriginalEstimate, OriginalError> {
     let m = SLOPES_PER_OPERATION * ops.len();
     let n = params.len();
     let mut a = DMatrix::zeros(m, n);
@@ -132,13 +132,13 @@ pub fn solve(
     let mut mz = DMatrix::zeros(m, N_PARAMS);
     let mut v = DVector::zeros(m);
     for (k, op) in ops.iter().enumerate() {
-        let fits = op.fits.get(window).ok_or(BaselineError::ShortWindow {
+        let fits = op.fits.get(window).ok_or(OriginalError::ShortWindow {
             op: k + 1,
             window: window + 1,
             records: 0,
         })?;
         for (h, fit) in fits.iter().enumerate() {
-            let slope = fit.slope().ok_or(BaselineError::ShortWindow {
+            let slope = fit.slope().ok_or(OriginalError::ShortWindow {
                 op: k + 1,
                 window: window + 1,
                 records: fit.count,
@@ -166,7 +166,7 @@ pub fn solve(
     let normal = a.transpose() * &a;
     let chol = normal
         .cholesky()
-        .ok_or_else(|| BaselineError::Singular { params: names() })?;
+        .ok_or_else(|| OriginalError::Singular { params: names() })?;
     let x = chol.solve(&(a.transpose() * &b));
     let cov_scaled = chol.inverse();
     let r = &b - &a * &x;

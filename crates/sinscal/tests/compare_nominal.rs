@@ -1,6 +1,6 @@
-//! The study's nominal model ([`sinscal::study::StudyModel::Nominal`]): every
+//! The study's nominal model ([`sinscal::compare::StudyModel::Nominal`]): every
 //! run takes the gains of the plan's nominal run and does only the data pass
-//! of the information filter ([`sinscal::study::NominalRun`]).
+//! of the information filter ([`sinscal::compare::NominalRun`]).
 //!
 //! First the algebra: that pass is the information filter itself, fed the
 //! nominal model with the run's data. Then what the shortcut changes: the
@@ -9,12 +9,12 @@
 
 use crate::common;
 use sinscal::calibration::{filter_setup, model_noise, CalibrationOptions};
+use sinscal::compare::{Study, StudyConfig, StudyModel, WindowedInformation};
 use sinscal::errmodel::ModelBuilder;
 use sinscal::filter::{Posterior, StoredModel};
 use sinscal::imu::{ParamVector, UnitSpec};
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
 use sinscal::sim;
-use sinscal::study::{Study, StudyConfig, StudyModel, WindowedInformation};
 
 use crate::common::posterior_differences as differences;
 use crate::common::reduced_default_plan as reduced_plan;
@@ -88,9 +88,9 @@ fn the_data_pass_is_the_information_filter_on_the_nominal_model() {
 
 #[test]
 fn a_run_off_the_recorded_timeline_is_refused() {
+    use sinscal::compare::NominalRun;
     use sinscal::filter::FilterError;
     use sinscal::nav::{NavObserver, NavRecord};
-    use sinscal::study::NominalRun;
 
     let plan = reduced_plan(1);
     let unit = UnitSpec::preset("nav").unwrap();

@@ -8,9 +8,9 @@
 //! of each stage (CPU time is what to trust on a shared machine).
 //!
 //! ```text
-//! cargo bench --bench study_run            # all stages, 1 repetition
-//! cargo bench --bench study_run -- sim 3   # one stage, 3 repetitions
-//! cargo bench --bench study_run -- nav 1 120   # τ up to 120 s only
+//! cargo bench --bench compare_run            # all stages, 1 repetition
+//! cargo bench --bench compare_run -- sim 3   # one stage, 3 repetitions
+//! cargo bench --bench compare_run -- nav 1 120   # τ up to 120 s only
 //! ```
 //!
 //! Stages: `sim`, `stream` (the simulator on its own thread with the
@@ -21,15 +21,15 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use sinscal::baseline::SlopeObserver;
 use sinscal::calibration::{filter_setup, model_noise};
+use sinscal::compare::{Study, StudyConfig, WindowedInformation};
 use sinscal::errmodel::ModelBuilder;
 use sinscal::imu::UnitSpec;
 use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavError, NavObserver, NavOptions, NavRecord};
+use sinscal::original::SlopeObserver;
 use sinscal::plan::Plan;
 use sinscal::sim;
-use sinscal::study::{Study, StudyConfig, WindowedInformation};
 
 struct Discard;
 

@@ -8,7 +8,7 @@ use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver
 use crate::plan::Plan;
 
 use super::checks::{check_base_terms, check_plan, check_selection};
-use super::error::BaselineError;
+use super::error::OriginalError;
 use super::least_squares::solve;
 use super::result::OriginalResult;
 use super::selection::{select_identifiable, DEFAULT_MAX_CONDITION};
@@ -25,7 +25,7 @@ pub fn calibrate_original<I>(
     unit: &UnitSpec,
     opts: &CalibrationOptions,
     samples: I,
-) -> Result<OriginalResult, BaselineError>
+) -> Result<OriginalResult, OriginalError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
 {
@@ -40,7 +40,7 @@ pub fn calibrate_original_observed<I, E>(
     opts: &CalibrationOptions,
     samples: I,
     also: &mut E,
-) -> Result<OriginalResult, BaselineError>
+) -> Result<OriginalResult, OriginalError>
 where
     I: IntoIterator<Item = Result<ImuSample, LogError>>,
     E: NavObserver<Error = NavError>,

@@ -1,4 +1,4 @@
-//! The rotary bench: an Earth-fixed base that turns the unit, one turn after
+//! The bench's motion: an Earth-fixed base that turns the unit, one turn after
 //! another, each about an axis fixed in the navigation frame (ENU) or about
 //! one of the unit's own body axes, with an accelerate / coast / decelerate
 //! profile (docs/plan.md): trapezoidal (a step in θ̈ at the phase ends; θ̇
