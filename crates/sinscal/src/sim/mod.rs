@@ -23,8 +23,13 @@
 //! bias instability, bias random walk and quantization, from their own
 //! random stream so that switching them on changes nothing else.
 
+mod noise;
 mod rest;
+mod stream;
 pub mod truth_file;
+
+pub use noise::{AxisNoise, BIAS_INSTABILITY_TAUS_S};
+pub use stream::{with_stream, SampleStream};
 
 use nalgebra::{Rotation3, Vector3};
 use rand::SeedableRng;
@@ -453,109 +458,6 @@ struct Integrals {
     w_abs: Vector3<f64>,
 }
 
-/// Correlation times (s) of the Gauss–Markov processes whose sum stands for
-/// flicker bias instability: 10^(j/2) s for j = 0…8, 1 s to 10⁴ s.
-pub const BIAS_INSTABILITY_TAUS_S: [f64; 9] = [
-    1.0,
-    3.162_277_660_168_379_5,
-    10.0,
-    31.622_776_601_683_79,
-    100.0,
-    316.227_766_016_837_9,
-    1000.0,
-    3_162.277_660_168_379_5,
-    10_000.0,
-];
-
-/// The noise terms of one sensor axis beyond white noise, applied to each
-/// increment (which already holds the white noise) in time order.
-///
-/// - Bias instability B (flicker bias): a sum of first-order Gauss–Markov
-///   biases with correlation times T_j spaced by r = √10
-///   ([`BIAS_INSTABILITY_TAUS_S`]) and equal variances σ_j² = B²·ln r/π.
-///   A sum of Lorentzians 2σ²T/(1 + (2πfT)²) with log-uniform T has the
-///   two-sided density σ²/(2 f ln r); equating it with the flicker rate
-///   density B²/(2πf) of IEEE Std 952-1997 Annex C gives σ_j. The Allan
-///   deviation is then flat at √(2 ln2/π)·B ≈ 0.664 B for roughly
-///   3 s ≲ τ ≲ 3000 s, falls towards white below and rises as a random walk
-///   of the slowest term above (a few % ripple).
-/// - Bias random walk K: a Brownian bias β(t), integrated exactly over each
-///   interval (∫β = β₀·dt + K·dt^{3/2}·(w₁/2 + w₂/√12) for the Brownian
-///   increment w₁ and the independent bridge part w₂), so σ²(τ) = K²τ/3 at
-///   every τ.
-/// - Quantization Q: the unit accumulates its increments and outputs the
-///   differences of the accumulator rounded to the step q = √12·Q, so the
-///   accumulated output carries a uniform error of variance q²/12 = Q²
-///   (white phase noise, σ²(τ) = 3Q²/τ²).
-///
-/// The states do not evolve across the gaps between operations.
-#[derive(Debug, Clone)]
-pub struct AxisNoise {
-    dt: f64,
-    /// (φ = e^(−dt/T), driving σ, state) per Gauss–Markov bias.
-    gauss_markov: Vec<(f64, f64, f64)>,
-    random_walk: f64,
-    walk_state: f64,
-    step: f64,
-    accumulated: f64,
-    output: f64,
-}
-
-impl AxisNoise {
-    /// SI coefficients (0 = off), the sample interval, and the random
-    /// stream that draws the stationary initial biases.
-    pub fn new<R: rand::Rng>(
-        bias_instability: f64,
-        random_walk: f64,
-        quantization: f64,
-        dt: f64,
-        r: &mut R,
-    ) -> Self {
-        let mut gauss_markov = Vec::new();
-        if bias_instability > 0.0 {
-            let sigma = bias_instability * (10f64.sqrt().ln() / std::f64::consts::PI).sqrt();
-            for &t in &BIAS_INSTABILITY_TAUS_S {
-                let phi = (-dt / t).exp();
-                let z: f64 = StandardNormal.sample(r);
-                gauss_markov.push((phi, sigma * (1.0 - phi * phi).sqrt(), sigma * z));
-            }
-        }
-        AxisNoise {
-            dt,
-            gauss_markov,
-            random_walk,
-            walk_state: 0.0,
-            step: 12f64.sqrt() * quantization,
-            accumulated: 0.0,
-            output: 0.0,
-        }
-    }
-
-    /// The output increment for one increment `inc` of the same axis.
-    pub fn apply<R: rand::Rng>(&mut self, inc: f64, r: &mut R) -> f64 {
-        let mut inc = inc;
-        for (phi, drive, x) in &mut self.gauss_markov {
-            inc += *x * self.dt;
-            let w: f64 = StandardNormal.sample(r);
-            *x = *phi * *x + *drive * w;
-        }
-        if self.random_walk > 0.0 {
-            let (w1, w2): (f64, f64) = (StandardNormal.sample(r), StandardNormal.sample(r));
-            let h = self.dt;
-            inc += self.walk_state * h
-                + self.random_walk * h * h.sqrt() * (0.5 * w1 + w2 / 12f64.sqrt());
-            self.walk_state += self.random_walk * h.sqrt() * w1;
-        }
-        if self.step > 0.0 {
-            self.accumulated += inc;
-            let q = (self.accumulated / self.step).round() * self.step;
-            inc = q - self.output;
-            self.output = q;
-        }
-        inc
-    }
-}
-
 /// The instant j·dt of the sample grid, the same value as `j as f64 * dt`
 /// (j < 2⁵³ converts exactly either way); through i64 it is one conversion
 /// instruction instead of SSE2's sequence for an unsigned integer.
@@ -595,109 +497,6 @@ pub fn true_attitude(plan: &Plan, truth: &Truth, k: usize, t: f64) -> nalgebra::
         ))
         .kinematics(t - op.start)
         .attitude
-}
-
-/// The samples of [`with_stream`] as they arrive from the simulator's
-/// thread, chunk by chunk. A concrete iterator (not a `dyn Iterator`), so
-/// that the consumer's per-sample loop (the navigator) inlines `next`.
-/// A chunk read to the end goes back to the simulator to be filled again.
-pub struct SampleStream {
-    rx: std::sync::mpsc::Receiver<Vec<ImuSample>>,
-    back: std::sync::mpsc::Sender<Vec<ImuSample>>,
-    chunk: Vec<ImuSample>,
-    /// The next sample of `chunk`.
-    pos: usize,
-}
-
-impl Iterator for SampleStream {
-    type Item = Result<ImuSample, crate::io::LogError>;
-
-    #[inline]
-    fn next(&mut self) -> Option<Self::Item> {
-        if self.pos == self.chunk.len() && !self.refill() {
-            return None;
-        }
-        let s = *self.chunk.get(self.pos)?;
-        self.pos += 1;
-        Some(Ok(s))
-    }
-}
-
-impl SampleStream {
-    /// The next chunk in place of the one read to the end (once a chunk,
-    /// out of the consumer's per-sample loop); false when the simulation
-    /// is done.
-    #[cold]
-    #[inline(never)]
-    fn refill(&mut self) -> bool {
-        loop {
-            // The sender is dropped when the simulation is done.
-            let Ok(next) = self.rx.recv() else {
-                return false;
-            };
-            let mut done = std::mem::replace(&mut self.chunk, next);
-            self.pos = 0;
-            done.clear();
-            // The simulator may be done and gone: then the chunk is freed.
-            let _ = self.back.send(done);
-            if !self.chunk.is_empty() {
-                return true;
-            }
-        }
-    }
-}
-
-/// Runs the simulator in a second thread and hands the samples to `consume`
-/// as an iterator (bounded memory, both cores busy). Sample order and values
-/// are those of [`simulate`]; the samples follow [`timed_plan`].
-pub fn with_stream<R: Send>(
-    plan: &Plan,
-    unit: &UnitSpec,
-    truth: &Truth,
-    seed: u64,
-    consume: impl FnOnce(&mut SampleStream) -> R + Send,
-) -> R {
-    // 4096 samples (256 KiB) a chunk, 4 in flight. The chunks are used
-    // again (the consumer sends them back), so a chunk is allocated once,
-    // not a fresh mapping whose pages fault in one by one (malloc maps
-    // blocks above 128 KiB by default). The simulator is faster than the
-    // navigator and waits for room in the channel: once a chunk, so the
-    // larger the chunk the fewer the wake-ups (1024-sample chunks woke it
-    // 21 000 times a run of the default study).
-    const CHUNK: usize = 4096;
-    std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<ImuSample>>(4);
-        let (back, used) = std::sync::mpsc::channel::<Vec<ImuSample>>();
-        let producer = scope.spawn(move || {
-            let mut buf = Vec::with_capacity(CHUNK);
-            let run = simulate(plan, unit, truth, seed, |s| {
-                buf.push(*s);
-                if buf.len() == CHUNK {
-                    let mut next = used.try_recv().unwrap_or_default();
-                    next.reserve(CHUNK);
-                    let full = std::mem::replace(&mut buf, next);
-                    // A closed receiver means the consumer stopped early.
-                    tx.send(full).map_err(|_| ())?;
-                }
-                Ok::<(), ()>(())
-            });
-            if !buf.is_empty() {
-                let _ = tx.send(buf);
-            }
-            run
-        });
-        let mut it = SampleStream {
-            rx,
-            back,
-            chunk: Vec::new(),
-            pos: 0,
-        };
-        let result = consume(&mut it);
-        drop(it);
-        // Err only when the consumer stopped early; the samples are not needed.
-        let _ = producer.join().expect("simulator thread");
-        result
-    })
 }
 
 #[cfg(test)]
