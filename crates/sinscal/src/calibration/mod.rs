@@ -4,6 +4,7 @@
 //! filter compiled for its size), optionally iterated (compensate the log with the estimate and
 //! recalibrate) for units whose errors are too large for one linearization.
 
+mod check_entries;
 pub mod compensate;
 pub mod detailed;
 pub mod export;

@@ -24,6 +24,7 @@ pub mod psins;
 mod record;
 pub mod spec;
 pub mod stream;
+mod unit_check;
 
 pub use self::atomic::{write_atomic, AtomicFile, Staged};
 use self::binary::{read_full, MAGIC};
@@ -226,7 +227,7 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
                 let rows = columns::MappedRows::new(input, &name, spec, map)?;
                 let summary =
                     LogSummary::start(&name, LogFormat::Csv, stream::Place::Line, map.dt.is_some());
-                let check = spec::UnitCheck::for_map(&name, spec, map);
+                let check = unit_check::UnitCheck::for_map(&name, spec, map);
                 let r = LogReader::with_check(rows, summary, &opts, Some(check))?;
                 let report = r.report();
                 (prefetch(r), report)
@@ -241,7 +242,7 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
             })?;
             let rows = psins::PsinsRecords::new(input, &name, dt);
             let summary = LogSummary::start(&name, LogFormat::Psins, stream::Place::Record, false);
-            let check = spec::UnitCheck::new(
+            let check = unit_check::UnitCheck::new(
                 &name,
                 spec.map_or("the PSINS layout", |s| s.source.as_str()),
                 "format (PSINS: dv in m/s)",

@@ -11,7 +11,8 @@ use std::sync::{Arc, Mutex};
 use nalgebra::Vector3;
 
 pub use super::record::{Place, RawRecord};
-use super::spec::{SampleKind, UnitCheck};
+use super::spec::SampleKind;
+use super::unit_check::UnitCheck;
 use super::{LogError, OutOfRange, RateTooLow, SampleBounds};
 use crate::sample::ImuSample;
 
@@ -311,7 +312,7 @@ impl<S: RawSource> SampleStream<S> {
                     (Some(a), Some(b)) => b.t - a.t + nominal_dt,
                     _ => 0.0,
                 };
-                if span >= super::spec::CHECK_WINDOW_S {
+                if span >= super::unit_check::CHECK_WINDOW_S {
                     break;
                 }
                 match source.next_raw() {

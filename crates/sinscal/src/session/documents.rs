@@ -7,29 +7,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::Analysis;
-use crate::calibration::file::{CombinationTerm, PriorSigma, WeakDirectionEntry};
-use crate::calibration::{Linearization, WeakDirection, ONE_PASS_ENVELOPE};
+use crate::calibration::file::{PriorSigma, WeakDirectionEntry};
+use crate::calibration::{Linearization, ONE_PASS_ENVELOPE};
 use crate::compare::{StudyResult, NOMINAL_MAX_RMS_SIGMA};
 use crate::design::{Candidates, Design};
 use crate::imu::{Param, UnitSpec};
 use crate::noise::{self, Coefficient, NoiseReport, SensorKind, Term};
 use crate::plan::Plan;
-
-fn weak_entries(w: &[WeakDirection]) -> Vec<WeakDirectionEntry> {
-    w.iter()
-        .map(|d| WeakDirectionEntry {
-            ratio: d.ratio,
-            combination: d
-                .combination
-                .iter()
-                .map(|(n, c)| CombinationTerm {
-                    name: n.clone(),
-                    coefficient: *c,
-                })
-                .collect(),
-        })
-        .collect()
-}
 
 // ------------------------------------------------------------- analysis
 
@@ -78,7 +62,7 @@ impl AnalysisDocument {
                             posterior_sigma: r.posterior_sigma,
                         })
                         .collect(),
-                    weakest: weak_entries(&a.weakest),
+                    weakest: WeakDirectionEntry::list(&a.weakest),
                 })
                 .collect(),
         }
