@@ -241,7 +241,6 @@ fn bit_for_bit_whatever_the_number_of_threads() {
     let one = run(1);
     let three = run(3);
     assert_eq!(one, three);
-    assert_eq!(one.to_json().to_string(), three.to_json().to_string());
 }
 
 /// The full comparison: default plan, navigation-grade unit,

@@ -343,33 +343,4 @@ fn design_from(
     })
 }
 
-impl Design {
-    /// design.json: objective, budget, duration and per-parameter σ (SI).
-    pub fn to_json(&self, c: &Candidates) -> serde_json::Value {
-        let params: Vec<_> = Param::BASE
-            .iter()
-            .map(|p| {
-                let i = p.index();
-                serde_json::json!({
-                    "name": p.name(),
-                    "unit": p.unit(),
-                    "prior_sigma": self.analysis.rows[i].prior_sigma,
-                    "posterior_sigma": self.analysis.rows[i].posterior_sigma,
-                    "default_plan_sigma": c.default_analysis.rows[i].posterior_sigma,
-                    "included": self.included.contains(&i),
-                })
-            })
-            .collect();
-        serde_json::json!({
-            "objective": self.objective.name(),
-            "budget_s": self.budget_s,
-            "plan_duration_s": self.duration_s,
-            "default_plan_duration_s": c.default_duration_s,
-            "objective_value": self.objective_value,
-            "default_objective_value": self.default_objective_value,
-            "operations": self.plan.operations.len(),
-            "additivity_error": self.additivity_error,
-            "parameters": params,
-        })
-    }
-}
+impl Design {}

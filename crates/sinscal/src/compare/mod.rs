@@ -33,7 +33,6 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
-use serde_json::{json, Value};
 
 use crate::calibration::{
     check_prior, filter_setup, model_noise, CalibrationError, CalibrationOptions,
@@ -46,9 +45,13 @@ use crate::imu::{Param, ParamVector, UnitSpec, N_PARAMS};
 use crate::io::{ImuSample, LogError};
 pub use crate::nav::FanOut;
 use crate::nav::{run_plan, NavError, NavOptions};
-use crate::original::{self, OriginalError, OriginalEstimate, Selection, SlopeObserver};
+use crate::original::{self, OriginalError, Selection, SlopeObserver};
 use crate::plan::{Plan, PlanError};
 use crate::sim::{self, Truth};
+
+mod result;
+
+pub use result::{CombinationRow, Row, RunErrors, StudyResult, WindowResults};
 
 /// What is wrong with a study.
 #[derive(Debug, thiserror::Error)]
@@ -208,124 +211,6 @@ impl StudyConfig {
             max_condition: original::DEFAULT_MAX_CONDITION,
             model: StudyModel::PerRun,
         }
-    }
-}
-
-/// The estimates of one run for every τ window.
-#[derive(Debug, Clone)]
-pub struct WindowResults {
-    pub kf: Vec<Posterior>,
-    pub original: Vec<OriginalEstimate>,
-}
-
-/// Errors of one run, SI, per τ (ascending).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RunErrors {
-    pub seed: u64,
-    /// Filter estimate − truth.
-    pub kf_error: Vec<ParamVector>,
-    /// Filter σ.
-    pub kf_sigma: Vec<ParamVector>,
-    /// Original estimate − truth (the fitted parameters; zero estimate,
-    /// i.e. −truth, for the others).
-    pub original_error: Vec<ParamVector>,
-}
-
-/// One row of the comparison: relative values are fractions of the prior σ.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Row {
-    pub tau: f64,
-    pub param: Param,
-    pub kf_rms_rel: f64,
-    pub kf_sigma_rel: f64,
-    /// None where the original does not estimate the parameter.
-    pub original_rms_rel: Option<f64>,
-}
-
-/// A combination that the original determines only as a whole (its
-/// estimate of `param` stands for `param + Σ c·other`), with the RMS error
-/// of both algorithms for that combination, relative to `param`'s prior σ.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CombinationRow {
-    pub tau: f64,
-    pub name: String,
-    pub kf_rms_rel: f64,
-    pub original_rms_rel: f64,
-}
-
-/// The comparison.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StudyResult {
-    pub taus: Vec<f64>,
-    pub runs: usize,
-    pub seed: u64,
-    pub plan_name: String,
-    pub unit_name: String,
-    /// The model the filter took (a nominal request may have fallen back).
-    pub model: StudyModel,
-    /// The nominal model's self-check, when it was taken.
-    pub nominal_check: Option<NominalCheck>,
-    pub prior_sigma: ParamVector,
-    pub selection: Selection,
-    /// τ-major, parameters in state order.
-    pub rows: Vec<Row>,
-    pub combinations: Vec<CombinationRow>,
-    pub per_run: Vec<RunErrors>,
-}
-
-impl StudyResult {
-    pub fn row(&self, tau_index: usize, p: Param) -> &Row {
-        &self.rows[tau_index * N_PARAMS + p.index()]
-    }
-
-    /// The comparison as JSON: `{"rows": [{"tau", "name", "kf_rms_rel",
-    /// "kf_sigma_rel", "original_rms_rel"}, …], …}` (relative values as
-    /// fractions of the prior σ, `original_rms_rel` null where the original
-    /// does not estimate the parameter), plus the setting, the original's
-    /// subset and its combinations.
-    pub fn to_json(&self) -> Value {
-        let rows: Vec<Value> = self
-            .rows
-            .iter()
-            .map(|r| {
-                json!({
-                    "tau": r.tau,
-                    "name": r.param.name(),
-                    "kf_rms_rel": r.kf_rms_rel,
-                    "kf_sigma_rel": r.kf_sigma_rel,
-                    "original_rms_rel": r.original_rms_rel,
-                })
-            })
-            .collect();
-        let s = &self.selection;
-        json!({
-            "rows": rows,
-            "combinations": self.combinations.iter().map(|c| json!({
-                "tau": c.tau, "name": c.name,
-                "kf_rms_rel": c.kf_rms_rel, "original_rms_rel": c.original_rms_rel,
-            })).collect::<Vec<_>>(),
-            "original": {
-                "estimated": s.params.iter().map(|p| p.name()).collect::<Vec<_>>(),
-                "fitted": s.fitted.iter().map(|p| p.name()).collect::<Vec<_>>(),
-                "aliases": s.aliases.iter().map(|a| a.describe()).collect::<Vec<_>>(),
-                "condition": s.condition,
-                "max_condition": s.max_condition,
-                "pivots": s.pivots.iter().map(|(p, r)| json!({"name": p.name(), "relative_pivot": r})).collect::<Vec<_>>(),
-            },
-            "taus": self.taus,
-            "runs": self.runs,
-            "seed": self.seed,
-            "plan": self.plan_name,
-            "unit": self.unit_name,
-            "model": self.model.name(),
-            "nominal_check": self.nominal_check.as_ref().map(|c| json!({
-                "rms_sigma": c.rms_sigma,
-                "worst_sigma": c.worst_sigma,
-                "worst": c.worst.name(),
-                "limit_rms_sigma": NOMINAL_MAX_RMS_SIGMA,
-            })),
-            "prior_sigma": Param::BASE.iter().map(|p| json!({"name": p.name(), "unit": p.unit(), "sigma": self.prior_sigma[p.index()]})).collect::<Vec<_>>(),
-        })
     }
 }
 
