@@ -1,8 +1,9 @@
-//! The library's imports point down the data flow: every `crate::` path in
-//! a module's code names a module of a lower layer of ARCHITECTURE.md's
-//! layer table, and the files inside a module folder import each other
-//! without a cycle. The table is read from ARCHITECTURE.md itself, so the
-//! page and the code cannot drift apart.
+//! The imports of both crates point down their layers: every `crate::` path
+//! in a module's code names a module of a lower layer of ARCHITECTURE.md's
+//! layer tables (one for the library, one for the command line), and the
+//! files inside a module folder import each other without a cycle (the
+//! command line's commands not at all). The tables are read from
+//! ARCHITECTURE.md itself, so the page and the code cannot drift apart.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -11,15 +12,21 @@ fn crate_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The library's sources and its table, the command line's and its table.
+const CRATES: [(&str, &str); 2] = [
+    ("src", "Layers\n"),
+    ("../sinscal-cli/src", "Layers of the command line"),
+];
+
 /// `module → layer` from the rows `| N | `a`, `b` | … |` under the heading
-/// `## Layers` of ARCHITECTURE.md.
-fn layer_table() -> BTreeMap<String, usize> {
+/// `## {heading}` of ARCHITECTURE.md.
+fn layer_table(heading: &str) -> BTreeMap<String, usize> {
     let text = std::fs::read_to_string(crate_dir().join("../../ARCHITECTURE.md"))
         .expect("ARCHITECTURE.md at the workspace root");
     let section = text
         .split("\n## ")
-        .find(|s| s.starts_with("Layers"))
-        .expect("ARCHITECTURE.md has a '## Layers' section");
+        .find(|s| s.starts_with(heading))
+        .unwrap_or_else(|| panic!("ARCHITECTURE.md has a '## {}' section", heading.trim()));
     let mut layers = BTreeMap::new();
     for row in section.lines().filter(|l| l.starts_with('|')) {
         let cells: Vec<&str> = row.split('|').map(str::trim).collect();
@@ -55,7 +62,7 @@ fn modules(dir: &Path, prefix: &[String], out: &mut Vec<(Vec<String>, PathBuf)>)
             // A module's `tests.rs` holds its unit tests, which may use any
             // module to build their cases.
             let mut p = prefix.to_vec();
-            if name != "mod" && !(prefix.is_empty() && name == "lib") {
+            if name != "mod" && !(prefix.is_empty() && (name == "lib" || name == "main")) {
                 p.push(name);
             }
             out.push((p, path));
@@ -158,9 +165,9 @@ struct Graph {
     inner: BTreeSet<(String, String)>,
 }
 
-fn import_graph() -> Graph {
+fn import_graph(src: &str) -> Graph {
     let mut files = Vec::new();
-    modules(&crate_dir().join("src"), &[], &mut files);
+    modules(&crate_dir().join(src), &[], &mut files);
     let known: BTreeSet<Vec<String>> = files.iter().map(|(m, _)| m.clone()).collect();
     let mut g = Graph {
         top: BTreeSet::new(),
@@ -168,7 +175,7 @@ fn import_graph() -> Graph {
     };
     for (module, path) in &files {
         if module.is_empty() {
-            continue; // lib.rs declares every module
+            continue; // lib.rs or main.rs declares every module
         }
         let is_mod_file = path.file_name().is_some_and(|n| n == "mod.rs");
         for named in named_paths(&code(path), module, is_mod_file) {
@@ -193,8 +200,14 @@ fn import_graph() -> Graph {
 
 #[test]
 fn every_import_points_to_a_lower_layer() {
-    let layers = layer_table();
-    let g = import_graph();
+    for (src, heading) in CRATES {
+        imports_point_down(src, heading);
+    }
+}
+
+fn imports_point_down(src: &str, heading: &str) {
+    let layers = layer_table(heading);
+    let g = import_graph(src);
     let mut modules: BTreeSet<&String> = BTreeSet::new();
     for (from, to) in &g.top {
         modules.insert(from);
@@ -207,20 +220,20 @@ fn every_import_points_to_a_lower_layer() {
         .collect();
     assert!(
         missing.is_empty(),
-        "modules missing from ARCHITECTURE.md's layer table: {missing:?}"
+        "{src}: modules missing from ARCHITECTURE.md's layer table: {missing:?}"
     );
     assert!(
         wrong.is_empty(),
-        "imports that do not point down the layer table:\n  {}",
+        "{src}: imports that do not point down the layer table:\n  {}",
         wrong.join("\n  ")
     );
     // The table lists nothing that is not a module.
     let mut files = BTreeSet::new();
-    modules_of_src(&mut files);
+    modules_of_src(src, &mut files);
     for m in layers.keys() {
         assert!(
             files.contains(m),
-            "the layer table lists {m}, which is not a module"
+            "{src}: the layer table lists {m}, which is not a module"
         );
     }
 }
@@ -241,15 +254,40 @@ fn upward_imports(
     wrong
 }
 
-fn modules_of_src(out: &mut BTreeSet<String>) {
+fn modules_of_src(src: &str, out: &mut BTreeSet<String>) {
     let mut files = Vec::new();
-    modules(&crate_dir().join("src"), &[], &mut files);
+    modules(&crate_dir().join(src), &[], &mut files);
     out.extend(files.into_iter().filter_map(|(m, _)| m.first().cloned()));
 }
 
 #[test]
 fn the_files_of_a_module_folder_import_each_other_without_a_cycle() {
-    let g = import_graph();
+    for (src, _) in CRATES {
+        no_cycle_among_siblings(src);
+    }
+}
+
+/// A command is one file; what two commands share lives below them.
+#[test]
+fn the_commands_do_not_import_each_other() {
+    let g = import_graph(CRATES[1].0);
+    let between: Vec<_> = g
+        .inner
+        .iter()
+        .filter(|(a, _)| a.starts_with("commands::"))
+        .collect();
+    assert!(
+        between.is_empty(),
+        "commands importing commands: {between:?}"
+    );
+    assert!(
+        g.top.iter().any(|(a, b)| a == "commands" && b == "args"),
+        "the command line's graph was read (commands use args)"
+    );
+}
+
+fn no_cycle_among_siblings(src: &str) {
+    let g = import_graph(src);
     let mut adj: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
     for (a, b) in &g.inner {
         adj.entry(a).or_default().push(b);
@@ -288,7 +326,7 @@ fn the_files_of_a_module_folder_import_each_other_without_a_cycle() {
     for n in nodes {
         if !state.contains_key(n) {
             if let Some(cycle) = visit(n, &adj, &mut state, &mut Vec::new()) {
-                panic!("an import cycle: {}", cycle.join(" → "));
+                panic!("{src}: an import cycle: {}", cycle.join(" → "));
             }
         }
     }
