@@ -46,13 +46,14 @@ impl FileError {
 
 /// Reads a whole text file; the error names the path. A set of files whose
 /// commit was killed in that folder is finished first
-/// ([`crate::journal::settle_input`]).
+/// ([`crate::journal::settle_input`]; a front end that shows its warning
+/// settles the folder itself before).
 pub fn read_text(path: &Path) -> Result<String, FileError> {
     let io = |err| FileError::Io {
         path: path.display().to_string(),
         err,
     };
-    crate::journal::settle_input(path).map_err(io)?;
+    crate::journal::settle_input(path).map_err(|e| io(e.into()))?;
     std::fs::read_to_string(path).map_err(io)
 }
 

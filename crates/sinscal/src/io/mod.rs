@@ -172,9 +172,9 @@ const CHUNK: usize = 4096;
 pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogReport), LogError> {
     let name = display_name(path);
     // A set whose commit was killed is finished first (output module).
-    output::settle_input(path).map_err(|err| LogError::Io {
+    output::settle_input(path).map_err(|e| LogError::Io {
         path: name.clone(),
-        err,
+        err: e.into(),
     })?;
     let found;
     let spec = match &opts.spec {

@@ -14,14 +14,15 @@
 //!   one after the other; a failed rename puts back the files already
 //!   replaced, so the folder holds the earlier complete set, never a mix.
 //!   A set of several files is crash-consistent too: before the first
-//!   rename a commit journal ([`JOURNAL_NAME`], the list of temporary files
-//!   and their targets) is written beside the first target, and removed
-//!   after the last. A run killed in between leaves the journal and the
+//!   rename a commit journal ([`JOURNAL_NAME`], the names of the temporary
+//!   files and their targets) is written in the folder of the targets (in
+//!   each, when they lie in several), and removed after the last. A run killed in between leaves the journal and the
 //!   remaining complete temporary files; the next sinscal run that writes
 //!   into that folder, or reads a log, plan or truth file from it, first
 //!   finishes the renames ([`complete_interrupted_commit`]), so what any
 //!   later command sees is the whole new set, never a new log beside an
-//!   old truth.
+//!   old truth. A journal only renames files of its own folder
+//!   (`crate::journal`).
 //! - Temporary files of a killed run are removed by the next run writing
 //!   into the same folder ([`clean_stale_temporaries`]).
 //! - Every error names the path.
@@ -32,9 +33,10 @@ pub use super::atomic::resolve_target;
 pub use super::atomic::OutputError;
 use super::atomic::{io_error, AtomicFile, Staged};
 pub use crate::journal::{
-    clean_stale_temporaries, complete_interrupted_commit, settle_input, JOURNAL_NAME,
+    clean_stale_temporaries, complete_interrupted_commit, settle_input, JournalError,
+    JOURNAL_AGE_LIMIT_S, JOURNAL_NAME,
 };
-use crate::journal::{journal_text, normalize, InFlight, TEMP_PREFIX, TEMP_SUFFIX};
+use crate::journal::{normalize, write_journal, InFlight, Renames, TEMP_PREFIX, TEMP_SUFFIX};
 
 /// The folders of `dir` and its parents that do not exist, innermost first;
 /// an error if one of them is not a folder.
@@ -198,17 +200,26 @@ impl Outputs {
     #[doc(hidden)]
     pub fn commit_stopping_after(mut self, renames: usize) -> Result<(), OutputError> {
         let staged = std::mem::take(&mut self.staged);
-        let journal_path = staged.first().filter(|_| staged.len() > 1).map(|s| {
-            s.target()
-                .parent()
-                .unwrap_or(Path::new("."))
-                .join(JOURNAL_NAME)
-        });
-        let _in_flight = InFlight::new(journal_path.clone());
-        let journal = match &journal_path {
-            Some(p) => Some(self.write_journal(&staged, p)?),
-            None => None,
+        let folders = if staged.len() > 1 {
+            journal_entries(&staged)?
+        } else {
+            Vec::new()
         };
+        let journal_paths: Vec<PathBuf> =
+            folders.iter().map(|(d, _)| d.join(JOURNAL_NAME)).collect();
+        let _in_flight = InFlight::new(&journal_paths);
+        let mut journals = Vec::new();
+        for (dir, files) in folders {
+            match write_journal(&dir, files) {
+                Ok(j) => journals.push(j),
+                Err(e) => {
+                    for j in journals {
+                        let _ = std::fs::remove_file(j);
+                    }
+                    return Err(io_error(&dir.join(JOURNAL_NAME), "write", e));
+                }
+            }
+        }
         let mut backups: Vec<(PathBuf, Option<PathBuf>)> = Vec::new();
         let mut result = Ok(());
         for (i, s) in staged.into_iter().enumerate() {
@@ -245,7 +256,7 @@ impl Outputs {
                     let _ = std::fs::remove_file(b);
                 }
                 self.created.clear();
-                if let Some(j) = journal {
+                for j in journals {
                     std::fs::remove_file(&j).map_err(|e| io_error(&j, "remove", e))?;
                 }
                 Ok(())
@@ -261,40 +272,49 @@ impl Outputs {
                         }
                     }
                 }
-                if let Some(j) = journal {
+                for j in journals {
                     let _ = std::fs::remove_file(j);
                 }
                 Err(e)
             }
         }
     }
+}
 
-    /// Writes the journal of `staged` (atomically, synced) beside the
-    /// first target; returns its path.
-    fn write_journal(&self, staged: &[Staged], path: &Path) -> Result<PathBuf, OutputError> {
-        let absolute = |p: &Path| -> PathBuf {
-            match (p.parent(), p.file_name()) {
-                (Some(d), Some(n)) => normalize(if d.as_os_str().is_empty() {
-                    Path::new(".")
-                } else {
-                    d
+/// The journal entries of `staged` by folder, in commit order: (the
+/// folder, its (temporary file, target) names). A temporary file is always
+/// in its target's folder ([`AtomicFile::create`]).
+fn journal_entries(staged: &[Staged]) -> Result<Vec<(PathBuf, Renames)>, OutputError> {
+    let mut folders: Vec<(PathBuf, PathBuf, Renames)> = Vec::new();
+    for s in staged {
+        let target = s.target();
+        let name = |p: &Path| -> Result<String, OutputError> {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .map(str::to_string)
+                .ok_or_else(|| {
+                    io_error(
+                        target,
+                        "record in the commit journal",
+                        std::io::Error::new(
+                            std::io::ErrorKind::InvalidInput,
+                            "a commit journal holds UTF-8 file names: expected a name in UTF-8",
+                        ),
+                    )
                 })
-                .join(n),
-                _ => normalize(p),
-            }
         };
-        let files = staged
-            .iter()
-            .map(|s| (absolute(s.tmp.path()), absolute(s.target())))
-            .collect();
-        let path = path.to_path_buf();
-        let text = journal_text(files);
-        let io = |err| io_error(&path, "write the commit journal", err);
-        let mut f = AtomicFile::create(&path).map_err(io)?;
-        std::io::Write::write_all(&mut f, text.as_bytes()).map_err(io)?;
-        f.commit().map_err(io)?;
-        Ok(path)
+        let entry = (name(s.tmp.path())?, name(target)?);
+        let dir = match target.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let key = normalize(&dir);
+        match folders.iter_mut().find(|(k, _, _)| *k == key) {
+            Some((_, _, files)) => files.push(entry),
+            None => folders.push((key, dir, vec![entry])),
+        }
     }
+    Ok(folders.into_iter().map(|(_, d, f)| (d, f)).collect())
 }
 
 fn backup_name(target: &Path) -> PathBuf {
