@@ -23,6 +23,7 @@ mod filters;
 mod innovation_rate;
 mod innovations;
 mod interrupted_commit;
+mod journal_confinement;
 mod linear_model;
 mod linearization;
 mod log_formats;
