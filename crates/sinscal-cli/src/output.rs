@@ -1,12 +1,35 @@
-//! What the commands share to write and print: the input files no output
-//! may replace, progress on a terminal, and the warnings of a result.
+//! What the commands share to write and print: the folders settled before
+//! a run, the input files no output may replace, progress on a terminal,
+//! and the warnings of a result.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use sinscal::imu::Param;
+use sinscal::io::output::{complete_interrupted_commit, settle_input};
+
+/// Before a command reads or writes anything: finishes the commit a killed
+/// run left in the folder of each of `files` (the inputs and output files)
+/// and in each of `folders` (output folders), and prints the warning of a
+/// commit journal taken as stale by its age. A refused journal is an error
+/// naming it. (The library's readers and writers settle their folders too,
+/// but have no one to show a warning to.)
+pub fn settle(files: &[Option<&Path>], folders: &[Option<&Path>]) -> Result<()> {
+    let mut warnings = Vec::new();
+    for f in files.iter().flatten() {
+        warnings.extend(settle_input(f)?);
+    }
+    for d in folders.iter().flatten() {
+        warnings.extend(complete_interrupted_commit(d)?);
+    }
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(())
+}
 
 /// Input files of a run as `(path, what)`: no output may replace them.
 pub type Inputs = Vec<(PathBuf, &'static str)>;
@@ -18,9 +41,12 @@ pub fn plan_input(plan: Option<&Path>) -> Inputs {
 
 /// A unit argument that names a file (not a preset).
 pub fn unit_input(unit: &str) -> Option<(PathBuf, &'static str)> {
-    Path::new(unit)
-        .is_file()
-        .then(|| (PathBuf::from(unit), "unit file"))
+    unit_file(unit).map(|p| (p.to_path_buf(), "unit file"))
+}
+
+/// The file a unit argument names, when it is not a preset.
+pub fn unit_file(unit: &str) -> Option<&Path> {
+    Some(Path::new(unit)).filter(|p| p.is_file())
 }
 
 /// `(path, what)` pairs as the library takes them.

@@ -951,6 +951,49 @@ fn stale_temporaries_of_a_killed_run_are_cleaned_up() {
 }
 
 #[test]
+fn a_commit_journal_is_confined_to_its_folder_and_a_stale_one_is_finished_with_a_warning() {
+    let r = Run::new();
+    let journal = r.path("r/.sinscal-commit.json");
+    let secret = r.path("SECRET.txt");
+    std::fs::write(&secret, "not sinscal's").unwrap();
+    let analyze = || sinscal(&["analyze", "--plan", &r.p("r/plan.toml")]);
+    // A journal of a dead writer (no process has an id this large) naming
+    // a file outside the folder: refused, naming it; nothing moves.
+    let files = [[s(&secret), r.p("r/stolen.txt")]];
+    let text =
+        serde_json::json!({"schema": "sinscal-commit", "pid": 4_000_000_000u32, "files": files});
+    std::fs::write(&journal, text.to_string()).unwrap();
+    let out = analyze();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&s(&journal)) && err.contains(&format!("'{}'", s(&secret))),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&secret).unwrap(), "not sinscal's");
+    assert!(!r.path("r/stolen.txt").exists());
+    // A journal of a process that runs (pid 1), written longer ago than a
+    // commit takes: finished, with a warning naming it.
+    std::fs::write(r.path("r/.sinscal-1-x.tmp"), "new notes").unwrap();
+    let text = serde_json::json!({
+        "schema": "sinscal-commit",
+        "pid": 1,
+        "written_unix_s": 1_000_000_000u64,
+        "files": [[".sinscal-1-x.tmp", "notes.txt"]],
+    });
+    std::fs::write(&journal, text.to_string()).unwrap();
+    let out = analyze();
+    assert_ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("warning: {}", s(&journal))), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(r.path("r/notes.txt")).unwrap(),
+        "new notes"
+    );
+    assert!(!journal.exists());
+}
+
+#[test]
 fn standard_input_and_pipes_read_the_whole_stream() {
     let r = Run::new();
     let imu = std::fs::read(r.path("r/imu.csv")).unwrap();

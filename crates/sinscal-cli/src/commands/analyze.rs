@@ -13,7 +13,7 @@ use sinscal::report::tables::analysis_table;
 use sinscal::session::AnalysisDocument;
 
 use crate::args::{load_plan, positive_seconds};
-use crate::output::warn_unobserved;
+use crate::output::{settle, unit_file, warn_unobserved};
 
 /// Arguments of `sinscal analyze`.
 #[derive(clap::Args)]
@@ -38,6 +38,7 @@ pub struct AnalyzeArgs {
 }
 
 pub fn run(args: AnalyzeArgs) -> Result<()> {
+    settle(&[args.plan.as_deref(), unit_file(&args.prior)], &[])?;
     let unit = UnitSpec::load(&args.prior)?;
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.gravity_measurement = !args.no_gravity_measurement;

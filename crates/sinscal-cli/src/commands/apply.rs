@@ -12,6 +12,7 @@ use sinscal::io::LogFormat;
 
 use crate::args::{plausible_estimates, positive_rate, LogArgs};
 use crate::imu_log::ImuLog;
+use crate::output::settle;
 
 /// Arguments of `sinscal apply`.
 #[derive(clap::Args)]
@@ -50,6 +51,14 @@ pub struct ApplyArgs {
 /// inverting the error model (size effect and every extended term the file
 /// carries included) with the estimates.
 pub fn run(args: ApplyArgs) -> Result<()> {
+    let files = [
+        Some(args.calibration.as_path()),
+        Some(&args.imu),
+        args.log.log_spec.as_deref(),
+        args.plan.as_deref(),
+        Some(&args.out),
+    ];
+    settle(&files, &[])?;
     let p = plausible_estimates(&args.calibration, args.force)?;
     let format = LogFormat::from_extension(&args.out).unwrap_or(LogFormat::Csv);
     let mut comp = Compensator::try_new(InstrumentErrors::new(p))

@@ -20,7 +20,7 @@ use sinscal::report::tables::{estimate_table, original_table};
 use crate::args::{at_least, load_plan, LogArgs};
 use crate::exit::SelfCheckFailed;
 use crate::imu_log::ImuLog;
-use crate::output::{plan_input, refs, spinner, unit_input, warn_unobserved};
+use crate::output::{plan_input, refs, settle, spinner, unit_file, unit_input, warn_unobserved};
 
 /// Arguments of `sinscal calibrate`.
 #[derive(clap::Args)]
@@ -76,6 +76,13 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
+    let files = [
+        args.plan.as_deref(),
+        Some(&args.imu),
+        args.log.log_spec.as_deref(),
+        unit_file(&args.prior),
+    ];
+    settle(&files, &[Some(&args.out)])?;
     let unit = UnitSpec::load(&args.prior)?;
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.gravity_measurement = !args.no_gravity_measurement;

@@ -18,7 +18,7 @@ use sinscal::report::compare::{compare_charts, compare_csv, compare_tables};
 use sinscal::session::CompareDocument;
 
 use crate::args::{at_least, load_plan, positive_seconds};
-use crate::output::{plan_input, progress_bar, refs, unit_input};
+use crate::output::{plan_input, progress_bar, refs, settle, unit_file, unit_input};
 
 /// Arguments of `sinscal compare`.
 #[derive(clap::Args, Debug)]
@@ -76,6 +76,10 @@ pub enum ModelArg {
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
+    settle(
+        &[args.plan.as_deref(), unit_file(&args.unit)],
+        &[Some(&args.out)],
+    )?;
     let plan = load_plan(args.plan.as_deref())?;
     let unit = UnitSpec::load(&args.unit)?;
     if !(args.max_condition.is_finite() && args.max_condition >= 1.0) {

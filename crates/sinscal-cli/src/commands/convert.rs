@@ -10,6 +10,7 @@ use sinscal::io::{LogFormat, LogSpec};
 
 use crate::args::{log_format, positive_rate, LogArgs};
 use crate::imu_log::ImuLog;
+use crate::output::settle;
 
 /// Arguments of `sinscal convert`.
 #[derive(clap::Args)]
@@ -38,6 +39,13 @@ pub struct ConvertArgs {
 /// `sinscal convert`: between every format, by `--to`, `--out-spec` or
 /// the output's extension.
 pub fn run(args: ConvertArgs) -> Result<()> {
+    let files = [
+        Some(args.input.as_path()),
+        args.log.log_spec.as_deref(),
+        args.out_spec.as_deref(),
+        Some(&args.out),
+    ];
+    settle(&files, &[])?;
     let out_spec = match &args.out_spec {
         Some(p) => {
             let s = LogSpec::from_path(p)?;

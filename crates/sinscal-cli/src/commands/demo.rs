@@ -28,7 +28,7 @@ use sinscal::sim;
 use sinscal::sim::truth_file::TruthFile;
 
 use crate::args::positive_seconds;
-use crate::output::spinner;
+use crate::output::{settle, spinner};
 
 #[derive(clap::Args)]
 pub struct DemoArgs {
@@ -47,6 +47,7 @@ pub struct DemoArgs {
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
+    settle(&[], &[Some(&args.out)])?;
     let t0 = Instant::now();
     // Refuse a bad output, or a τ the sweep cannot run, before the work.
     let planned = Outputs::new(&[]);

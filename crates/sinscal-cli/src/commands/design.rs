@@ -17,7 +17,7 @@ use sinscal::report::design::{design_markdown, design_svg, sweep_markdown, sweep
 use sinscal::session::documents::sweep_folder;
 use sinscal::session::{DesignDocument, DesignSweepDocument};
 
-use crate::output::progress_bar;
+use crate::output::{progress_bar, settle, unit_file};
 
 #[derive(clap::Args)]
 pub struct DesignArgs {
@@ -71,6 +71,10 @@ pub fn run(args: DesignArgs) -> Result<()> {
 }
 
 fn run_inner(args: &DesignArgs) -> Result<()> {
+    settle(
+        &[args.bench.as_deref(), unit_file(&args.unit)],
+        &[Some(&args.out)],
+    )?;
     let started = Instant::now();
     let unit = UnitSpec::load(&args.unit)?;
     let bench = match &args.bench {

@@ -8,6 +8,7 @@ use sinscal::calibration::export::CompensationExport;
 use sinscal::io::Outputs;
 
 use crate::args::plausible_estimates;
+use crate::output::settle;
 
 /// The formats of `sinscal export`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -39,6 +40,7 @@ pub struct ExportArgs {
 
 /// `sinscal export`: the compensation in matrix form.
 pub fn run(args: ExportArgs) -> Result<()> {
+    settle(&[Some(&args.calibration), Some(&args.out)], &[])?;
     let ext = args
         .out
         .extension()

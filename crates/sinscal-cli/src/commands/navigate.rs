@@ -13,7 +13,7 @@ use sinscal::plan::Plan;
 
 use crate::args::{load_plan, LogArgs};
 use crate::imu_log::ImuLog;
-use crate::output::{plan_input, refs, Inputs};
+use crate::output::{plan_input, refs, settle, Inputs};
 
 /// Arguments of `sinscal navigate`.
 #[derive(clap::Args)]
@@ -44,6 +44,13 @@ pub struct NavigateArgs {
 }
 
 pub fn run(args: NavigateArgs) -> Result<()> {
+    let files = [
+        args.plan.as_deref(),
+        Some(&args.imu),
+        args.log.log_spec.as_deref(),
+        Some(&args.out),
+    ];
+    settle(&files, &[])?;
     let mut inputs = plan_input(args.plan.as_deref());
     inputs.push((args.imu.clone(), "log"));
     let log = ImuLog::resolve(&args.imu, &args.log)?;

@@ -13,6 +13,7 @@ use sinscal::session::NoiseDocument;
 
 use crate::args::LogArgs;
 use crate::imu_log::ImuLog;
+use crate::output::settle;
 
 /// Arguments of `sinscal noise`.
 #[derive(clap::Args)]
@@ -50,6 +51,12 @@ pub struct NoiseArgs {
 }
 
 pub fn run(args: NoiseArgs) -> Result<()> {
+    let files = [
+        Some(args.imu.as_path()),
+        args.log.log_spec.as_deref(),
+        args.plan.as_deref(),
+    ];
+    settle(&files, &[args.out.as_deref()])?;
     let mut opts = NoiseOptions {
         per_octave: if args.dense { 4 } else { 1 },
         nominal_dt: args.sample_rate_hz.map(|r| 1.0 / r),

@@ -12,7 +12,7 @@ use sinscal::sim;
 use sinscal::sim::truth_file::TruthFile;
 
 use crate::args::load_plan;
-use crate::output::{plan_input, refs, unit_input, Inputs};
+use crate::output::{plan_input, refs, settle, unit_file, unit_input, Inputs};
 
 /// Arguments of `sinscal simulate`.
 #[derive(clap::Args)]
@@ -36,6 +36,10 @@ pub struct SimulateArgs {
 }
 
 pub fn run(args: SimulateArgs) -> Result<()> {
+    settle(
+        &[args.plan.as_deref(), unit_file(&args.unit)],
+        &[Some(&args.out)],
+    )?;
     let mut inputs = plan_input(args.plan.as_deref());
     inputs.extend(unit_input(&args.unit));
     let plan = load_plan(args.plan.as_deref())?;
