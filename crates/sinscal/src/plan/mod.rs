@@ -37,7 +37,7 @@ pub use size::{human_bytes, BYTES_PER_OUTPUT_INTERVAL, MAX_OPERATION_BYTES};
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::Vector3;
+    use nalgebra::{Rotation3, Vector3};
 
     use super::*;
 
@@ -65,6 +65,21 @@ mod tests {
         // +90° about N (right-handed) takes U to E.
         let r = parse_tilts("N+90").unwrap();
         assert!((r * Vector3::z() - Vector3::x()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn tilts_are_plain_signed_degrees_within_a_turn() {
+        // A missing space must not turn "+45E+30" into 45e30°.
+        for bad in [
+            "N+45E+30", "N+1e20", "E+4.5e1", "N+", "N+.", "N+361", "U-1000", "N+nan",
+        ] {
+            assert!(parse_tilts(bad).is_err(), "{bad} accepted");
+        }
+        let r = parse_tilts("N+45 E-30.5 U+.5").unwrap();
+        let expect = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.5f64.to_radians())
+            * Rotation3::from_axis_angle(&Vector3::x_axis(), (-30.5f64).to_radians())
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), 45f64.to_radians());
+        assert!((r.matrix() - expect.matrix()).norm() < 1e-15);
     }
 
     #[test]

@@ -239,7 +239,10 @@ pub fn parse_orientation(text: &str) -> Result<Rotation3<f64>, String> {
     Ok(Rotation3::from_matrix_unchecked(c))
 }
 
-/// `"N-45 E+30"`: successive rotations about nav axes, degrees.
+/// `"N-45 E+30"`: successive rotations about nav axes, degrees, each a
+/// plain signed decimal (no exponent, so a missing space as in `N+45E+30`
+/// is refused rather than read as 45e30°) within ±360° like the Euler
+/// angles.
 pub fn parse_tilts(text: &str) -> Result<Rotation3<f64>, String> {
     let mut r = Rotation3::identity();
     for part in text.split_whitespace() {
@@ -248,13 +251,29 @@ pub fn parse_tilts(text: &str) -> Result<Rotation3<f64>, String> {
             .filter(|&i| i > 0)
             .ok_or_else(|| format!("'{part}': expected AXIS±deg, e.g. N-45"))?;
         let axis = parse_axis(&part[..split])?;
-        let deg: f64 = part[split..]
-            .parse()
-            .map_err(|_| format!("'{part}': '{}' is not a number of degrees", &part[split..]))?;
-        if !deg.is_finite() {
-            return Err(format!("'{part}': angle is not finite"));
+        let number = &part[split..];
+        let deg = plain_degrees(number).ok_or_else(|| {
+            format!(
+                "'{part}': '{number}' is not a signed number of degrees: expected AXIS±deg \
+                 such as N-45 or E+30.5, the tilts separated by spaces"
+            )
+        })?;
+        if deg.abs() > 360.0 {
+            return Err(format!(
+                "'{part}': {deg}° is out of range: expected a tilt within ±360°"
+            ));
         }
         r = Rotation3::from_axis_angle(&axis, deg.to_radians()) * r;
     }
     Ok(r)
+}
+
+/// `+45`, `-30.5`: a sign, digits and at most one decimal point with
+/// digits on one side of it at least.
+fn plain_degrees(text: &str) -> Option<f64> {
+    let body = text.strip_prefix(['+', '-'])?;
+    let (whole, frac) = body.split_once('.').unwrap_or((body, ""));
+    let digits = |s: &str| s.bytes().all(|b| b.is_ascii_digit());
+    let plain = digits(whole) && digits(frac) && !(whole.is_empty() && frac.is_empty());
+    plain.then(|| text.parse().ok()).flatten()
 }
