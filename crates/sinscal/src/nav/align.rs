@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::error::NavError;
+use crate::earth::STANDARD_GRAVITY;
 use crate::imu::AlignmentMode;
 use crate::io::ImuSample;
 
@@ -67,7 +68,7 @@ pub(super) fn check_units(k: usize, a: &Alignment, g: f64) -> Result<(), NavErro
     }
     let hint = if (f - 1.0).abs() < 0.05 {
         "the accelerometer increments look like g·s rather than m/s: multiply dv by 9.80665"
-    } else if (f * 9.80665 - g).abs() < 0.05 * g {
+    } else if (f * STANDARD_GRAVITY - g).abs() < 0.05 * g {
         "dv looks divided by g: the log must be in m/s"
     } else if (f / 1000.0 - g).abs() < 0.05 * g || (f / 100.0 - g).abs() < 0.05 * g {
         "dv looks like mm/s or cm/s: the log must be in m/s"

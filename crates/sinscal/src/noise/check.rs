@@ -10,7 +10,7 @@ const MOTION_SIGMAS: f64 = 10.0;
 /// 5e-3 rad/s ≈ 0.3 °/s: far below any bench turn, far above the bias
 /// wander of a MEMS gyro at rest.
 const MOTION_FLOOR_RAD_S: f64 = 5e-3;
-const G0: f64 = 9.806_65;
+const G0: f64 = crate::earth::STANDARD_GRAVITY;
 
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {

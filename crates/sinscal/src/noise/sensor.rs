@@ -37,7 +37,7 @@ impl SensorKind {
     /// An engineering unit per term and its factor (SI = eng · factor).
     pub fn term_eng_unit(self, t: Term) -> (&'static str, f64) {
         const DEG: f64 = std::f64::consts::PI / 180.0;
-        const UG: f64 = 9.806_65e-6;
+        const UG: f64 = crate::earth::STANDARD_GRAVITY * 1e-6;
         match (self, t) {
             (SensorKind::Gyro, Term::Quantization) => ("arcsec", DEG / 3600.0),
             (SensorKind::Gyro, Term::White) => ("deg/sqrt(h)", DEG / 60.0),
