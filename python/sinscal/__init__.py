@@ -43,6 +43,7 @@ __all__ = [
     "Plan",
     "Unit",
     "SinscalError",
+    "SelfCheckFailed",
     "PARAMETERS",
     "NAMES",
     "EXTENDED_PARAMETERS",
@@ -288,6 +289,18 @@ def simulate(plan: Any = None, unit: Any = "nav", seed: int = 0, *, dataframe: b
     return sim.to_dataframe() if dataframe else sim
 
 
+class SelfCheckFailed(SinscalError):
+    """A calibration that failed its self-check (the innovation test, or one
+    pass outside the one-pass envelope), raised by :func:`calibrate` with
+    ``strict=True``. ``calibration`` is the result as it was (not to be
+    trusted), ``failed`` the list of ``{"check", "message"}``."""
+
+    def __init__(self, message: str, calibration: "Calibration"):
+        super().__init__(message)
+        self.calibration = calibration
+        self.failed: List[Dict[str, str]] = calibration.failed_checks
+
+
 class Calibration:
     """The result of :func:`calibrate`: ``calibration.json`` as the library
     writes it, with numpy views of the numbers (SI, library order)."""
@@ -335,6 +348,12 @@ class Calibration:
         #: "worst": [{"op", "t_nav" (s), "measurement", "normalized"}], "test":
         #: the χ² tests per operation and overall, one family at 1 % significance (each at 1 %/m)}.
         self.innovation: Optional[Dict[str, Any]] = innovation
+        check = data.get("self_check")
+        #: Whether the self-check passed (the innovation test and the
+        #: one-pass envelope; None for a file that does not record it).
+        self.checks_passed: Optional[bool] = None if check is None else bool(check["passed"])
+        #: What failed: [{"check": "innovation_test" | "linearization", "message"}].
+        self.failed_checks: List[Dict[str, str]] = [] if check is None else list(check["failed"])
         #: (t (M,) s, σ (M, n) SI, columns as ``names``) when asked for with
         #: ``history_stride``.
         self.sigma_history: Optional[Tuple[np.ndarray, np.ndarray]] = history
@@ -413,6 +432,7 @@ def calibrate(
     history_stride: Optional[int] = None,
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
+    strict: bool = False,
 ) -> Calibration:
     """Calibrates the prior's parameters (27, 31 or 46, as its term set)
     with the telescopic Kalman filter, as ``sinscal calibrate`` does.
@@ -435,6 +455,10 @@ def calibrate(
     intervals (one pass only) in ``sigma_history``. ``format``,
     ``log_spec``: how a log file is read (see :func:`read_log`; a PSINS
     log without a rate takes the plan's).
+    A failed self-check (the innovation test, the one-pass envelope) is a
+    warning, recorded in ``checks_passed`` and ``failed_checks`` of the
+    result (the command line's exit code 3); ``strict=True`` raises
+    :class:`SelfCheckFailed` instead.
     """
     if iterate is not None and (isinstance(iterate, bool) or int(iterate) < 1):
         raise ValueError(f"argument 'iterate': expected a positive integer or None, got {iterate!r}")
@@ -467,6 +491,15 @@ def calibrate(
             f"preset's (over 3 for the estimate; one pass is validated up to {lin['envelope']}): "
             f"the estimate and its σ are not to be trusted; {how}",
             stacklevel=2,
+        )
+    for c in result.failed_checks:
+        if c["check"] != "linearization":
+            warnings.warn(c["message"], stacklevel=2)
+    if strict and not result.checks_passed:
+        raise SelfCheckFailed(
+            "the calibration failed its self-check (strict=True): "
+            + "; ".join(c["message"] for c in result.failed_checks),
+            result,
         )
     return result
 

@@ -204,3 +204,26 @@ def test_design_returns_a_plan_whose_analysis_is_the_reported_accuracy():
         assert abs(p["posterior_sigma"] - by_name[p["name"]]) <= 1e-9 * by_name[p["name"]], p["name"]
     with pytest.raises(ValueError, match="objective"):
         sinscal.design("nav", bench=SMALL_BENCH, objective="best")
+
+
+def test_a_failed_self_check_is_recorded_and_strict_raises():
+    """One sample with 2 mm/s too much Δv (20 times the vibration σ of
+    0.1 mm/s) 35 s into the first operation (alignment 30 s at 100 Hz)
+    fails the innovation test: a warning, ``checks_passed`` False and the
+    failure in calibration.json; with ``strict=True`` :class:`SelfCheckFailed`
+    carrying the result. The clean run passes."""
+    sim = sinscal.simulate(SHORT_PLAN, "nav", 5)
+    clean = sinscal.calibrate(sim.plan, sim, "nav", strict=True)
+    assert clean.checks_passed is True and clean.failed_checks == []
+    dv = sim.dv.copy()
+    dv[3500, 0] += 2e-3
+    spiked = (sim.t, sim.dtheta, dv, sim.dt)
+    with pytest.warns(UserWarning, match="the innovation test failed"):
+        cal = sinscal.calibrate(sim.plan, spiked, "nav")
+    assert cal.checks_passed is False
+    assert [c["check"] for c in cal.failed_checks] == ["innovation_test"]
+    assert cal.to_dict()["self_check"]["passed"] is False
+    with pytest.warns(UserWarning), pytest.raises(sinscal.SelfCheckFailed) as err:
+        sinscal.calibrate(sim.plan, spiked, "nav", strict=True)
+    assert err.value.failed[0]["check"] == "innovation_test"
+    assert isinstance(err.value, sinscal.SinscalError)

@@ -75,10 +75,18 @@ pub fn load_plan(path: Option<&Path>) -> Result<Plan> {
 /// check is a warning).
 pub fn plausible_estimates(path: &Path, force: bool) -> Result<ParamVector> {
     let file = CalibrationFile::read(path)?;
+    for c in file.failed_checks() {
+        eprintln!(
+            "warning: {}: the calibration failed its self-check ({}): {}",
+            path.display(),
+            c.check,
+            c.message
+        );
+    }
     match file.plausible_estimates(&path.display().to_string()) {
         Ok(p) => Ok(p),
         Err(e) if force => {
-            eprintln!("warning: --force: {e}; check the file, or pass --force to use it anyway");
+            eprintln!("warning: {e}; used anyway (--force)");
             Ok(*e.estimates)
         }
         Err(e) => bail!("{e}; check the file, or pass --force to use it anyway"),

@@ -1,17 +1,38 @@
 //! How a failed run ends: the message on stderr, the log's detail when it
-//! has one, and the exit code (1 an error, 3 a failed self-check under
-//! `--strict`; 2, a usage error, is clap's).
+//! has one, and the exit code (1 an error, 3 a failed self-check; 2, a
+//! usage error, is clap's).
 
 use std::process::ExitCode;
 
-/// A calibration whose self-check failed under `--strict` (its innovation
-/// test, or one pass outside the one-pass envelope): exit code 3.
+/// A calibration whose self-check failed (its innovation test, or one pass
+/// outside the one-pass envelope): exit code 3, whether its file was
+/// written with the failure recorded or, under `--strict`, not at all.
 #[derive(Debug)]
 pub struct SelfCheckFailed(pub String);
 
+impl SelfCheckFailed {
+    /// `--strict`: nothing written.
+    pub fn refused(failed: &[String]) -> Self {
+        SelfCheckFailed(format!(
+            "{} (--strict: no calibration written)",
+            failed.join("; ")
+        ))
+    }
+
+    /// The file is written, the failure recorded in it.
+    pub fn recorded(failed: &[String], path: &std::path::Path) -> Self {
+        SelfCheckFailed(format!(
+            "the calibration failed its self-check ({} check{}; written to {} with the failure recorded under \"self_check\"): exit code 3; --accept-failed-checks exits 0, --strict writes no file",
+            failed.len(),
+            if failed.len() == 1 { "" } else { "s" },
+            path.display()
+        ))
+    }
+}
+
 impl std::fmt::Display for SelfCheckFailed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} (--strict: no calibration written)", self.0)
+        f.write_str(&self.0)
     }
 }
 

@@ -742,7 +742,7 @@ fn outputs_never_destroy_anything() {
             ]),
             1,
             &[
-                "warning: --force",
+                "used anyway (--force)",
                 "cannot compensate with it",
                 "accelerometer compensation matrix",
                 "singular",

@@ -1,9 +1,9 @@
 //! `calibrate` and the one-pass envelope: with a MEMS prior (gyro bias
 //! prior 500 times the nav unit's) it iterates by itself; a single pass
-//! forced with `--iterate 1` is a warning naming the parameter and
-//! `passes_enough: false` in calibration.json, and with `--strict` exit
+//! forced with `--iterate 1` is a warning naming the parameter, exit code 3
+//! and `passes_enough: false` in calibration.json, and with `--strict` exit
 //! code 3 and no calibration file; the original algorithm (one pass of
-//! linear formulas) gets the same warning. The library test
+//! linear formulas) gets the same check. The library test
 //! (crates/sinscal/tests/linearization.rs) shows why: one pass on the
 //! MEMS preset is 8.65 σ off while its innovation test passes.
 
@@ -55,7 +55,7 @@ fn mems_iterates_by_default_and_a_forced_single_pass_is_flagged() {
     assert!(lin["prior_ratio"].as_f64().unwrap() > 100.0, "{lin}");
 
     let (one, out) = calibrate("one", &["--iterate", "1"]);
-    assert_ok(&one);
+    assert_eq!(one.status.code(), Some(3), "{one:?}");
     let stderr = String::from_utf8_lossy(&one.stderr);
     assert!(
         stderr.contains("one pass only: the prior σ of b_gx is 500.0 times"),
@@ -63,6 +63,9 @@ fn mems_iterates_by_default_and_a_forced_single_pass_is_flagged() {
     );
     assert_eq!(linearization(&out)["passes_enough"], false);
     assert!(String::from_utf8_lossy(&one.stdout).contains("iterations: 1;"));
+    let text = std::fs::read_to_string(out.join("calibration.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(doc["self_check"]["failed"][0]["check"], "linearization");
 
     let (strict, out) = calibrate("strict", &["--iterate", "1", "--strict"]);
     assert_eq!(strict.status.code(), Some(3), "{strict:?}");
@@ -93,7 +96,7 @@ fn the_original_algorithm_gets_the_same_check() {
         &["--prior", "mems", "--algorithm", "original"],
         &out,
     );
-    assert_ok(&original);
+    assert_eq!(original.status.code(), Some(3), "{original:?}");
     let stderr = String::from_utf8_lossy(&original.stderr);
     assert!(
         stderr.contains("one pass only (the original algorithm)"),

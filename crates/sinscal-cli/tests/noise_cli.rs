@@ -201,6 +201,10 @@ fn static_log_json_shape_fragment_and_plots() {
     let text2 = std::fs::read_to_string(with_plan.join("noise-unit.toml")).unwrap();
     assert!(q(&text2) < 3e-5, "{text2}");
     assert!(text2.contains("vibration_sigma_m_s"), "{text2}");
+    // The fragment measured with the plan (the one without counts the
+    // bench's vibration again as quantization) drives a simulation and its
+    // calibration, which passes its self-check.
+    let fragment = with_plan.join("noise-unit.toml");
     let short = dir.path().join("short");
     std::fs::create_dir_all(&short).unwrap();
     let run2 = simulate(&short, SHORT_PLAN, fragment.to_str().unwrap(), "6");

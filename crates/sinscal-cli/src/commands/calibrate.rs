@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use sinscal::calibration::file::{Algorithm, CalibrationFile, InnovationEntry, LinearizationEntry};
+use sinscal::calibration::file::{Algorithm, CalibrationFile, LinearizationEntry, SelfCheckEntry};
 use sinscal::calibration::{
     calibrate as run_calibration, calibrate_observed, CalibrationOptions, Linearization,
 };
@@ -66,13 +66,29 @@ pub struct CalibrateArgs {
     /// short-time per-operation algorithm, for comparison).
     #[arg(long, default_value = "telescopic")]
     pub algorithm: Algorithm,
-    /// Treat a failed self-check as an error: exit code 3, no
-    /// calibration file written. The checks: the innovation test
-    /// (two-sided χ² at 1%, per operation and overall) and, with one
-    /// pass, the one-pass envelope (errors up to twice the nav
-    /// preset's).
-    #[arg(long)]
+    /// A failed self-check writes no calibration file (exit code 3 as
+    /// without it). The checks: the innovation test (two-sided χ² at 1%,
+    /// per operation and overall) and, with one pass, the one-pass envelope
+    /// (errors up to twice the nav preset's). Without this flag a failed
+    /// check writes the file with the failure recorded (`self_check`) and
+    /// exits with 3.
+    #[arg(long, conflicts_with = "accept_failed_checks")]
     pub strict: bool,
+    /// A failed self-check is a warning only: the file is written (the
+    /// failure recorded) and the exit code is 0.
+    #[arg(long)]
+    pub accept_failed_checks: bool,
+}
+
+/// What a failed self-check does to a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum OnFailedCheck {
+    /// No file; exit code 3.
+    Refuse,
+    /// The file with the failure recorded; exit code 3.
+    Record,
+    /// The file with the failure recorded; exit code 0.
+    Accept,
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
@@ -115,6 +131,13 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         // Read once: one pass, and the envelope check warns.
         opts.auto_iterate = false;
     }
+    let on_failure = if args.strict {
+        OnFailedCheck::Refuse
+    } else if args.accept_failed_checks {
+        OnFailedCheck::Accept
+    } else {
+        OnFailedCheck::Record
+    };
     let result = log.timed(plan).and_then(|plan| {
         let job = CalibrateJob {
             plan: &plan,
@@ -126,8 +149,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         };
         match args.algorithm {
             // The noise check runs on the calibration's own pass.
-            Algorithm::Telescopic => calibrate(&job, args.strict),
-            Algorithm::Original => calibrate_original(&job, args.strict),
+            Algorithm::Telescopic => calibrate(&job, on_failure),
+            Algorithm::Original => calibrate_original(&job, on_failure),
         }
     });
     result.map_err(|e| log.explain(e))?;
@@ -150,38 +173,6 @@ fn alignment_warning(plan: &Plan, unit: &UnitSpec, mode: AlignmentMode) -> Optio
     })
 }
 
-/// ", N tests at x% each" when the file's tests are one family.
-fn per_test(inn: &InnovationEntry) -> String {
-    inn.per_test_significance.map_or(String::new(), |a| {
-        let m = inn.per_operation.len() + usize::from(inn.overall.is_some());
-        format!(" for all {m} tests together, each at {:.3}%", 100.0 * a)
-    })
-}
-
-/// What failed in an innovation test, for a warning or an error.
-fn innovation_failure(inn: &InnovationEntry) -> String {
-    let ops = inn.failed_operations();
-    let overall = inn.overall.as_ref().map_or(String::new(), |o| {
-        format!(
-            "overall NIS/dof = {:.3} ({}); ",
-            o.nis / o.dof as f64,
-            if o.passed { "inside" } else { "outside" }
-        )
-    });
-    let worst = inn.worst.first().map_or(String::new(), |w| {
-        format!(
-            "; the largest normalized innovation is {:.1} ({} at t_nav = {:.2} s in operation {})",
-            w.normalized, w.measurement, w.t_nav_s, w.operation
-        )
-    });
-    format!(
-        "the innovation test failed at {}% significance{}: {overall}operations outside their χ² band: {}{worst}. The data do not fit the model there (a spike, a mislabelled orientation, a wrong noise prior or sample rate)",
-        100.0 * inn.significance,
-        per_test(inn),
-        if ops.is_empty() { "none".to_string() } else { ops.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", ") }
-    )
-}
-
 /// What one `calibrate` run works on, whichever the algorithm.
 struct CalibrateJob<'a> {
     plan: &'a Plan,
@@ -192,7 +183,7 @@ struct CalibrateJob<'a> {
     as_json: bool,
 }
 
-fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
+fn calibrate(job: &CalibrateJob, on_failure: OnFailedCheck) -> Result<()> {
     let CalibrateJob {
         plan,
         unit,
@@ -221,33 +212,30 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     }
     let doc =
         CalibrationFile::from_telescopic(plan, unit, opts, &result, &imu.display().to_string());
-    let failure = doc
-        .innovations
-        .as_ref()
-        .filter(|i| !i.passed())
-        .map(innovation_failure);
-    if let Some(f) = &failure {
-        if strict {
-            return Err(SelfCheckFailed(f.clone()).into());
-        }
+    // The advice that fits this run, beside what the file records.
+    let advice = if result.linearization.implausible_first {
+        ""
+    } else if log.is_stream() {
+        "; a pipe can be read only once: save the log to a file, and calibrate leaves --iterate out"
+    } else {
+        "; leave --iterate out (iterated by itself outside the envelope) or give --iterate N"
+    };
+    let failed: Vec<String> = doc
+        .failed_checks()
+        .iter()
+        .map(|c| match c.check.as_str() {
+            "linearization" => format!("{}: {}{advice}", imu.display(), c.message),
+            _ => c.message.clone(),
+        })
+        .collect();
+    if on_failure == OnFailedCheck::Refuse && !failed.is_empty() {
+        return Err(SelfCheckFailed::refused(&failed).into());
+    }
+    for f in &failed {
         eprintln!("warning: {f}");
     }
-    if let Some(why) = result.linearization.outside() {
-        let advice = if result.linearization.implausible_first {
-            ""
-        } else if log.is_stream() {
-            "; a pipe can be read only once: save the log to a file, and calibrate leaves --iterate out"
-        } else {
-            "; leave --iterate out (iterated by itself outside the envelope) or give --iterate N"
-        };
-        let why = format!("{}: one pass only: {why}{advice}", imu.display());
-        if strict {
-            return Err(SelfCheckFailed(why).into());
-        }
-        eprintln!("warning: {why}");
-    }
     let Some(path) = write_calibration(&doc, out, as_json)? else {
-        return Ok(());
+        return failed_check_exit(&failed, &out.join("calibration.json"), on_failure);
     };
     print!("{}", estimate_table(&result));
     if let Some(inn) = &doc.innovations {
@@ -264,7 +252,7 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
         println!(
             "innovation test ({}% two-sided χ²{}): {overall}; {} of {} operations inside their band",
             100.0 * inn.significance,
-            per_test(inn),
+            inn.per_test_text(),
             inn.per_operation.iter().filter(|o| o.passed).count(),
             inn.per_operation.len()
         );
@@ -277,13 +265,22 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
         result.iterations,
         path.display()
     );
-    Ok(())
+    failed_check_exit(&failed, &path, on_failure)
+}
+
+/// The end of a run whose file is written: exit code 3 when a check failed
+/// (unless accepted).
+fn failed_check_exit(failed: &[String], path: &Path, on_failure: OnFailedCheck) -> Result<()> {
+    if failed.is_empty() || on_failure == OnFailedCheck::Accept {
+        return Ok(());
+    }
+    Err(SelfCheckFailed::recorded(failed, path).into())
 }
 
 /// `calibrate --algorithm original`: the per-operation short-time algorithm
 /// (docs/comparison.md). Parameters it does not estimate are written with
 /// `"estimated": false`, estimate 0 and their prior σ.
-fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
+fn calibrate_original(job: &CalibrateJob, on_failure: OnFailedCheck) -> Result<()> {
     let imu = job.log.path();
     let reader = job.log.open()?;
     // The noise-model check watches the same pass (a pipe is checked too).
@@ -302,18 +299,26 @@ fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
     // One pass of linear formulas: the same envelope as the filter's.
     let lin = Linearization::check(job.unit, &doc.estimates());
     doc.linearization = Some(LinearizationEntry::new(&lin));
-    if let Some(why) = lin.outside() {
-        let why = format!(
-            "{}: one pass only (the original algorithm): {why}; the telescopic filter (the default algorithm) iterates",
-            imu.display()
-        );
-        if strict {
-            return Err(SelfCheckFailed(why).into());
-        }
-        eprintln!("warning: {why}");
+    doc.self_check = Some(SelfCheckEntry::new(None, lin.outside()));
+    let failed: Vec<String> = doc
+        .failed_checks()
+        .iter()
+        .map(|c| {
+            let why = c.message.strip_prefix("one pass only: ").unwrap_or(&c.message);
+            format!(
+                "{}: one pass only (the original algorithm): {why}; the telescopic filter (the default algorithm) iterates",
+                imu.display(),
+            )
+        })
+        .collect();
+    if on_failure == OnFailedCheck::Refuse && !failed.is_empty() {
+        return Err(SelfCheckFailed::refused(&failed).into());
+    }
+    for f in &failed {
+        eprintln!("warning: {f}");
     }
     let Some(path) = write_calibration(&doc, job.out, job.as_json)? else {
-        return Ok(());
+        return failed_check_exit(&failed, &job.out.join("calibration.json"), on_failure);
     };
     print!("{}", original_table(&r));
     println!(
@@ -321,7 +326,7 @@ fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
         r.selection.params.len(),
         path.display()
     );
-    Ok(())
+    failed_check_exit(&failed, &path, on_failure)
 }
 
 /// Writes `out/calibration.json`; with `as_json` prints it and returns

@@ -1,6 +1,7 @@
 //! The checks a calibration records in its file and its result documents:
 //! the one-pass linearization envelope, the innovation test, the weakest
-//! directions of the posterior.
+//! directions of the posterior, and the verdict of the self-check they make
+//! together.
 
 use serde::{Deserialize, Serialize};
 
@@ -186,5 +187,90 @@ impl InnovationEntry {
     pub fn passed(&self) -> bool {
         self.overall.as_ref().is_none_or(|o| o.passed)
             && self.per_operation.iter().all(|o| o.passed)
+    }
+
+    /// `" for all 15 tests together, each at 0.067%"`: the level of each
+    /// test of the family, for messages (empty for files written before
+    /// the tests were one family).
+    pub fn per_test_text(&self) -> String {
+        self.per_test_significance.map_or(String::new(), |a| {
+            let m = self.per_operation.len() + usize::from(self.overall.is_some());
+            format!(" for all {m} tests together, each at {:.3}%", 100.0 * a)
+        })
+    }
+
+    /// What failed, for a warning or an error; `None` when every test
+    /// passed.
+    pub fn failure(&self) -> Option<String> {
+        if self.passed() {
+            return None;
+        }
+        let ops = self.failed_operations();
+        let overall = self.overall.as_ref().map_or(String::new(), |o| {
+            format!(
+                "overall NIS/dof = {:.3} ({}); ",
+                o.nis / o.dof as f64,
+                if o.passed { "inside" } else { "outside" }
+            )
+        });
+        let worst = self.worst.first().map_or(String::new(), |w| {
+            format!(
+                "; the largest normalized innovation is {:.1} ({} at t_nav = {:.2} s in operation {})",
+                w.normalized, w.measurement, w.t_nav_s, w.operation
+            )
+        });
+        let ops = if ops.is_empty() {
+            "none".to_string()
+        } else {
+            ops.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        Some(format!(
+            "the innovation test failed at {}% significance{}: {overall}operations outside their χ² band: {ops}{worst}. The data do not fit the model there (a spike, a mislabelled orientation, a wrong noise prior or sample rate)",
+            100.0 * self.significance,
+            self.per_test_text(),
+        ))
+    }
+}
+
+/// The verdict of a calibration's self-check: the innovation test and the
+/// one-pass envelope together. A calibration whose check failed is still
+/// written (the command line exits with 3), with what failed recorded here.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SelfCheckEntry {
+    pub passed: bool,
+    pub failed: Vec<FailedCheckEntry>,
+}
+
+/// One failed check: which (`innovation_test`, `linearization`) and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailedCheckEntry {
+    pub check: String,
+    pub message: String,
+}
+
+impl SelfCheckEntry {
+    /// The verdict of `innovations` (when the algorithm has the test) and
+    /// of the envelope (`outside`: [`Linearization::outside`]).
+    pub fn new(innovations: Option<&InnovationEntry>, outside: Option<String>) -> Self {
+        let mut failed = Vec::new();
+        if let Some(message) = innovations.and_then(InnovationEntry::failure) {
+            failed.push(FailedCheckEntry {
+                check: "innovation_test".into(),
+                message,
+            });
+        }
+        if let Some(why) = outside {
+            failed.push(FailedCheckEntry {
+                check: "linearization".into(),
+                message: format!("one pass only: {why}"),
+            });
+        }
+        SelfCheckEntry {
+            passed: failed.is_empty(),
+            failed,
+        }
     }
 }

@@ -11,8 +11,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use super::check_entries::{
-    ChiSquareEntry, CombinationTerm, InnovationEntry, LinearizationEntry, OperationTestEntry,
-    OutlierEntry, WeakDirectionEntry, INNOVATION_SIGNIFICANCE,
+    ChiSquareEntry, CombinationTerm, FailedCheckEntry, InnovationEntry, LinearizationEntry,
+    OperationTestEntry, OutlierEntry, SelfCheckEntry, WeakDirectionEntry, INNOVATION_SIGNIFICANCE,
 };
 use super::{CalibrationOptions, CalibrationResult};
 use crate::file_error::FileError;
@@ -210,6 +210,10 @@ pub struct CalibrationFile {
     /// The filter's self-check: χ² tests of the normalized innovations.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub innovations: Option<InnovationEntry>,
+    /// The self-check's verdict (innovation test and envelope together):
+    /// a file with `passed: false` holds a calibration that failed it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub self_check: Option<SelfCheckEntry>,
     /// Names of the estimated parameters (original algorithm).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimated: Option<Vec<String>>,
@@ -263,6 +267,7 @@ impl CalibrationFile {
             options: None,
             prior: None,
             innovations: None,
+            self_check: None,
             estimated: None,
             log: log.into(),
             plan: plan.to_toml(),
@@ -320,7 +325,19 @@ impl CalibrationFile {
             &r.innovations,
             INNOVATION_SIGNIFICANCE,
         ));
+        f.self_check = Some(SelfCheckEntry::new(
+            f.innovations.as_ref(),
+            r.linearization.outside(),
+        ));
         f
+    }
+
+    /// What the recorded self-check found wrong (empty when it passed or
+    /// was not recorded).
+    pub fn failed_checks(&self) -> &[FailedCheckEntry] {
+        self.self_check
+            .as_ref()
+            .map_or(&[], |c| c.failed.as_slice())
     }
 
     /// Pretty JSON text.
