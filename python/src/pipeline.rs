@@ -13,7 +13,10 @@ use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::LogOptions;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
-use sinscal::session::{AnalysisDocument, DesignDocument, NoiseDocument};
+use sinscal::session::{
+    check_simulated, simulation_bounds, AnalysisDocument, DesignDocument, NoiseDocument,
+    SimulationConflict,
+};
 use sinscal::sim::truth_file::TruthFile;
 
 use crate::classes::{PyPlan, PyUnit};
@@ -55,23 +58,24 @@ pub(crate) fn simulate<'py>(
     seed: u64,
 ) -> PyResult<(SimArrays<'py>, String, PyPlan)> {
     let (plan, unit) = (plan.inner.clone(), unit.inner.clone());
-    let (cols, truth, timed) = py.allow_threads(move || {
-        let truth = sinscal::sim::draw_truth(&plan, &unit, seed);
-        let (mut t, mut dt, mut th, mut dv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let run = sinscal::sim::simulate(&plan, &unit, &truth, seed, |s| {
-            t.push(s.t);
-            dt.push(s.dt);
-            th.extend_from_slice(s.dtheta.as_slice());
-            dv.extend_from_slice(s.dv.as_slice());
-            Ok::<(), std::convert::Infallible>(())
-        });
-        let run = match run {
-            Ok(r) => r,
-            Err(e) => match e {},
-        };
-        let truth = TruthFile::new(&truth, &unit, seed).to_json();
-        ((t, th, dv, dt), truth, run.plan)
-    });
+    let (cols, truth, timed) = py
+        .allow_threads(move || -> Result<_, Failure> {
+            let truth = sinscal::sim::draw_truth(&plan, &unit, seed);
+            let (mut t, mut dt, mut th, mut dv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            // Refused where calibrate with this unit would refuse the log.
+            let bounds = simulation_bounds(&plan, &unit)?;
+            let run = sinscal::sim::simulate(&plan, &unit, &truth, seed, |s| {
+                check_simulated(&bounds, &unit, s)?;
+                t.push(s.t);
+                dt.push(s.dt);
+                th.extend_from_slice(s.dtheta.as_slice());
+                dv.extend_from_slice(s.dv.as_slice());
+                Ok::<(), SimulationConflict>(())
+            })?;
+            let truth = TruthFile::new(&truth, &unit, seed).to_json();
+            Ok(((t, th, dv, dt), truth, run.plan))
+        })
+        .map_err(fail)?;
     let n = cols.0.len();
     let arrays = (
         PyArray1::from_vec(py, cols.0),

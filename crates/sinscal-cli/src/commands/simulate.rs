@@ -8,6 +8,7 @@ use anyhow::Result;
 use sinscal::imu::UnitSpec;
 use sinscal::io::{ImuCsvWriter, Outputs};
 use sinscal::plan::Plan;
+use sinscal::session::{check_simulated, simulation_bounds};
 use sinscal::sim;
 use sinscal::sim::truth_file::TruthFile;
 
@@ -65,7 +66,13 @@ fn simulate(
     let truth = sim::draw_truth(plan, unit, seed);
     let log_path = out.join("imu.csv");
     let mut writer = ImuCsvWriter::create(&outputs.check(&log_path)?)?;
-    let run = sim::simulate(plan, unit, &truth, seed, |s| writer.write(s))?;
+    // Refused, before and while it runs, where calibrate with this unit
+    // would refuse the log.
+    let bounds = simulation_bounds(plan, unit)?;
+    let run = sim::simulate(plan, unit, &truth, seed, |s| -> Result<()> {
+        check_simulated(&bounds, unit, s)?;
+        Ok(writer.write(s)?)
+    })?;
     outputs.stage(writer.finish()?);
     outputs.add(
         &out.join("truth.json"),

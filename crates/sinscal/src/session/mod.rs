@@ -7,6 +7,9 @@
 //!   sample-rate limit and interval, the sensor range its turns imply).
 //! - [`timed_plan`], [`timed_plan_in`]: the plan with absolute times,
 //!   found in the log ([`crate::segment`]) when the plan has none.
+//! - [`simulation_bounds`], [`check_simulated`]: a simulation refused
+//!   where its unit and plan contradict each other (a log `calibrate` with
+//!   the same unit would refuse).
 //! - [`documents`]: the JSON documents of the analysis, the noise
 //!   identification, the design and the comparison, one schema each
 //!   (docs/formats.md), built from the library's results.
@@ -20,10 +23,12 @@ use crate::sample::ImuSample;
 use crate::segment::{segment, SegmentError, Segmentation};
 
 pub mod documents;
+mod simulation;
 
 pub use documents::{
     AnalysisDocument, CompareDocument, DesignDocument, DesignSweepDocument, NoiseDocument,
 };
+pub use simulation::{check_simulated, simulation_bounds, SimulationConflict};
 
 /// How a run of a plan reads its IMU log.
 #[derive(Debug, Clone)]
