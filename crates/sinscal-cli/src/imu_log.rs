@@ -107,20 +107,29 @@ impl ImuLog {
     }
 
     /// Opens the log with its description and a nominal interval only (no
-    /// plan's bounds), with the report of the reading.
-    pub fn open_plain(&self, nominal_dt: Option<f64>) -> Result<(LogSamples, LogReport), LogError> {
+    /// plan's bounds), stated by `stated_by` (for messages: the time
+    /// stamps must match it), with the report of the reading, which
+    /// [`Self::print_summary`] then prints.
+    pub fn open_plain(
+        &self,
+        nominal_dt: Option<f64>,
+        stated_by: &str,
+    ) -> Result<(LogSamples, LogReport), LogError> {
         let opts = LogOptions {
             nominal_dt,
+            nominal_source: nominal_dt.map(|_| stated_by.to_string()),
             spec: self.opts.spec.clone(),
             ..LogOptions::default()
         };
-        open_log_with(&self.path, &opts)
+        let (samples, report) = open_log_with(&self.path, &opts)?;
+        *self.last.borrow_mut() = Some(report.clone());
+        Ok((samples, report))
     }
 
     /// Streams the log through `map` into `out` (`out_format`, or the CSV
     /// layout of `out_spec`), the log read once (a pipe or `-` works),
-    /// with `rate` (Hz) as its nominal rate when given; returns the number
-    /// of samples and the log's format.
+    /// with `rate` (Hz, `--sample-rate-hz`) as its nominal rate when
+    /// given; returns the number of samples and the log's format.
     pub fn transcode(
         &self,
         out: &Path,
@@ -132,7 +141,7 @@ impl ImuLog {
     ) -> Result<(u64, LogFormat)> {
         let mut outputs = Outputs::new(inputs);
         let target = outputs.check(out)?;
-        let (samples, report) = self.open_plain(rate.map(|r| 1.0 / r))?;
+        let (samples, report) = self.open_plain(rate.map(|r| 1.0 / r), "--sample-rate-hz")?;
         let (with_dt, from) = {
             let r = report.get();
             (r.has_dt, r.format)

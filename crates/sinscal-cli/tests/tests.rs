@@ -6,6 +6,7 @@
 mod common;
 
 mod apply;
+mod apply_checks;
 mod bad_input_cli;
 mod binlog;
 mod compare_model;

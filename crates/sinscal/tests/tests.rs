@@ -36,6 +36,7 @@ mod orientation_check;
 mod orientations;
 mod original_algorithm;
 mod original_sigma;
+mod rate_and_time_checks;
 mod reference_integration;
 mod report;
 mod schuler;

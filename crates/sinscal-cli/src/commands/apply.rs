@@ -31,7 +31,9 @@ pub struct ApplyArgs {
     pub out: PathBuf,
     /// Nominal sample rate (Hz): the interval of the first sample and of a
     /// sample after a gap; default: the median of the log's first time
-    /// differences.
+    /// differences. A rate the time stamps contradict (their mean interval
+    /// over the first 64 differences, to 0.1 % and their rounding) is an
+    /// error naming both.
     #[arg(long, value_parser = positive_rate)]
     pub sample_rate_hz: Option<f64>,
     /// Use estimates beyond 10 times their prior σ (refused otherwise: a
@@ -80,6 +82,7 @@ pub fn run(args: ApplyArgs) -> Result<()> {
             comp.apply(s)
         })
         .with_context(|| format!("compensating {}", args.imu.display()))?;
+    log.print_summary();
     println!(
         "compensated {n} samples with {} -> {} ({}; {rate_source})",
         args.calibration.display(),

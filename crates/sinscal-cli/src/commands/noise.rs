@@ -74,7 +74,12 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         }
         None => None,
     };
-    let (samples, _) = log.open_plain(opts.nominal_dt)?;
+    let stated_by = if args.plan.is_some() {
+        "the plan's sample_rate_hz"
+    } else {
+        "--sample-rate-hz"
+    };
+    let (samples, _) = log.open_plain(opts.nominal_dt, stated_by)?;
     let report = noise::analyse(samples, &source, segments.as_deref(), &opts)
         .with_context(|| format!("noise analysis of {source}"))?;
     for w in &report.warnings {

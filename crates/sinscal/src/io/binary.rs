@@ -33,7 +33,8 @@ use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
-use super::stream::{LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
+use super::record::Written;
+use super::stream::{DtMismatch, LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
 use super::LogError;
 use super::LogFormat;
 use crate::sample::ImuSample;
@@ -84,8 +85,17 @@ pub enum BinLogProblem {
     },
     #[error("record {record}, field 'dt': {value} is not positive: expected the sample interval in seconds")]
     BadDt { record: u64, value: f64 },
+    #[error("record {record}, field 'dt': {value} {message}")]
+    DtMismatch {
+        record: u64,
+        value: f64,
+        message: String,
+    },
     #[error("record {record}, field 't': time {t} does not increase: expected a time after the previous record's {prev}")]
     NonIncreasing { record: u64, t: f64, prev: f64 },
+    /// A PSINS float32 time that float32 cannot resolve at the interval.
+    #[error("{message}")]
+    Float32Time { message: String },
 }
 
 impl BinLogProblem {
@@ -247,6 +257,15 @@ impl<R: Read> RawSource for BinRecords<R> {
         BinLogProblem::BadDt { record, value }.at(&self.path)
     }
 
+    fn dt_mismatch(&self, record: u64, m: &DtMismatch) -> LogError {
+        BinLogProblem::DtMismatch {
+            record,
+            value: m.dt,
+            message: m.message(Place::Record),
+        }
+        .at(&self.path)
+    }
+
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
         let len = self.header.record_len();
         if self.end - self.start < len && !self.eof {
@@ -298,6 +317,7 @@ impl<R: Read> RawSource for BinRecords<R> {
             t: v[0],
             v: inc,
             dt: self.header.has_dt().then_some(v[7]),
+            written: Written::Bits,
         }))
     }
 }

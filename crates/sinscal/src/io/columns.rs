@@ -11,8 +11,9 @@ use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
 use super::csv::{show, Line, Lines};
+use super::record::{text_res, Written};
 use super::spec::{ColumnMap, ColumnRef, LogSpec, LogSpecError, SampleKind};
-use super::stream::{RawRecord, RawSource};
+use super::stream::{DtMismatch, RawRecord, RawSource};
 use super::LogError;
 use crate::sample::ImuSample;
 
@@ -27,7 +28,7 @@ pub struct MappedRows<R: Read> {
     cells: Vec<usize>,
     /// Field names of the cells above, for messages.
     names: Vec<String>,
-    scale: Vec<f64>,
+    scale: Vec<Scale>,
     width: usize,
     has_dt: bool,
     kind: SampleKind,
@@ -113,7 +114,7 @@ impl<R: Read> MappedRows<R> {
         let mut cells = Vec::new();
         let mut names = Vec::new();
         let mut scale = Vec::new();
-        for (field, c, factor) in wanted {
+        for (k, (field, c, factor)) in wanted.into_iter().enumerate() {
             let index = match (c, &header) {
                 (ColumnRef::Position(p), Some(h)) if *p > h.len() => {
                     return Err(missing(log, spec, &field, c, h, lines.line));
@@ -131,7 +132,15 @@ impl<R: Read> MappedRows<R> {
                 (ColumnRef::Position(p), Some(h)) => h[p - 1].clone(),
                 (ColumnRef::Position(p), None) => format!("column {p}"),
             });
-            scale.push(factor);
+            // Time and dt (the first and the eighth field) in s, ms, µs
+            // or ns: divided by 1, 1e3, 1e6, 1e9, which gives the f64
+            // nearest the time in s (times the factor can be an ulp off,
+            // and its shortest decimal then 17 digits long).
+            let time = k == 0 || k == 7;
+            scale.push(match per_unit(factor) {
+                Some(n) if time => Scale::Per(n),
+                _ => Scale::Times(factor),
+            });
         }
         let width = cells.iter().max().map_or(0, |m| m + 1);
         Ok(MappedRows {
@@ -168,9 +177,14 @@ impl<R: Read> MappedRows<R> {
             });
         }
         let mut v = [0.0f64; 8];
+        // Half a unit in the last digit of t and of dt, as written, in s.
+        let mut res = [0.0f64; 2];
         for (k, (&i, &f)) in self.cells.iter().zip(&self.scale).enumerate() {
             let (from, to) = self.spans[i];
             let c = clean(&raw[from..to]);
+            if k == 0 || k == 7 {
+                res[k / 7] = f.apply(text_res(c)).abs();
+            }
             let x = match fast_float2::parse_partial::<f64, _>(c) {
                 Ok((x, n)) if n == c.len() && n > 0 => x,
                 _ => {
@@ -192,7 +206,7 @@ impl<R: Read> MappedRows<R> {
                     message: "is not finite: expected a finite number, not NaN or infinity".into(),
                 });
             }
-            v[k] = x * f;
+            v[k] = f.apply(x);
         }
         let mut inc = [0.0; 6];
         inc.copy_from_slice(&v[1..7]);
@@ -201,8 +215,36 @@ impl<R: Read> MappedRows<R> {
             t: v[0],
             v: inc,
             dt: self.has_dt.then_some(v[7]),
+            written: Written::Text {
+                t: res[0],
+                dt: res[1],
+            },
         })
     }
+}
+
+/// How a column's values become SI.
+#[derive(Debug, Clone, Copy)]
+enum Scale {
+    Times(f64),
+    /// Divided by a whole number (a time unit: 1e3 for ms).
+    Per(f64),
+}
+
+impl Scale {
+    fn apply(self, x: f64) -> f64 {
+        match self {
+            Scale::Times(f) => x * f,
+            Scale::Per(n) => x / n,
+        }
+    }
+}
+
+/// The whole number n with `factor` = 1/n to rounding (1, 1e-3, 1e-6,
+/// 1e-9), if there is one.
+fn per_unit(factor: f64) -> Option<f64> {
+    let n = (1.0 / factor).round();
+    (n >= 1.0 && (n * factor - 1.0).abs() <= 4.0 * f64::EPSILON).then_some(n)
 }
 
 /// A named column is refused for a log without a header when the spec is
@@ -248,6 +290,11 @@ impl<R: Read> RawSource for MappedRows<R> {
     fn bad_dt(&self, line: u64, d: f64) -> LogError {
         let column = self.names.last().map_or("dt", String::as_str);
         super::csv::bad_dt_at(&self.lines.path, line, column, d, "the sample interval")
+    }
+
+    fn dt_mismatch(&self, line: u64, m: &DtMismatch) -> LogError {
+        let column = self.names.last().map_or("dt", String::as_str);
+        super::csv::dt_mismatch_at(&self.lines.path, line, column, m)
     }
 
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {

@@ -15,7 +15,8 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
-use super::stream::{LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
+use super::record::{text_res, Written};
+use super::stream::{DtMismatch, LogOptions, LogReader, LogSummary, Place, RawRecord, RawSource};
 use super::LogError;
 use super::LogFormat;
 use crate::sample::ImuSample;
@@ -238,6 +239,8 @@ impl<R: Read> CsvRows<R> {
         }
         let is_space = |c: u8| c == b' ' || c == b'\t';
         let mut cells = [0.0f64; 8];
+        // Half a unit in the last digit of t and of dt, as written.
+        let mut res = [0.0f64; 2];
         let mut pos = 0;
         for (i, cell) in cells.iter_mut().enumerate().take(self.columns) {
             let start = pos;
@@ -247,6 +250,9 @@ impl<R: Read> CsvRows<R> {
             let parsed = fast_float2::parse_partial::<f64, _>(&line[pos..]);
             let ok = match parsed {
                 Ok((v, n)) if n > 0 => {
+                    if i == 0 || i == 7 {
+                        res[i / 7] = text_res(&line[pos..pos + n]);
+                    }
                     pos += n;
                     while pos < line.len() && is_space(line[pos]) {
                         pos += 1;
@@ -299,6 +305,10 @@ impl<R: Read> CsvRows<R> {
             t: cells[0],
             v,
             dt: (self.columns == 8).then_some(cells[7]),
+            written: Written::Text {
+                t: res[0],
+                dt: res[1],
+            },
         })
     }
 
@@ -343,6 +353,18 @@ pub(crate) fn non_increasing_at(path: &str, line: u64, t: f64, prev: f64) -> Log
     }
 }
 
+/// A sample interval column that contradicts the time stamps, at a CSV
+/// line.
+pub(crate) fn dt_mismatch_at(path: &str, line: u64, column: &str, m: &DtMismatch) -> LogError {
+    LogError::Cell {
+        path: path.to_string(),
+        line,
+        column: column.to_string(),
+        value: m.dt.to_string(),
+        message: m.message(Place::Line),
+    }
+}
+
 /// A sample interval column that is not positive, at a CSV line;
 /// `expected` says what the column holds.
 pub(crate) fn bad_dt_at(path: &str, line: u64, column: &str, d: f64, expected: &str) -> LogError {
@@ -368,6 +390,10 @@ impl<R: Read> RawSource for CsvRows<R> {
             d,
             "the sample interval in seconds",
         )
+    }
+
+    fn dt_mismatch(&self, line: u64, m: &DtMismatch) -> LogError {
+        dt_mismatch_at(&self.lines.path, line, "dt", m)
     }
 
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {

@@ -1,5 +1,7 @@
 //! The error of a stream of samples: what is wrong with a log file.
 
+use super::record::significant;
+
 /// What is wrong with a log file; every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
@@ -53,6 +55,8 @@ pub enum LogError {
     OutOfRange(Box<OutOfRange>),
     #[error(transparent)]
     RateTooLow(Box<RateTooLow>),
+    #[error(transparent)]
+    RateMismatch(Box<RateMismatch>),
     /// A log description, or a log read through one (column map, units).
     #[error(transparent)]
     Spec(Box<super::spec::LogSpecError>),
@@ -84,4 +88,22 @@ pub struct RateTooLow {
     pub source_of: String,
     pub min_hz: f64,
     pub why: String,
+}
+
+/// A stated sample rate that the log's time stamps contradict (boxed in
+/// [`LogError`]; see `io::timing`).
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: the sample rate {} Hz (interval {stated_dt} s) stated by {stated_by} does not match the log's time stamps, which step by {} s ({} Hz: the mean of the first {count} time differences, gaps left out): expected the stated interval to within {tolerance_s:.1e} s; {hint}", significant(*stated_hz, 6), significant(*measured_dt, 6), significant(*measured_hz, 6))]
+pub struct RateMismatch {
+    pub path: String,
+    pub stated_hz: f64,
+    pub stated_dt: f64,
+    /// Who stated it: `--sample-rate-hz`, a log description, the plan.
+    pub stated_by: String,
+    pub measured_dt: f64,
+    pub measured_hz: f64,
+    /// The number of time differences averaged.
+    pub count: usize,
+    pub tolerance_s: f64,
+    pub hint: &'static str,
 }

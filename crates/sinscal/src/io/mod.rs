@@ -24,6 +24,7 @@ pub mod psins;
 mod record;
 pub mod spec;
 pub mod stream;
+mod timing;
 
 pub use self::atomic::{write_atomic, AtomicFile, Staged};
 use self::binary::{read_full, MAGIC};
@@ -31,7 +32,7 @@ pub use self::binary::{BinLogReader, BinLogWriter};
 pub use self::bounds::{SampleBounds, BOUND_NOISE_SIGMAS};
 pub use self::columns::MappedCsvWriter;
 pub use self::csv::{ImuCsvReader, ImuCsvWriter, LOG_COLUMNS};
-pub use self::error::{LogError, OutOfRange, RateTooLow};
+pub use self::error::{LogError, OutOfRange, RateMismatch, RateTooLow};
 pub use self::output::{OutputError, Outputs};
 pub use self::psins::PsinsWriter;
 pub use self::spec::{LogSpec, LogSpecError, SampleKind};
@@ -208,7 +209,10 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
     }
     let mut opts = opts.clone();
     if opts.nominal_dt.is_none() {
-        opts.nominal_dt = spec.and_then(|s| s.sample_rate_hz).map(|r| 1.0 / r);
+        if let Some((r, s)) = spec.and_then(|s| s.sample_rate_hz.map(|r| (r, s))) {
+            opts.nominal_dt = Some(1.0 / r);
+            opts.nominal_source = Some(format!("sample_rate_hz in {}", s.source));
+        }
     }
     let samples: (LogSamples, LogReport) = match format {
         LogFormat::Binary => {
@@ -233,7 +237,12 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
             }
         },
         LogFormat::Psins => {
-            let dt = opts.nominal_dt.or(opts.fallback_dt).ok_or_else(|| {
+            if opts.nominal_dt.is_none() {
+                // Every record gets this interval: the stamps check it.
+                opts.nominal_dt = opts.fallback_dt;
+                opts.nominal_source = Some("the plan's sample_rate_hz".into());
+            }
+            let dt = opts.nominal_dt.ok_or_else(|| {
                 LogError::Spec(Box::new(LogSpecError::NeedsRate {
                     log: name.clone(),
                     format: "PSINS float32",

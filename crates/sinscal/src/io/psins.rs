@@ -18,7 +18,8 @@ use std::path::Path;
 
 use super::atomic::{AtomicFile, Staged};
 use super::binary::BinLogProblem;
-use super::stream::{RawRecord, RawSource};
+use super::record::{ulp_f32, Place, Written};
+use super::stream::{DtMismatch, RawRecord, RawSource};
 use super::LogError;
 use crate::sample::ImuSample;
 
@@ -66,11 +67,33 @@ impl<R: Read> PsinsRecords<R> {
 
 impl<R: Read> RawSource for PsinsRecords<R> {
     fn non_increasing(&self, record: u64, t: f64, prev: f64) -> LogError {
+        let step = ulp_f32(t);
+        if !(step < self.dt) {
+            let why = Unresolved {
+                record,
+                t,
+                step,
+                dt: self.dt,
+            };
+            let message =
+                format!("{why}: the time does not increase from the previous record's {prev} s");
+            return BinLogProblem::Float32Time { message }.at(&self.path);
+        }
         BinLogProblem::NonIncreasing { record, t, prev }.at(&self.path)
     }
 
     fn bad_dt(&self, record: u64, value: f64) -> LogError {
         BinLogProblem::BadDt { record, value }.at(&self.path)
+    }
+
+    fn dt_mismatch(&self, record: u64, m: &DtMismatch) -> LogError {
+        // Not met: a record's dt is the stated interval, not read.
+        BinLogProblem::DtMismatch {
+            record,
+            value: m.dt,
+            message: m.message(Place::Record),
+        }
+        .at(&self.path)
     }
 
     fn next_raw(&mut self) -> Result<Option<RawRecord>, LogError> {
@@ -114,6 +137,7 @@ impl<R: Read> RawSource for PsinsRecords<R> {
             t: on_grid(v[6], self.dt),
             v: inc,
             dt: Some(self.dt),
+            written: Written::Float32,
         }))
     }
 }
@@ -137,20 +161,73 @@ pub(crate) fn on_grid(t: f64, dt: f64) -> f64 {
     }
 }
 
+/// The time from which float32 stamps step by `dt` or more, so that they
+/// cannot tell samples `dt` apart (131 072 s at 100 Hz, 32 768 s at
+/// 400 Hz): the smallest power of two whose float32 ulp is at least `dt`.
+pub fn float32_time_limit(dt: f64) -> f64 {
+    2f64.powi((dt.log2().ceil() as i32).saturating_add(23))
+}
+
+/// A time stamp that float32 cannot resolve at the sample's interval.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("record {record}, field 't': float32 cannot resolve the time {t} s at the interval {dt} s: float32 steps by {step} s there (it resolves {dt} s only below {} s)", float32_time_limit(*dt))]
+pub struct Unresolved {
+    pub record: u64,
+    pub t: f64,
+    /// The float32 step (ulp) at `t`.
+    pub step: f64,
+    pub dt: f64,
+}
+
+/// A log that cannot be written in the PSINS layout: its first record
+/// whose time float32 cannot resolve, so that the PSINS reader would find
+/// times that do not increase.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {why}, so the PSINS reader would find times that do not increase: nothing is written; keep the log in the binary format (.bin: exact f64 times), or give it a time origin near 0")]
+pub struct TimeBeyondFloat32 {
+    pub path: String,
+    pub why: Unresolved,
+}
+
 /// Writes a PSINS float32 log (atomic: commit at the end). Each value is
-/// rounded to the nearest float32.
+/// rounded to the nearest float32. A sample whose time float32 cannot
+/// resolve at its interval ([`float32_time_limit`]) is refused with
+/// [`TimeBeyondFloat32`] (as the `InvalidData` payload of the
+/// `std::io::Error`), and the file is then never committed.
 pub struct PsinsWriter {
     file: AtomicFile,
+    path: String,
+    records: u64,
 }
 
 impl PsinsWriter {
     pub fn create(target: &Path) -> std::io::Result<Self> {
         Ok(PsinsWriter {
             file: AtomicFile::create(target)?,
+            path: target.display().to_string(),
+            records: 0,
         })
     }
 
     pub fn write(&mut self, s: &ImuSample) -> std::io::Result<()> {
+        self.records += 1;
+        let step = ulp_f32(s.t);
+        // Also refuses a NaN step (a time beyond float32's range).
+        if !(step < s.dt) {
+            let why = Unresolved {
+                record: self.records,
+                t: s.t,
+                step,
+                dt: s.dt,
+            };
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                TimeBeyondFloat32 {
+                    path: self.path.clone(),
+                    why,
+                },
+            ));
+        }
         let v = [
             s.dtheta.x, s.dtheta.y, s.dtheta.z, s.dv.x, s.dv.y, s.dv.z, s.t,
         ];

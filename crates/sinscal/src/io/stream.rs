@@ -10,17 +10,15 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::Vector3;
 
-pub use super::record::{Place, RawRecord};
+pub use super::record::{Place, RawRecord, Written};
 use super::spec::{SampleKind, UnitCheck};
+use super::timing::{self, Step};
+pub use super::timing::{DtMismatch, GAP_FACTOR, MEDIAN_OF, RATE_TOLERANCE};
 use super::{LogError, OutOfRange, RateTooLow, SampleBounds};
 use crate::sample::ImuSample;
 
-/// Number of first time differences whose median is the nominal interval.
-pub const MEDIAN_OF: usize = 64;
 /// How many gaps, duplicates and outliers a summary lists (all are counted).
 pub const LIST_CAP: usize = 100;
-/// A time difference above this many nominal intervals is a gap.
-pub const GAP_FACTOR: f64 = 1.5;
 
 /// A source of parsed records (the CSV rows or the binary records): what
 /// one log format adds to the checks every log gets.
@@ -30,6 +28,9 @@ pub trait RawSource {
     fn non_increasing(&self, n: u64, t: f64, prev: f64) -> LogError;
     /// The error of a sample interval column that is not positive.
     fn bad_dt(&self, n: u64, dt: f64) -> LogError;
+    /// The error of a sample interval column that contradicts the time
+    /// stamps at record `n`.
+    fn dt_mismatch(&self, n: u64, m: &DtMismatch) -> LogError;
     /// What the six values of a record are: increments (Δθ, Δv), or mean
     /// rates (ω̄, f̄), which the stream multiplies by each sample's dt.
     fn kind(&self) -> SampleKind {
@@ -194,8 +195,13 @@ impl LogReport {
 #[derive(Debug, Clone, Default)]
 pub struct LogOptions {
     /// The nominal interval (s); `None`: the median of the first
-    /// [`MEDIAN_OF`] time differences.
+    /// [`MEDIAN_OF`] time differences. A stated interval must match the
+    /// mean of those differences (to [`RATE_TOLERANCE`] and the stamps'
+    /// rounding).
     pub nominal_dt: Option<f64>,
+    /// Who stated `nominal_dt`, for messages (`--sample-rate-hz`, a log
+    /// description's `sample_rate_hz`); `None`: "the caller".
+    pub nominal_source: Option<String>,
     /// The physical bounds of a sample; `None`: not checked.
     pub bounds: Option<SampleBounds>,
     /// Beyond the bounds, replace the sample's increments by the previous
@@ -211,7 +217,8 @@ pub struct LogOptions {
     pub spec: Option<super::spec::LogSpec>,
     /// The nominal interval (s) of a log whose time stamps cannot give it
     /// (the PSINS float32 layout) when neither `nominal_dt` nor the
-    /// description's sample rate is given, e.g. the plan's.
+    /// description's sample rate is given: the interval of the plan the
+    /// log was recorded for (messages call it the plan's sample_rate_hz).
     pub fallback_dt: Option<f64>,
 }
 
@@ -246,6 +253,8 @@ struct SampleStream<S: RawSource> {
     done: bool,
     /// The records are mean rates, to be multiplied by dt.
     rates: bool,
+    /// The records since the last gap, when they carry their dt.
+    dt_run: timing::DtRun,
 }
 
 impl<S: RawSource> SampleStream<S> {
@@ -258,35 +267,38 @@ impl<S: RawSource> SampleStream<S> {
         let path = summary.path.clone();
         let mut ahead = VecDeque::new();
         let mut ahead_err = None;
-        let (nominal_dt, interval_source) = match opts.nominal_dt {
-            Some(d) => (d, IntervalSource::Given),
-            None => {
-                while ahead.len() <= MEDIAN_OF {
-                    match source.next_raw() {
-                        Ok(Some(r)) => ahead.push_back(r),
-                        Ok(None) => break,
-                        Err(e) => {
-                            ahead_err = Some(e);
-                            break;
-                        }
-                    }
+        // The first records' differences give the nominal interval, or
+        // check the stated one.
+        while ahead.len() <= MEDIAN_OF {
+            match source.next_raw() {
+                Ok(Some(r)) => ahead.push_back(r),
+                Ok(None) => break,
+                Err(e) => {
+                    ahead_err = Some(e);
+                    break;
                 }
+            }
+        }
+        let first = timing::first_differences(ahead.iter());
+        let (nominal_dt, interval_source) = match opts.nominal_dt {
+            Some(d) => {
+                if let Some(f) = &first {
+                    let by = opts.nominal_source.as_deref().unwrap_or("the caller");
+                    timing::check_stated(&path, summary.format, d, by, f)
+                        .map_err(LogError::RateMismatch)?;
+                }
+                (d, IntervalSource::Given)
+            }
+            None => {
                 if ahead.is_empty() && ahead_err.is_none() {
                     return Err(LogError::Empty { path });
                 }
-                let mut d: Vec<f64> = ahead
-                    .iter()
-                    .zip(ahead.iter().skip(1))
-                    .map(|(a, b)| b.t - a.t)
-                    .filter(|d| *d > 0.0 && d.is_finite())
-                    .collect();
-                if d.is_empty() {
-                    let first = ahead.front().and_then(|r| r.dt).filter(|d| *d > 0.0);
-                    (first.map_or(1.0, |d| d.min(1.0)), IntervalSource::Default)
-                } else {
-                    d.sort_by(f64::total_cmp);
-                    let n = d.len();
-                    (d[n / 2], IntervalSource::Median(n))
+                match &first {
+                    Some(f) => (f.median, IntervalSource::Median(f.count)),
+                    None => {
+                        let first = ahead.front().and_then(|r| r.dt).filter(|d| *d > 0.0);
+                        (first.map_or(1.0, |d| d.min(1.0)), IntervalSource::Default)
+                    }
                 }
             }
         };
@@ -345,6 +357,7 @@ impl<S: RawSource> SampleStream<S> {
             count: 0,
             done: false,
             rates,
+            dt_run: timing::DtRun::default(),
         })
     }
 
@@ -404,7 +417,24 @@ impl<S: RawSource> SampleStream<S> {
                 },
             };
             if let Some(p) = self.prev {
-                if r.t - dt > p.t + 0.25 * dt {
+                // A dt of the record's own is held to the stamps.
+                let gap = match r.dt_res() {
+                    Some(dt_res) => match timing::judge_step(&p, &r, dt, dt_res, self.nominal_dt) {
+                        Step::Contiguous => {
+                            if let Some(m) = self.dt_run.add(&p, &r, dt, dt_res, self.nominal_dt) {
+                                return Err(self.source.dt_mismatch(r.line, &m));
+                            }
+                            false
+                        }
+                        Step::Gap => {
+                            self.dt_run.start(&r);
+                            true
+                        }
+                        Step::Mismatch(m) => return Err(self.source.dt_mismatch(r.line, &m)),
+                    },
+                    None => r.t - dt > p.t + 0.25 * dt,
+                };
+                if gap {
                     let missing =
                         (((r.t - p.t) / self.nominal_dt).round() as u64).saturating_sub(1);
                     self.report.with(|s| {

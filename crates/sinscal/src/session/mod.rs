@@ -60,6 +60,7 @@ impl LogSetup {
         Ok(LogSetup {
             options: LogOptions {
                 nominal_dt: None,
+                nominal_source: None,
                 bounds: Some(SampleBounds::for_unit(plan, unit, dt)),
                 reject_outliers: false,
                 min_rate: (limit.refuse_below_hz > 0.0)
