@@ -11,9 +11,10 @@ use std::sync::{Arc, Mutex};
 use nalgebra::Vector3;
 
 pub use super::record::{Place, RawRecord, Written};
-use super::spec::{SampleKind, UnitCheck};
+use super::spec::SampleKind;
 use super::timing::{self, Step};
 pub use super::timing::{DtMismatch, GAP_FACTOR, MEDIAN_OF, RATE_TOLERANCE};
+use super::unit_check::UnitCheck;
 use super::{LogError, OutOfRange, RateTooLow, SampleBounds};
 use crate::sample::ImuSample;
 
@@ -323,7 +324,7 @@ impl<S: RawSource> SampleStream<S> {
                     (Some(a), Some(b)) => b.t - a.t + nominal_dt,
                     _ => 0.0,
                 };
-                if span >= super::spec::CHECK_WINDOW_S {
+                if span >= super::unit_check::CHECK_WINDOW_S {
                     break;
                 }
                 match source.next_raw() {
