@@ -92,6 +92,13 @@ impl ImuLog {
         Ok(self)
     }
 
+    /// The log was recorded for `plan`: its sample rate must match the
+    /// time stamps, and is the rate of a PSINS log that states none.
+    pub fn recorded_for(&mut self, plan: &Plan) {
+        self.opts.fallback_dt = Some(1.0 / plan.sample_rate_hz);
+        self.opts.fallback_source = Some(session::plan_rate_source(plan));
+    }
+
     /// Opens the log with the run's options; the first opening of a run
     /// of a plan warns about a sample rate in the grey zone.
     pub fn open(&self) -> Result<LogSamples, LogError> {
@@ -106,8 +113,9 @@ impl ImuLog {
         Ok(samples)
     }
 
-    /// Opens the log with its description and a nominal interval only (no
-    /// plan's bounds), stated by `stated_by` (for messages: the time
+    /// Opens the log with its description, the plan's rate when it was
+    /// [`Self::recorded_for`] one, and a nominal interval only (no plan's
+    /// bounds), stated by `stated_by` (for messages: the time
     /// stamps must match it), with the report of the reading, which
     /// [`Self::print_summary`] then prints.
     pub fn open_plain(
@@ -119,6 +127,8 @@ impl ImuLog {
             nominal_dt,
             nominal_source: nominal_dt.map(|_| stated_by.to_string()),
             spec: self.opts.spec.clone(),
+            fallback_dt: self.opts.fallback_dt,
+            fallback_source: self.opts.fallback_source.clone(),
             ..LogOptions::default()
         };
         let (samples, report) = open_log_with(&self.path, &opts)?;

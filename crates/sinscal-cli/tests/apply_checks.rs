@@ -102,6 +102,169 @@ fn apply_refuses_a_sample_rate_the_time_stamps_contradict() {
     assert_refused(&r, &[s(&imu), "400 Hz", "100 Hz"], &bin);
 }
 
+/// The rows of a native CSV log: t, the six increments (and dt).
+fn rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .expect("read the log")
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().expect("a number")).collect())
+        .collect()
+}
+
+/// The noise-free short plan at 100 Hz simulated for the nav unit (its
+/// errors drawn with seed 5) and for an error-free unit, and a
+/// calibration file holding the nav unit's true errors: its run folder,
+/// the error-free log, the calibration file.
+fn error_free_pair(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let nav = dir.join("nav.toml");
+    std::fs::write(&nav, "preset = \"nav\"\nnoise = false\n").unwrap();
+    let run = simulate_plan(dir, &short_plan("short", 100.0), s(&nav), "5");
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("truth.json")).unwrap()).unwrap();
+    let truth = truth["parameters"].as_array().unwrap().clone();
+    let mut zero = "preset = \"nav\"\nnoise = false\n[truth]\n".to_string();
+    for p in &truth {
+        zero.push_str(&format!("{} = 0.0\n", p["name"].as_str().unwrap()));
+    }
+    let zero_unit = dir.join("zero.toml");
+    std::fs::write(&zero_unit, zero).unwrap();
+    let zero_dir = dir.join("zero");
+    std::fs::create_dir(&zero_dir).unwrap();
+    let error_free = simulate_plan(&zero_dir, &short_plan("short", 100.0), s(&zero_unit), "5");
+    // A calibration file as calibrate writes it, its estimates the truth.
+    let cal_dir = dir.join("cal");
+    assert_ok(&sinscal_on_run("calibrate", &run, &[], &cal_dir));
+    let path = cal_dir.join("calibration.json");
+    let mut cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for (p, t) in cal["parameters"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .zip(&truth)
+    {
+        assert_eq!(p["name"], t["name"]);
+        p["estimate"] = t["value"].clone();
+    }
+    let cal_path = dir.join("true.json");
+    std::fs::write(&cal_path, serde_json::to_string(&cal).unwrap()).unwrap();
+    (run, error_free.join("imu.csv"), cal_path)
+}
+
+#[test]
+fn apply_removes_the_true_bias_at_the_logs_rate_and_refuses_another() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, error_free, cal) = error_free_pair(dir.path());
+    let imu = run.join("imu.csv");
+    let out = dir.path().join("comp.csv");
+    // Stated as 1000 Hz, each sample would get 1 ms, a tenth of its bias
+    // correction: refused.
+    let r = sinscal_apply(&cal, &imu, &["--sample-rate-hz", "1000"], &out);
+    assert_refused(
+        &r,
+        &[s(&imu), "1000 Hz", "--sample-rate-hz", "100 Hz"],
+        &out,
+    );
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("truth.json")).unwrap()).unwrap();
+    let value = |name: &str| {
+        truth["parameters"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .and_then(|p| p["value"].as_f64())
+            .unwrap()
+    };
+    let plan = sinscal::plan::Plan::from_path(&run.join("plan.toml")).unwrap();
+    let op = &plan.operations[0];
+    let (raw, ideal) = (rows(&imu), rows(&error_free));
+    for extra in [&["--sample-rate-hz", "100"][..], &[]] {
+        assert_ok(&sinscal_apply(&cal, &imu, extra, &out));
+        let comp = rows(&out);
+        assert_eq!(comp.len(), raw.len());
+        // The first alignment (level, x East, y North), a second clear of
+        // its ends: mean rates (per 0.01 s) of the raw and compensated
+        // logs' errors against the error-free unit's log.
+        let rest: Vec<usize> = (0..raw.len())
+            .filter(|&i| raw[i][0] >= op.start + 1.0 && raw[i][0] <= op.nav_start() - 1.0)
+            .collect();
+        let mean = |a: &[Vec<f64>], b: &[Vec<f64>], k: usize| {
+            rest.iter()
+                .map(|&i| (a[i][k] - b[i][k]) / 0.01)
+                .sum::<f64>()
+                / rest.len() as f64
+        };
+        for (k, name) in [(4, "b_ax"), (5, "b_ay")] {
+            // Level, the x and y accelerometers sense no force: their
+            // error is their bias (the y axis' misalignment γ_a_yx times
+            // f_x = 0), so the correction is the true bias, to 1e-6 of it
+            // (the f_x of float rounding and of the Earth's rotation).
+            let correction = mean(&raw, &comp, k);
+            let b = value(name);
+            assert!(
+                (correction - b).abs() <= 1e-6 * b.abs(),
+                "{name}: {correction} vs {b}"
+            );
+        }
+        for (k, name) in [(1, "b_gx"), (2, "b_gy"), (3, "b_gz"), (6, "b_az")] {
+            // Every axis ends as the error-free unit's: what is left are
+            // products of two errors (≤ 1e-3 of the error, each term below
+            // 3σ = 3e-4 of the nav prior) and float rounding of the
+            // increments (1e-16 of 0.1 m/s per 0.01 s).
+            let error = mean(&raw, &ideal, k);
+            let left = mean(&comp, &ideal, k);
+            assert!(
+                left.abs() <= 1e-3 * error.abs() + 1e-13,
+                "{name}: {left} left of {error}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_plan_rate_the_time_stamps_contradict_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, cal, _) = calibrated_run(dir.path());
+    let imu = run.join("imu.csv");
+    let text = std::fs::read_to_string(run.join("plan.toml")).unwrap();
+    let fast = dir.path().join("fast.toml");
+    std::fs::write(
+        &fast,
+        text.replace("sample_rate_hz = 100.0", "sample_rate_hz = 1000.0"),
+    )
+    .unwrap();
+    let out = dir.path().join("again");
+    let r = sinscal(&[
+        "calibrate",
+        "--plan",
+        s(&fast),
+        "--imu",
+        s(&imu),
+        "--out",
+        s(&out),
+    ]);
+    let fragments = [
+        s(&imu),
+        "the sample rate 1000 Hz",
+        "stated by sample_rate_hz of the plan 'short'",
+        "100 Hz",
+        "[bench] sample_rate_hz",
+    ];
+    assert_refused(&r, &fragments, &out.join("calibration.json"));
+    let comp = dir.path().join("comp.csv");
+    let r = sinscal_apply(&cal, &imu, &["--plan", s(&fast)], &comp);
+    assert_refused(&r, &fragments, &comp);
+    // With its own plan, apply reads the log.
+    assert_ok(&sinscal_apply(
+        &cal,
+        &imu,
+        &["--plan", s(&run.join("plan.toml"))],
+        &comp,
+    ));
+}
+
 #[test]
 fn apply_lists_the_gaps_of_its_log() {
     let dir = tempfile::tempdir().unwrap();

@@ -45,6 +45,7 @@ pub struct ApplyArgs {
     /// plan's nominal one (no gyro noise in the compensated accelerometers);
     /// without it, the change of the rate tracked at 5 Hz. A plan without
     /// start_s times is segmented against the log first (a second pass).
+    /// Its sample_rate_hz must match the time stamps, as the flag's.
     #[arg(long)]
     pub plan: Option<PathBuf>,
 }
@@ -65,7 +66,7 @@ pub fn run(args: ApplyArgs) -> Result<()> {
     let format = LogFormat::from_extension(&args.out).unwrap_or(LogFormat::Csv);
     let mut comp = Compensator::try_new(InstrumentErrors::new(p))
         .with_context(|| format!("{}: cannot compensate with it", args.calibration.display()))?;
-    let log = ImuLog::resolve(&args.imu, &args.log)?;
+    let mut log = ImuLog::resolve(&args.imu, &args.log)?;
     let spec_file = log.spec_input();
     let mut inputs = vec![
         (args.imu.as_path(), "log"),
@@ -77,7 +78,9 @@ pub fn run(args: ApplyArgs) -> Result<()> {
     let rate_source = match &args.plan {
         Some(path) => {
             inputs.push((path.as_path(), "plan"));
-            let plan = log.timed(sinscal::plan::Plan::from_path(path)?)?;
+            let plan = sinscal::plan::Plan::from_path(path)?;
+            log.recorded_for(&plan);
+            let plan = log.timed(plan)?;
             comp = comp.with_plan(&plan);
             format!("size-effect ω̇ from the plan {}", plan.name)
         }

@@ -9,7 +9,7 @@ use sinscal::io::write_atomic;
 use sinscal::noise::{self, NoiseOptions, NoiseReport, Term};
 use sinscal::plan::Plan;
 use sinscal::report::noise::allan_figures;
-use sinscal::session::NoiseDocument;
+use sinscal::session::{self, NoiseDocument};
 
 use crate::args::LogArgs;
 use crate::imu_log::ImuLog;
@@ -71,22 +71,19 @@ pub fn run(args: NoiseArgs) -> Result<()> {
             "--vibration-sigma-m-s {v}: expected a velocity σ ≥ 0 in m/s"
         );
     }
+    let mut stated_by = "--sample-rate-hz".to_string();
     let segments = match &args.plan {
         Some(p) => {
             let plan = log.timed(Plan::from_path(p)?)?;
             let (segs, o) = noise::plan_rests(&plan, opts.per_octave);
             opts = o;
             vibration = vibration.or(Some(plan.vibration_sigma));
+            stated_by = session::plan_rate_source(&plan);
             Some(segs)
         }
         None => None,
     };
-    let stated_by = if args.plan.is_some() {
-        "the plan's sample_rate_hz"
-    } else {
-        "--sample-rate-hz"
-    };
-    let (samples, _) = log.open_plain(opts.nominal_dt, stated_by)?;
+    let (samples, _) = log.open_plain(opts.nominal_dt, &stated_by)?;
     let report = noise::analyse(samples, &source, segments.as_deref(), &opts)
         .with_context(|| format!("noise analysis of {source}"))?;
     for w in &report.warnings {

@@ -241,7 +241,11 @@ pub fn open_log_with(path: &Path, opts: &LogOptions) -> Result<(LogSamples, LogR
             if opts.nominal_dt.is_none() {
                 // Every record gets this interval: the stamps check it.
                 opts.nominal_dt = opts.fallback_dt;
-                opts.nominal_source = Some("the plan's sample_rate_hz".into());
+                opts.nominal_source = Some(
+                    opts.fallback_source
+                        .clone()
+                        .unwrap_or_else(|| stream::PLAN_RATE.into()),
+                );
             }
             let dt = opts.nominal_dt.ok_or_else(|| {
                 LogError::Spec(Box::new(LogSpecError::NeedsRate {

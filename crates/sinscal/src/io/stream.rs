@@ -12,12 +12,15 @@ use nalgebra::Vector3;
 
 pub use super::record::{Place, RawRecord, Written};
 use super::spec::SampleKind;
-use super::timing::{self, Step};
+use super::timing::{self, Stated, Step};
 pub use super::timing::{DtMismatch, GAP_FACTOR, MEDIAN_OF, RATE_TOLERANCE};
 use super::unit_check::UnitCheck;
+use super::LogFormat;
 use super::{LogError, OutOfRange, RateTooLow, SampleBounds};
 use crate::sample::ImuSample;
 
+/// Who states [`LogOptions::fallback_dt`] when its source is not given.
+pub const PLAN_RATE: &str = "the plan's sample_rate_hz";
 /// How many gaps, duplicates and outliers a summary lists (all are counted).
 pub const LIST_CAP: usize = 100;
 
@@ -216,11 +219,15 @@ pub struct LogOptions {
     /// description beside the log (`<log>.toml`) when there is one, else
     /// the format detected from the log.
     pub spec: Option<super::spec::LogSpec>,
-    /// The nominal interval (s) of a log whose time stamps cannot give it
-    /// (the PSINS float32 layout) when neither `nominal_dt` nor the
-    /// description's sample rate is given: the interval of the plan the
-    /// log was recorded for (messages call it the plan's sample_rate_hz).
+    /// The interval (s) of the plan the log was recorded for: the nominal
+    /// interval of a log whose time stamps cannot give it (the PSINS
+    /// float32 layout) when neither `nominal_dt` nor the description's
+    /// sample rate is given; like a stated one it must match the first
+    /// differences (checked after `min_rate`, whose message says more).
     pub fallback_dt: Option<f64>,
+    /// Who states `fallback_dt`, for messages (`sample_rate_hz of the
+    /// plan 'x'`); `None`: "the plan's sample_rate_hz".
+    pub fallback_source: Option<String>,
 }
 
 impl LogOptions {
@@ -285,7 +292,11 @@ impl<S: RawSource> SampleStream<S> {
             Some(d) => {
                 if let Some(f) = &first {
                     let by = opts.nominal_source.as_deref().unwrap_or("the caller");
-                    timing::check_stated(&path, summary.format, d, by, f)
+                    let stated = match summary.format {
+                        LogFormat::Psins => Stated::Psins,
+                        _ => Stated::Caller,
+                    };
+                    timing::check_stated(&path, stated, d, by, f)
                         .map_err(LogError::RateMismatch)?;
                 }
                 (d, IntervalSource::Given)
@@ -314,6 +325,14 @@ impl<S: RawSource> SampleStream<S> {
                     min_hz: *min_hz,
                     why: why.clone(),
                 })));
+            }
+        }
+        if let (Some(d), Some(f)) = (opts.fallback_dt, &first) {
+            // The plan's rate, unless it already is the nominal one.
+            if opts.nominal_dt != Some(d) {
+                let by = opts.fallback_source.as_deref().unwrap_or(PLAN_RATE);
+                timing::check_stated(&path, Stated::Plan, d, by, f)
+                    .map_err(LogError::RateMismatch)?;
             }
         }
         let place = summary.place;

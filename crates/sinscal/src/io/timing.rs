@@ -15,7 +15,6 @@
 
 use super::error::RateMismatch;
 use super::record::{significant, Place, RawRecord};
-use super::LogFormat;
 
 /// Number of first time differences whose median is the nominal interval.
 pub const MEDIAN_OF: usize = 64;
@@ -95,12 +94,23 @@ pub(crate) fn first_differences<'a>(
     })
 }
 
+/// Who states an interval, which says how to mend a mismatch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Stated {
+    /// The caller or a log description, for a log whose stamps can give it.
+    Caller,
+    /// The caller or a log description, for a PSINS log, which needs one.
+    Psins,
+    /// The plan the log was recorded for.
+    Plan,
+}
+
 /// Refuses a stated interval `stated_dt` (s) that the first differences
 /// contradict: farther from their mean than [`RATE_TOLERANCE`] of itself
 /// plus the stamps' rounding.
 pub(crate) fn check_stated(
     path: &str,
-    format: LogFormat,
+    stated: Stated,
     stated_dt: f64,
     stated_by: &str,
     first: &FirstDifferences,
@@ -109,11 +119,12 @@ pub(crate) fn check_stated(
     if first.mean_of == 0 || (first.mean - stated_dt).abs() <= tolerance_s {
         return Ok(());
     }
-    let hint = match format {
-        LogFormat::Psins => {
+    let hint = match stated {
+        Stated::Psins => {
             "state the log's own rate (a PSINS log needs one: every record gets its interval)"
         }
-        _ => "state the log's own rate, or leave the rate out: it is then the median of the first 64 time differences",
+        Stated::Caller => "state the log's own rate, or leave the rate out: it is then the median of the first 64 time differences",
+        Stated::Plan => "give the plan the rate the log was recorded at ([bench] sample_rate_hz), or read the log with the plan it was recorded for",
     };
     Err(Box::new(RateMismatch {
         path: path.to_string(),

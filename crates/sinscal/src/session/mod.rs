@@ -67,6 +67,7 @@ impl LogSetup {
                     .then_some((limit.refuse_below_hz, limit.why)),
                 spec: None,
                 fallback_dt: Some(dt),
+                fallback_source: Some(plan_rate_source(plan)),
             },
             warn_below_hz: limit.warn_below_hz,
             plan_warning,
@@ -83,6 +84,11 @@ impl LogSetup {
             )
         })
     }
+}
+
+/// How messages name the sample rate `plan` states.
+pub fn plan_rate_source(plan: &Plan) -> String {
+    format!("sample_rate_hz of the plan '{}'", plan.name)
 }
 
 /// A log that can be read only once asked for more passes.
