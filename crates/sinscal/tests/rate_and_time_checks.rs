@@ -555,3 +555,57 @@ fn a_psins_log_whose_times_float32_cannot_resolve_is_refused_saying_why() {
         ],
     );
 }
+
+// ------------------------------------------------------ a plan's times
+
+/// The default plan at 100 Hz (30 s alignments, 10 s navigations), its
+/// first operation starting at `start_s` and the others after it.
+fn plan_from(start_s: f64) -> Result<sinscal::plan::Plan, String> {
+    let mut file = sinscal::plan::Plan::default_plan().to_file();
+    file.bench.sample_rate_hz = 100.0;
+    file.defaults.align_s = 30.0;
+    file.defaults.nav_s = 10.0;
+    for (i, o) in file.operations.iter_mut().enumerate() {
+        o.start_s = (i == 0).then_some(start_s);
+    }
+    sinscal::plan::Plan::from_file(file, "far").map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_plan_whose_times_float64_cannot_resolve_at_its_rate_is_refused() {
+    // float64 has 53 significant bits: its step at t in [2^k, 2^(k+1)) is
+    // 2^(k-52), 2^-9 s (20 % of 0.01 s) at 1e13 s, 0.125 s at 1e15 s,
+    // where consecutive stamps at 100 Hz no longer increase. It resolves
+    // 0.01 s to 0.1 % below 2^36 s.
+    assert_eq!(sinscal::plan::time_limit(0.01), 2f64.powi(36));
+    for start in [1e13, 1e15, -1e15] {
+        let e = error(plan_from(start));
+        assert_mentions(
+            &format!("start_s = {start}"),
+            &e,
+            &[
+                "operation[1].start_s",
+                "float64 steps by",
+                "0.01 s",
+                "68719476736 s",
+            ],
+        );
+    }
+    // Unix time (1.7e9 s, steps of 2.4e-7 s) is resolved: simulated, every
+    // time increases by the interval to 0.1 %.
+    let plan = plan_from(1.7e9).unwrap();
+    let unit = sinscal::imu::UnitSpec::preset("nav").unwrap();
+    let samples = common::simulated_samples(&plan, &unit, 3);
+    let op = &plan.operations[0];
+    let first: Vec<&ImuSample> = samples.iter().filter(|s| s.t <= op.end()).collect();
+    assert!(first.len() > 1000);
+    for w in first.windows(2) {
+        let d = w[1].t - w[0].t;
+        assert!(
+            (d - 0.01).abs() <= 1e-3 * 0.01,
+            "{} → {}: {d}",
+            w[0].t,
+            w[1].t
+        );
+    }
+}

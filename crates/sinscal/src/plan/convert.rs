@@ -134,6 +134,7 @@ impl Plan {
 
         let mut operations = Vec::with_capacity(file.operations.len());
         let mut next_start = 0.0;
+        let mut origin: Option<String> = None;
         for (i, o) in file.operations.iter().enumerate() {
             let f = |name: &str| format!("operation[{}].{}", i + 1, name);
             let orient = match (o.orientation.is_empty(), &o.attitude) {
@@ -255,6 +256,7 @@ impl Plan {
                             format!("expected a finite time, got {t}"),
                         ));
                     }
+                    origin = Some(f("start_s"));
                     if t < next_start - b.gap_s - 1e-9 && i > 0 {
                         return Err(err(
                             f("start_s"),
@@ -265,6 +267,11 @@ impl Plan {
                 }
                 None => next_start,
             };
+            // Named by the start_s that set this operation's time base.
+            resolvable(start, start + duration, b.sample_rate_hz).map_err(|m| {
+                let field = origin.clone().unwrap_or_else(|| f("start_s"));
+                err(field, m)
+            })?;
             check_operation_size(duration, b.output_rate_hz, &parts)
                 .map_err(|(field, m)| err(f(&field), m))?;
             let op = Operation {
@@ -292,6 +299,40 @@ impl Plan {
             file,
         })
     }
+}
+
+/// How finely float64 must resolve a sample interval at the plan's times:
+/// to 0.1 %, the readers' tolerance of a stated rate
+/// (`io::stream::RATE_TOLERANCE`), so that the log's stamps give its rate.
+pub const TIME_RESOLUTION: f64 = 1e-3;
+
+/// Refuses an operation from `start` to `end` (s) whose times float64
+/// steps through by more than [`TIME_RESOLUTION`] of the sample interval:
+/// the simulated stamps would be quantized (by ±20 % of 0.01 s at 1e13 s)
+/// or not increase at all (1e15 s).
+fn resolvable(start: f64, end: f64, rate_hz: f64) -> Result<(), String> {
+    let dt = 1.0 / rate_hz;
+    let t = start.abs().max(end.abs());
+    let step = ulp(t);
+    if step <= TIME_RESOLUTION * dt {
+        return Ok(());
+    }
+    Err(format!(
+        "the operation starts at {start} s: float64 steps by {step:e} s at the operation's times (up to {end} s), more          than 0.1 % of the sample interval {dt} s ({rate_hz} Hz), so the log's time stamps          could not give their intervals; expected times below {} s (a time origin nearer 0)",
+        time_limit(dt)
+    ))
+}
+
+/// The distance from |t| to the next float64 away from zero.
+fn ulp(t: f64) -> f64 {
+    let a = t.abs();
+    f64::from_bits(a.to_bits() + 1) - a
+}
+
+/// The power of two from which float64 steps by more than
+/// [`TIME_RESOLUTION`] of `dt`: the step in [2^e, 2^(e+1)) is 2^(e−52).
+pub fn time_limit(dt: f64) -> f64 {
+    2f64.powi((52.0 + (TIME_RESOLUTION * dt).log2()).floor() as i32 + 1)
 }
 
 fn positive(v: f64) -> Result<(), String> {

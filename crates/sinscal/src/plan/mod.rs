@@ -21,7 +21,7 @@ mod parse;
 mod rate;
 mod size;
 
-pub use convert::DEFAULT_PLAN_TOML;
+pub use convert::{time_limit, DEFAULT_PLAN_TOML, TIME_RESOLUTION};
 pub use error::PlanError;
 pub use file::{
     AttitudeFile, AxisFile, DefaultsFile, OperationFile, PlanFile, RecordingFile, SiteFile,
