@@ -21,3 +21,4 @@ mod log_formats_cli;
 mod malformed_files;
 mod noise_cli;
 mod study_folders_and_sensor_range;
+mod unused_samples;

@@ -151,6 +151,9 @@ impl<O: NavObserver> NavObserver for AlignmentTime<'_, O> {
     fn on_operation_end(&mut self, op: usize) -> Result<(), O::Error> {
         self.inner.on_operation_end(op)
     }
+    fn on_unused(&mut self, u: &crate::nav::Unused) -> Result<(), O::Error> {
+        self.inner.on_unused(u)
+    }
 }
 
 /// The stored nominal model at the size of the unit's term set.

@@ -7,12 +7,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use sinscal::calibration::file::{Algorithm, CalibrationFile, InnovationEntry, LinearizationEntry};
-use sinscal::calibration::{
-    calibrate as run_calibration, calibrate_observed, CalibrationOptions, Linearization,
-};
+use sinscal::calibration::{calibrate_observed, CalibrationOptions, Linearization};
 use sinscal::earth::WGS84_OMEGA;
 use sinscal::imu::{AlignmentMode, Param, UnitSpec};
 use sinscal::io::Outputs;
+use sinscal::nav::{FanOut, UnusedWatch};
 use sinscal::noise::{self, SensorKind};
 use sinscal::plan::Plan;
 use sinscal::report::tables::{estimate_table, original_table};
@@ -209,13 +208,27 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     // The noise-model check watches the first pass (so a pipe is checked too).
     let mut check = noise_check(plan, unit, imu);
     let source = || log.open();
+    // And which samples no operation used.
+    let mut watch = UnusedWatch::default();
     let result = match check.as_mut() {
-        Some(c) => calibrate_observed(plan, unit, opts, source, c),
-        None => run_calibration(plan, unit, opts, source),
+        Some(c) => {
+            let mut both = FanOut {
+                first: &mut watch,
+                second: c,
+            };
+            calibrate_observed(plan, unit, opts, source, &mut both)
+        }
+        None => calibrate_observed(plan, unit, opts, source, &mut watch),
     }
     .with_context(|| format!("calibrating {}", imu.display()));
     pb.finish_and_clear();
     let result = result?;
+    if let Some(w) = watch
+        .unused
+        .and_then(|u| u.warning(&imu.display().to_string(), plan))
+    {
+        eprintln!("warning: {w}");
+    }
     if let Some(c) = check {
         print_noise_check(c.finish(), imu);
     }

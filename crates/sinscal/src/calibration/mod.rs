@@ -272,6 +272,9 @@ where
     fn on_operation_end(&mut self, op: usize) -> Result<(), Self::Error> {
         Ok(self.inner.on_operation_end(op)?)
     }
+    fn on_unused(&mut self, u: &crate::nav::Unused) -> Result<(), Self::Error> {
+        Ok(self.inner.on_unused(u)?)
+    }
 }
 
 /// One calibration pass with the structured filter; `prior_mean` is the

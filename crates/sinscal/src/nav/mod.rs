@@ -17,7 +17,10 @@ mod strapdown;
 
 pub use align::{AlignAccumulator, Alignment};
 pub use error::NavError;
-pub use observer::{FanOut, NavObserver, NavRecord, NoObserver, RecordCollector, StepView};
+pub use observer::{
+    FanOut, NavObserver, NavRecord, NoObserver, RecordCollector, StepView, Unused, UnusedStretch,
+    UnusedWatch,
+};
 pub use rotation::{attitude_error, quaternion_from_dcm, skew};
 pub use run::{run_plan, NavOptions};
 pub use strapdown::{Navigator, LAT_REFRESH_RAD};

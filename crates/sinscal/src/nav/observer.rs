@@ -6,6 +6,7 @@ use nalgebra::{Matrix3, UnitQuaternion};
 use super::align::Alignment;
 use super::error::NavError;
 use crate::io::ImuSample;
+use crate::plan::Plan;
 
 /// One navigation output (default 10 Hz).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,6 +87,132 @@ pub trait NavObserver {
     fn on_operation_end(&mut self, _op: usize) -> Result<(), Self::Error> {
         Ok(())
     }
+    /// Once, at the end of a run that read its log to the end: the samples
+    /// no operation used. An observer that wraps another must pass it on.
+    fn on_unused(&mut self, _unused: &Unused) -> Result<(), Self::Error> {
+        Ok(())
+    }
+}
+
+/// A run of consecutive samples that no operation used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnusedStretch {
+    /// The operation the samples come before (from 0); the number of
+    /// operations: after the last one.
+    pub before_op: usize,
+    pub count: u64,
+    /// The first and the last sample's time (s, the end of its interval).
+    pub first_t: f64,
+    pub last_t: f64,
+}
+
+/// The samples of a log that no operation of the plan used (before the
+/// first, between operations, after the last), stretch by stretch.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Unused {
+    pub stretches: Vec<UnusedStretch>,
+    /// Why the log was not read to its end after the last operation (a
+    /// record it could not read), when it was not.
+    pub unread: Option<String>,
+}
+
+impl Unused {
+    /// Counts `s`, a sample before operation `before_op`.
+    pub(super) fn add(&mut self, before_op: usize, s: &ImuSample) {
+        match self.stretches.last_mut() {
+            Some(u) if u.before_op == before_op => {
+                u.count += 1;
+                u.last_t = s.t;
+            }
+            _ => self.stretches.push(UnusedStretch {
+                before_op,
+                count: 1,
+                first_t: s.t,
+                last_t: s.t,
+            }),
+        }
+    }
+
+    pub fn total(&self) -> u64 {
+        self.stretches.iter().map(|u| u.count).sum()
+    }
+
+    /// The stretches worth a warning for a plan of `n_ops` operations,
+    /// `gap_s` apart, at the interval `dt`: after the last operation, and
+    /// any longer than a re-orientation between operations (`gap_s` and a
+    /// sample at either end); before the first, any.
+    pub fn unexpected(&self, n_ops: usize, gap_s: f64, dt: f64) -> Vec<&UnusedStretch> {
+        self.stretches
+            .iter()
+            .filter(|u| {
+                u.before_op == 0
+                    || u.before_op >= n_ops
+                    || u.last_t - u.first_t + dt > gap_s + 2.0 * dt
+            })
+            .collect()
+    }
+}
+
+impl Unused {
+    /// The warning for the samples of `log` that `plan` did not use where
+    /// a plan should ([`Unused::unexpected`]), and for a tail that could
+    /// not be read; `None` when there is nothing to say.
+    pub fn warning(&self, log: &str, plan: &Plan) -> Option<String> {
+        let n = plan.operations.len();
+        let dt = 1.0 / plan.sample_rate_hz;
+        let found = self.unexpected(n, plan.gap_s, dt);
+        let mut parts: Vec<String> = found
+            .iter()
+            .map(|u| {
+                let at = if u.before_op == 0 {
+                    "before operation 1".to_string()
+                } else if u.before_op >= n {
+                    format!(
+                        "after the last operation (operation {n} ends at {} s)",
+                        plan.operations[n - 1].end()
+                    )
+                } else {
+                    format!(
+                        "between operations {} and {} (more than the plan's gap_s of {} s)",
+                        u.before_op,
+                        u.before_op + 1,
+                        plan.gap_s
+                    )
+                };
+                format!("{} {at}, t {} s to {} s", u.count, u.first_t, u.last_t)
+            })
+            .collect();
+        if let Some(e) = &self.unread {
+            parts.push(format!(
+                "the log past the last operation could not be read: {e}"
+            ));
+        }
+        if parts.is_empty() {
+            return None;
+        }
+        let count: u64 = found.iter().map(|u| u.count).sum();
+        Some(format!(
+            "{log}: {count} sample(s) that no operation of the plan used: {}; the log holds more than the plan (an operation missing from it, or times in another base?)",
+            parts.join("; ")
+        ))
+    }
+}
+
+/// Keeps what a run says of the samples no operation used.
+#[derive(Debug, Clone, Default)]
+pub struct UnusedWatch {
+    pub unused: Option<Unused>,
+}
+
+impl NavObserver for UnusedWatch {
+    type Error = NavError;
+    fn wants_steps(&self) -> bool {
+        false
+    }
+    fn on_unused(&mut self, unused: &Unused) -> Result<(), NavError> {
+        self.unused = Some(unused.clone());
+        Ok(())
+    }
 }
 
 /// Hands every navigation event to two observers (e.g. the filter's model
@@ -130,6 +257,10 @@ where
     fn on_operation_end(&mut self, op: usize) -> Result<(), A::Error> {
         self.first.on_operation_end(op)?;
         self.second.on_operation_end(op).map_err(Into::into)
+    }
+    fn on_unused(&mut self, u: &Unused) -> Result<(), A::Error> {
+        self.first.on_unused(u)?;
+        self.second.on_unused(u).map_err(Into::into)
     }
 }
 

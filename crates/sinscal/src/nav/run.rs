@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use super::align::{check_units, AlignAccumulator};
 use super::error::NavError;
-use super::observer::{NavObserver, NavRecord, StepView};
+use super::observer::{NavObserver, NavRecord, StepView, Unused};
 use super::strapdown::Navigator;
 use crate::imu::AlignmentMode;
 use crate::io::{ImuSample, LogError};
@@ -132,6 +132,7 @@ where
         last_sample: (Vector3::zeros(), Vector3::zeros()),
     };
     let mut samples = samples.into_iter();
+    let mut unused = Unused::default();
     // A sample handed back by one of the phase loops below (the first it
     // did not take), to go through the full checks here.
     let mut carried: Option<ImuSample> = None;
@@ -144,6 +145,7 @@ where
             },
         };
         if k >= ops.len() {
+            unused.add(k, &s);
             break;
         }
         // Gaps: a quarter interval of timing jitter. Boundaries: the
@@ -156,10 +158,12 @@ where
             k += 1;
         }
         if k >= ops.len() {
+            unused.add(k, &s);
             break;
         }
         let (op_start, nav_start, _) = bounds[k];
         if s.t - s.dt < op_start - half {
+            unused.add(k, &s);
             continue; // before this operation (or mostly before its start)
         }
         let state = st.get_or_insert_with(new_state);
@@ -208,7 +212,18 @@ where
         finish_operation(plan, k, st.take(), observer)?;
         k += 1;
     }
-    Ok(())
+    // The rest of the log, counted only: a record past the plan that
+    // cannot be read ends the count, not the run.
+    for s in samples {
+        match s {
+            Ok(s) => unused.add(k, &s),
+            Err(e) => {
+                unused.unread = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    observer.on_unused(&unused)
 }
 
 /// What the phase loops need of the operation they are in.

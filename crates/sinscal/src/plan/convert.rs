@@ -318,7 +318,7 @@ fn resolvable(start: f64, end: f64, rate_hz: f64) -> Result<(), String> {
         return Ok(());
     }
     Err(format!(
-        "the operation starts at {start} s: float64 steps by {step:e} s at the operation's times (up to {end} s), more          than 0.1 % of the sample interval {dt} s ({rate_hz} Hz), so the log's time stamps          could not give their intervals; expected times below {} s (a time origin nearer 0)",
+        "the operation starts at {start} s: float64 steps by {step:e} s at the operation's times (up to {end} s), more than 0.1 % of the sample interval {dt} s ({rate_hz} Hz), so the log's time stamps could not give their intervals; expected times below {} s (a time origin nearer 0)",
         time_limit(dt)
     ))
 }
