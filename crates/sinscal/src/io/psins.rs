@@ -68,7 +68,7 @@ impl<R: Read> PsinsRecords<R> {
 impl<R: Read> RawSource for PsinsRecords<R> {
     fn non_increasing(&self, record: u64, t: f64, prev: f64) -> LogError {
         let step = ulp_f32(t);
-        if !(step < self.dt) {
+        if step >= self.dt || step.is_nan() {
             let why = Unresolved {
                 record,
                 t,
@@ -213,7 +213,7 @@ impl PsinsWriter {
         self.records += 1;
         let step = ulp_f32(s.t);
         // Also refuses a NaN step (a time beyond float32's range).
-        if !(step < s.dt) {
+        if step >= s.dt || step.is_nan() {
             let why = Unresolved {
                 record: self.records,
                 t: s.t,

@@ -130,18 +130,10 @@ pub fn significant(x: f64, digits: i32) -> String {
 }
 
 /// A small stack buffer for the digits of one number.
+#[derive(Default)]
 struct Digits {
     bytes: [u8; 32],
     len: usize,
-}
-
-impl Default for Digits {
-    fn default() -> Self {
-        Digits {
-            bytes: [0; 32],
-            len: 0,
-        }
-    }
 }
 
 impl std::fmt::Write for Digits {

@@ -300,7 +300,7 @@ impl DtRun {
             + self.rounding
             + RATE_TOLERANCE * span
             + 4.0 * f64::EPSILON * (r.t.abs() + self.total);
-        ((self.total - span).abs() > tolerance).then(|| DtMismatch {
+        ((self.total - span).abs() > tolerance).then_some(DtMismatch {
             dt,
             spacing: span,
             prev_t: from_t,
