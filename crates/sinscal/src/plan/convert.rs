@@ -267,13 +267,14 @@ impl Plan {
                 }
                 None => next_start,
             };
-            // Named by the start_s that set this operation's time base.
+            check_operation_size(duration, b.output_rate_hz, &parts)
+                .map_err(|(field, m)| err(f(&field), m))?;
+            // After the size, which says more of a huge duration; named by
+            // the start_s that set this operation's time base.
             resolvable(start, start + duration, b.sample_rate_hz).map_err(|m| {
                 let field = origin.clone().unwrap_or_else(|| f("start_s"));
                 err(field, m)
             })?;
-            check_operation_size(duration, b.output_rate_hz, &parts)
-                .map_err(|(field, m)| err(f(&field), m))?;
             let op = Operation {
                 name: o.name.clone().unwrap_or_else(|| format!("op{}", i + 1)),
                 initial,
