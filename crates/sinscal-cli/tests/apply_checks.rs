@@ -1,9 +1,10 @@
 //! What `apply` and `convert` check of the time in the log they read and
-//! write: a `--sample-rate-hz` the time stamps contradict and a `dt`
-//! column that contradicts them are errors naming the file (and the line),
-//! `apply` lists the log's gaps as `calibrate` and `navigate` do, and a log
-//! whose times float32 cannot resolve is not converted to the PSINS
-//! float32 layout. A refused run leaves no output behind.
+//! write: a `--sample-rate-hz` (or a plan's rate) the time stamps
+//! contradict and a `dt` column that contradicts them are errors naming
+//! the file (and the line); both list the log's gaps as `calibrate` and
+//! `navigate` do; a log whose times float32 cannot resolve is not
+//! converted to the PSINS float32 layout. A refused run leaves no output
+//! behind. With the log's own rate, `apply` removes the true errors.
 
 use crate::common::*;
 
@@ -266,7 +267,7 @@ fn a_plan_rate_the_time_stamps_contradict_is_refused() {
 }
 
 #[test]
-fn apply_lists_the_gaps_of_its_log() {
+fn apply_and_convert_list_the_gaps_of_their_log() {
     let dir = tempfile::tempdir().unwrap();
     let (run, cal, calibrate_stderr) = calibrated_run(dir.path());
     let imu = run.join("imu.csv");
@@ -285,6 +286,10 @@ fn apply_lists_the_gaps_of_its_log() {
         note.contains("1 gap(s) in the time stamps, at line "),
         "{note}"
     );
+    let bin = dir.path().join("imu.bin");
+    let r = sinscal(&["convert", "--in", s(&imu), "--out", s(&bin)]);
+    assert_ok(&r);
+    assert!(stderr(&r).lines().any(|l| l == note), "{}", stderr(&r));
 }
 
 #[test]

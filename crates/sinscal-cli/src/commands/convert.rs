@@ -31,7 +31,8 @@ pub struct ConvertArgs {
     /// column map (e.g. rates in deg/s and g, time in ms).
     #[arg(long, conflicts_with = "to")]
     pub out_spec: Option<PathBuf>,
-    /// Nominal sample rate (Hz), as for `apply`.
+    /// Nominal sample rate (Hz), as for `apply` (checked against the time
+    /// stamps alike).
     #[arg(long, value_parser = positive_rate)]
     pub sample_rate_hz: Option<f64>,
 }
@@ -87,6 +88,7 @@ pub fn run(args: ConvertArgs) -> Result<()> {
             |s| *s,
         )
         .with_context(|| format!("converting {}", args.input.display()))?;
+    log.print_summary();
     let to = match &out_spec {
         Some(s) => format!("CSV by {}", s.source),
         None => format.name().to_string(),
