@@ -92,6 +92,13 @@ impl ImuLog {
         Ok(self)
     }
 
+    /// The log was recorded for `plan`: its sample rate must match the
+    /// time stamps, and is the rate of a PSINS log that states none.
+    pub fn recorded_for(&mut self, plan: &Plan) {
+        self.opts.fallback_dt = Some(1.0 / plan.sample_rate_hz);
+        self.opts.fallback_source = Some(session::plan_rate_source(plan));
+    }
+
     /// Opens the log with the run's options; the first opening of a run
     /// of a plan warns about a sample rate in the grey zone.
     pub fn open(&self) -> Result<LogSamples, LogError> {
@@ -106,21 +113,33 @@ impl ImuLog {
         Ok(samples)
     }
 
-    /// Opens the log with its description and a nominal interval only (no
-    /// plan's bounds), with the report of the reading.
-    pub fn open_plain(&self, nominal_dt: Option<f64>) -> Result<(LogSamples, LogReport), LogError> {
+    /// Opens the log with its description, the plan's rate when it was
+    /// [`Self::recorded_for`] one, and a nominal interval only (no plan's
+    /// bounds), stated by `stated_by` (for messages: the time
+    /// stamps must match it), with the report of the reading, which
+    /// [`Self::print_summary`] then prints.
+    pub fn open_plain(
+        &self,
+        nominal_dt: Option<f64>,
+        stated_by: &str,
+    ) -> Result<(LogSamples, LogReport), LogError> {
         let opts = LogOptions {
             nominal_dt,
+            nominal_source: nominal_dt.map(|_| stated_by.to_string()),
             spec: self.opts.spec.clone(),
+            fallback_dt: self.opts.fallback_dt,
+            fallback_source: self.opts.fallback_source.clone(),
             ..LogOptions::default()
         };
-        open_log_with(&self.path, &opts)
+        let (samples, report) = open_log_with(&self.path, &opts)?;
+        *self.last.borrow_mut() = Some(report.clone());
+        Ok((samples, report))
     }
 
     /// Streams the log through `map` into `out` (`out_format`, or the CSV
     /// layout of `out_spec`), the log read once (a pipe or `-` works),
-    /// with `rate` (Hz) as its nominal rate when given; returns the number
-    /// of samples and the log's format.
+    /// with `rate` (Hz, `--sample-rate-hz`) as its nominal rate when
+    /// given; returns the number of samples and the log's format.
     pub fn transcode(
         &self,
         out: &Path,
@@ -132,7 +151,7 @@ impl ImuLog {
     ) -> Result<(u64, LogFormat)> {
         let mut outputs = Outputs::new(inputs);
         let target = outputs.check(out)?;
-        let (samples, report) = self.open_plain(rate.map(|r| 1.0 / r))?;
+        let (samples, report) = self.open_plain(rate.map(|r| 1.0 / r), "--sample-rate-hz")?;
         let (with_dt, from) = {
             let r = report.get();
             (r.has_dt, r.format)

@@ -6,6 +6,7 @@
 mod common;
 
 mod apply;
+mod apply_checks;
 mod bad_input_cli;
 mod binlog;
 mod compare_model;
@@ -21,3 +22,4 @@ mod malformed_files;
 mod noise_cli;
 mod simulate_refusals;
 mod study_folders_and_sensor_range;
+mod unused_samples;

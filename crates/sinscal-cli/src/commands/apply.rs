@@ -32,7 +32,9 @@ pub struct ApplyArgs {
     pub out: PathBuf,
     /// Nominal sample rate (Hz): the interval of the first sample and of a
     /// sample after a gap; default: the median of the log's first time
-    /// differences.
+    /// differences. A rate the time stamps contradict (their mean interval
+    /// over the first 64 differences, to 0.1 % and their rounding) is an
+    /// error naming both.
     #[arg(long, value_parser = positive_rate)]
     pub sample_rate_hz: Option<f64>,
     /// Use estimates beyond 10 times their prior σ (refused otherwise: a
@@ -43,6 +45,7 @@ pub struct ApplyArgs {
     /// plan's nominal one (no gyro noise in the compensated accelerometers);
     /// without it, the change of the rate tracked at 5 Hz. A plan without
     /// start_s times is segmented against the log first (a second pass).
+    /// Its sample_rate_hz must match the time stamps, as the flag's.
     #[arg(long)]
     pub plan: Option<PathBuf>,
 }
@@ -63,7 +66,7 @@ pub fn run(args: ApplyArgs) -> Result<()> {
     let format = LogFormat::from_extension(&args.out).unwrap_or(LogFormat::Csv);
     let mut comp = Compensator::try_new(InstrumentErrors::new(p))
         .with_context(|| format!("{}: cannot compensate with it", args.calibration.display()))?;
-    let log = ImuLog::resolve(&args.imu, &args.log)?;
+    let mut log = ImuLog::resolve(&args.imu, &args.log)?;
     let spec_file = log.spec_input();
     let mut inputs = vec![
         (args.imu.as_path(), "log"),
@@ -75,7 +78,9 @@ pub fn run(args: ApplyArgs) -> Result<()> {
     let rate_source = match &args.plan {
         Some(path) => {
             inputs.push((path.as_path(), "plan"));
-            let plan = log.timed(sinscal::plan::Plan::from_path(path)?)?;
+            let plan = sinscal::plan::Plan::from_path(path)?;
+            log.recorded_for(&plan);
+            let plan = log.timed(plan)?;
             comp = comp.with_plan(&plan);
             format!("size-effect ω̇ from the plan {}", plan.name)
         }
@@ -89,6 +94,7 @@ pub fn run(args: ApplyArgs) -> Result<()> {
             comp.apply(s)
         })
         .with_context(|| format!("compensating {}", args.imu.display()))?;
+    log.print_summary();
     println!(
         "compensated {n} samples with {} -> {} ({}; {rate_source})",
         args.calibration.display(),
