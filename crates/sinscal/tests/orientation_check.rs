@@ -12,7 +12,7 @@ use sinscal::calibration::{CalibrationError, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::ImuSample;
 use sinscal::nav::{run_plan, NavOptions, RecordCollector};
-use sinscal::orientation::{check, verify, OrientationError};
+use sinscal::orientation::{check, heading_bounds, verify, OrientationError};
 use sinscal::plan::Plan;
 use sinscal::sim;
 
@@ -171,4 +171,148 @@ fn a_navigation_grade_unit_is_held_to_a_tight_heading() {
         matches!(err, OrientationError::Heading { op: 3, .. }),
         "{err}"
     );
+}
+
+/// The alignments of a self-aligned navigation of `samples` on `plan`.
+fn self_alignments(plan: &Plan, samples: &[ImuSample]) -> Vec<sinscal::nav::Alignment> {
+    let mut out = RecordCollector::default();
+    run_plan(
+        plan,
+        samples.iter().map(|s| Ok(*s)),
+        NavOptions::default(),
+        &mut out,
+    )
+    .unwrap();
+    out.alignments
+}
+
+#[test]
+fn self_alignment_refuses_a_wrong_up_axis_naming_the_operation() {
+    // The nav unit self-aligns; operation 1 is z up, the plan says y up.
+    let plan = short_plan();
+    let unit = UnitSpec::preset("nav").unwrap();
+    assert_eq!(unit.alignment, AlignmentMode::SelfAlign);
+    let samples = common::simulated_samples(&plan, &unit, 8);
+    assert_eq!(plan.to_file().operations[0].orientation, "E=+x N=+y U=+z");
+    let wrong = relabel(&plan, 0, "E=+x N=-z U=+y");
+    let opts = CalibrationOptions::for_unit(&unit);
+    let err = common::calibrate_samples(&wrong, &unit, &opts, &samples).unwrap_err();
+    eprintln!("{err}");
+    assert!(
+        matches!(
+            err,
+            CalibrationError::Orientation(OrientationError::Up { op: 1, up_deg, .. })
+                if (up_deg - 90.0).abs() < 1.0
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("operation 1"), "{err}");
+}
+
+#[test]
+fn self_alignment_refuses_a_90_degree_heading_slip_naming_the_operation() {
+    let plan = short_plan();
+    let unit = UnitSpec::preset("nav").unwrap();
+    let samples = common::simulated_samples(&plan, &unit, 9);
+    let opts = CalibrationOptions::for_unit(&unit);
+    // Operation 2 turns about E: its heading against the gyrocompass.
+    assert_eq!(plan.to_file().operations[1].orientation, "E=+x N=+y U=+z");
+    let wrong = relabel(&plan, 1, "E=-y N=+x U=+z");
+    let checks = check(&wrong, &unit, &self_alignments(&wrong, &samples));
+    let c = &checks[1];
+    eprintln!("slipped op: {c:?}");
+    assert!((c.heading_deg.unwrap().abs() - 90.0).abs() < 1.0, "{c:?}");
+    assert!(!c.passed());
+    assert_eq!(checks.iter().filter(|c| !c.passed()).count(), 1);
+    // Through the calibration: its turn about E is then not about the
+    // plan's E either, but the heading is what is reported.
+    let err = common::calibrate_samples(&wrong, &unit, &opts, &samples).unwrap_err();
+    eprintln!("{err}");
+    assert!(
+        matches!(
+            err,
+            CalibrationError::Orientation(OrientationError::Heading { op: 2, .. })
+        ),
+        "{err}"
+    );
+    // Operation 1 turns about U, which a heading slip leaves alone: only
+    // the heading check can see it.
+    let wrong = relabel(&plan, 0, "E=-y N=+x U=+z");
+    let err = common::calibrate_samples(&wrong, &unit, &opts, &samples).unwrap_err();
+    eprintln!("{err}");
+    assert!(
+        matches!(
+            err,
+            CalibrationError::Orientation(OrientationError::Heading { op: 1, .. })
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("operation 1"), "{err}");
+}
+
+/// Every preset in either mode passes on clean logs (three seeds each);
+/// the heading σ of each, measured against the prediction from the plan
+/// alone ([`heading_bounds`]).
+#[test]
+fn clean_logs_pass_in_either_alignment_mode_for_every_preset() {
+    let plan = short_plan();
+    for preset in ["nav", "mems", "nav-46", "mems-46"] {
+        let predicted = heading_bounds(&plan, &UnitSpec::preset(preset).unwrap());
+        for mode in [AlignmentMode::SelfAlign, AlignmentMode::BenchHeading] {
+            let mut unit = UnitSpec::preset(preset).unwrap();
+            unit.alignment = mode;
+            for seed in [11, 12, 13] {
+                let samples = common::simulated_samples(&plan, &unit, seed);
+                let (checks, turns) = common::check_plan(&plan, &unit, mode, &samples);
+                let checks =
+                    checks.unwrap_or_else(|e| panic!("{preset} {mode:?} seed {seed}: {e}"));
+                let worst = checks
+                    .iter()
+                    .filter_map(|c| c.heading_deg.map(|h| h.abs() / c.heading_sigma_deg))
+                    .fold(0.0, f64::max);
+                let worst_turn = turns
+                    .iter()
+                    .map(|t| (t.measured_deg - t.planned_deg).abs())
+                    .fold(0.0, f64::max);
+                eprintln!(
+                    "{preset} {mode:?} seed {seed}: heading σ {:.2}° (predicted {:.2}°), bound {:.2}°, checked {}, largest |heading|/σ {worst:.2}; up {:.3}° (bound {:.2}°); largest turn error {worst_turn:.3}° (bound ≥ {:.2}°)",
+                    checks[0].heading_sigma_deg,
+                    predicted[0].sigma_deg,
+                    checks[0].heading_bound_deg,
+                    checks.iter().filter(|c| c.heading_deg.is_some()).count(),
+                    checks.iter().map(|c| c.up_deg).fold(0.0, f64::max),
+                    checks[0].up_bound_deg,
+                    turns.iter().map(|t| t.bound_deg).fold(f64::INFINITY, f64::min),
+                );
+                assert!(checks.iter().all(|c| c.passed()), "{checks:?}");
+                assert!(turns.iter().all(|t| t.passed()), "{turns:?}");
+                assert_eq!(turns.len(), plan.operations.len());
+                // The prediction from the plan is the σ the data get.
+                for (c, p) in checks.iter().zip(&predicted) {
+                    assert!((c.heading_sigma_deg / p.sigma_deg - 1.0).abs() < 0.05);
+                    assert_eq!(c.heading_deg.is_some(), p.checked);
+                }
+            }
+        }
+        // The gyros of the 27 terms check every heading of 14 operations;
+        // the mems-46 g-sensitivity (~70° of heading) leaves them unchecked.
+        assert_eq!(
+            predicted.iter().all(|p| p.checked),
+            preset != "mems-46",
+            "{preset}: {predicted:?}"
+        );
+    }
+}
+
+#[test]
+fn one_mems_operation_leaves_the_heading_unchecked_and_says_so() {
+    // One operation: b_g from the prior alone, 10 °/h against Ω·cosL.
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plans/multiposition-19.toml");
+    let plan = Plan::from_path(&path).unwrap();
+    let mems = heading_bounds(&plan, &UnitSpec::preset("mems").unwrap());
+    let nav = heading_bounds(&plan, &UnitSpec::preset("nav").unwrap());
+    eprintln!("mems {mems:?}\nnav {nav:?}");
+    assert!(!mems[0].checked && mems[0].sigma_deg > 30.0);
+    assert!(nav[0].checked && nav[0].bound_deg < 2.0);
 }

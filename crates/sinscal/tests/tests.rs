@@ -43,4 +43,5 @@ mod segment;
 mod smooth_turn;
 mod smoother;
 mod sub_sample_timing;
+mod turn_check;
 mod velocity_signatures;

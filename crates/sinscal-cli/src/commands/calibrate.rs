@@ -20,7 +20,9 @@ use sinscal::report::tables::{estimate_table, original_table};
 use crate::args::{at_least, load_plan, LogArgs};
 use crate::exit::SelfCheckFailed;
 use crate::imu_log::ImuLog;
-use crate::output::{plan_input, refs, spinner, unit_input, warn_unobserved};
+use crate::output::{
+    plan_input, refs, spinner, unit_input, warn_unchecked_headings, warn_unobserved,
+};
 
 /// Arguments of `sinscal calibrate`.
 #[derive(clap::Args)]
@@ -197,6 +199,9 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     let imu = log.path();
     if let Some(w) = alignment_warning(plan, unit, opts.alignment) {
         eprintln!("{w}");
+    }
+    if opts.check_orientation {
+        warn_unchecked_headings(plan, unit);
     }
     let pb = spinner("calibrating: alignment, navigation, telescopic Kalman filter");
     // The noise-model check watches the first pass (so a pipe is checked too).

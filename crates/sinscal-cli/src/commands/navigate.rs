@@ -6,14 +6,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use sinscal::imu::AlignmentMode;
+use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::{AtomicFile, Outputs};
 use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
+use sinscal::orientation::{GuardError, OrientationGuard};
 use sinscal::plan::Plan;
 
 use crate::args::{load_plan, LogArgs};
 use crate::imu_log::ImuLog;
-use crate::output::{plan_input, refs, Inputs};
+use crate::output::{plan_input, refs, unit_input, warn_unchecked_headings, Inputs};
 
 /// Arguments of `sinscal navigate`.
 #[derive(clap::Args)]
@@ -29,6 +30,11 @@ pub struct NavigateArgs {
     /// Alignment: self-align (gyrocompassing) or bench-heading.
     #[arg(long, default_value = "self-align")]
     pub alignment: AlignmentMode,
+    /// The unit's prior (a preset or a unit file, as calibrate's): the
+    /// bounds of the checks of the plan's orientations and turns against
+    /// the sensors.
+    #[arg(long, default_value = "nav")]
+    pub prior: String,
     /// Navigation output (CSV): a new or regular file, or a symbolic
     /// link to one (written through); never an input.
     #[arg(long)]
@@ -48,13 +54,23 @@ pub fn run(args: NavigateArgs) -> Result<()> {
     inputs.push((args.imu.clone(), "log"));
     let log = ImuLog::resolve(&args.imu, &args.log)?;
     inputs.extend(log.spec_input());
+    inputs.extend(unit_input(&args.prior));
+    let unit = UnitSpec::load(&args.prior)?;
     let plan = load_plan(args.plan.as_deref())?;
     let log = log.for_plan(&plan, None, args.reject_outliers)?;
     // Refuse a bad output before reading anything.
     Outputs::new(&refs(&inputs)).check_planned(&args.out)?;
-    let result = log
-        .timed(plan)
-        .and_then(|plan| navigate(&plan, &log, args.alignment, &args.out, args.json, &inputs));
+    let result = log.timed(plan).and_then(|plan| {
+        let job = NavigateJob {
+            plan: &plan,
+            unit: &unit,
+            log: &log,
+            mode: args.alignment,
+            out: &args.out,
+            json: args.json,
+        };
+        navigate(&job, &inputs)
+    });
     result.map_err(|e| log.explain(e))?;
     log.print_summary();
     Ok(())
@@ -99,14 +115,26 @@ impl NavObserver for CsvOutput {
     }
 }
 
-fn navigate(
-    plan: &Plan,
-    log: &ImuLog,
+/// What one `navigate` run works on.
+struct NavigateJob<'a> {
+    plan: &'a Plan,
+    unit: &'a UnitSpec,
+    log: &'a ImuLog,
     mode: AlignmentMode,
-    out: &Path,
+    out: &'a Path,
     json: bool,
-    inputs: &Inputs,
-) -> Result<()> {
+}
+
+fn navigate(job: &NavigateJob, inputs: &Inputs) -> Result<()> {
+    let NavigateJob {
+        plan,
+        unit,
+        log,
+        mode,
+        out,
+        json,
+    } = *job;
+    warn_unchecked_headings(plan, unit);
     let reader = log.open()?;
     let mut outputs = Outputs::new(&refs(inputs));
     let mut file = outputs.create(out)?;
@@ -115,16 +143,20 @@ fn navigate(
         file,
         path: out.to_path_buf(),
     };
-    run_plan(
-        plan,
-        reader,
-        NavOptions {
-            mode,
-            check_units: true,
-        },
-        &mut sink,
-    )
-    .with_context(|| format!("navigating {}", log.path().display()))?;
+    // The plan checked against the sensors as calibrate checks it: an
+    // output on a mislabelled plan is not written.
+    let mut guard = OrientationGuard::new(plan, unit, &mut sink);
+    let opts = NavOptions {
+        mode,
+        check_units: true,
+    };
+    run_plan(plan, reader, opts, &mut guard)
+        .map_err(|e| match e {
+            GuardError::Inner(e) => e,
+            GuardError::Orientation(e) => e.into(),
+        })
+        .and_then(|()| Ok(guard.finish()?))
+        .with_context(|| format!("navigating {}", log.path().display()))?;
     outputs.stage(sink.file.finish()?);
     outputs.commit()?;
     if json {

@@ -19,6 +19,7 @@ use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, Telesc
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
+use crate::orientation::{GuardError, OrientationGuard};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
 use crate::telescope::{NC, NC_31, NC_46};
@@ -67,8 +68,8 @@ pub struct CalibrationOptions {
     pub auto_iterate: bool,
     /// Stop when every parameter changes by less than this fraction of σ.
     pub tolerance_sigma: f64,
-    /// In bench-heading alignment, check each operation's orientation in
-    /// the plan against the sensors ([`crate::orientation`]).
+    /// Check each operation's orientation and turns in the plan against
+    /// the sensors ([`crate::orientation`]), in either alignment mode.
     pub check_orientation: bool,
 }
 
@@ -225,53 +226,17 @@ where
         first: &mut builder,
         second: extra,
     };
-    if opts.check_orientation && opts.alignment == AlignmentMode::BenchHeading {
-        let mut guard = OrientationGuard {
-            inner: &mut builder,
-            plan,
-            unit,
-            alignments: Vec::new(),
-        };
-        run_plan(plan, samples, nav_opts, &mut guard)?;
-        crate::orientation::verify(plan, unit, &guard.alignments)?;
+    if opts.check_orientation {
+        let mut guard = OrientationGuard::new(plan, unit, &mut builder);
+        run_plan(plan, samples, nav_opts, &mut guard).map_err(|e| match e {
+            GuardError::Inner(e) => CalibrationError::from(e),
+            GuardError::Orientation(e) => e.into(),
+        })?;
+        guard.finish()?;
     } else {
         run_plan(plan, samples, nav_opts, &mut builder)?;
     }
     Ok(())
-}
-
-/// Checks each alignment's up axis against the plan as it comes and keeps
-/// the alignments for the heading check; after a mismatch nothing more
-/// reaches the model (a wrong up axis makes the bench heading degenerate).
-struct OrientationGuard<'a, O> {
-    inner: &'a mut O,
-    plan: &'a Plan,
-    unit: &'a UnitSpec,
-    alignments: Vec<crate::nav::Alignment>,
-}
-
-impl<O: crate::nav::NavObserver> crate::nav::NavObserver for OrientationGuard<'_, O>
-where
-    CalibrationError: From<O::Error>,
-{
-    type Error = CalibrationError;
-    fn on_alignment_sample(&mut self, op: usize, s: &ImuSample) -> Result<(), Self::Error> {
-        Ok(self.inner.on_alignment_sample(op, s)?)
-    }
-    fn on_alignment(&mut self, op: usize, a: &crate::nav::Alignment) -> Result<(), Self::Error> {
-        crate::orientation::check_up(self.plan, self.unit, op, a)?;
-        self.alignments.push(*a);
-        Ok(self.inner.on_alignment(op, a)?)
-    }
-    fn on_step(&mut self, step: &crate::nav::StepView<'_>) -> Result<(), Self::Error> {
-        Ok(self.inner.on_step(step)?)
-    }
-    fn on_output(&mut self, r: &crate::nav::NavRecord) -> Result<(), Self::Error> {
-        Ok(self.inner.on_output(r)?)
-    }
-    fn on_operation_end(&mut self, op: usize) -> Result<(), Self::Error> {
-        Ok(self.inner.on_operation_end(op)?)
-    }
 }
 
 /// One calibration pass with the structured filter; `prior_mean` is the

@@ -41,16 +41,15 @@ impl AlignAccumulator {
     pub fn finish(&self, mode: AlignmentMode, nominal: &Rotation3<f64>) -> Alignment {
         let f = self.sum_dv / self.duration;
         let w = self.sum_dtheta / self.duration;
-        let up = f.normalize();
-        let east = match mode {
-            AlignmentMode::SelfAlign => w.cross(&f).normalize(),
-            AlignmentMode::BenchHeading => {
-                let north_nominal = nominal.transpose() * Vector3::y();
-                north_nominal.cross(&up).normalize()
+        let attitude = match mode {
+            AlignmentMode::SelfAlign => {
+                let up = f.normalize();
+                let east = w.cross(&f).normalize();
+                let north = up.cross(&east);
+                Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()])
             }
+            AlignmentMode::BenchHeading => levelled(&f, nominal),
         };
-        let north = up.cross(&east);
-        let attitude = Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()]);
         Alignment {
             attitude,
             f_mean: f,
@@ -58,6 +57,18 @@ impl AlignAccumulator {
             duration: self.duration,
         }
     }
+}
+
+/// C_b^n levelled from the mean specific force `f` (body), with the
+/// heading of `nominal`: its North axis, in body axes, projected on the
+/// horizontal plane. Bench-heading alignment, and what the orientation
+/// check compares the Earth rate with in either mode.
+pub fn levelled(f: &Vector3<f64>, nominal: &Rotation3<f64>) -> Matrix3<f64> {
+    let up = f.normalize();
+    let north_nominal = nominal.transpose() * Vector3::y();
+    let east = north_nominal.cross(&up).normalize();
+    let north = up.cross(&east);
+    Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()])
 }
 
 pub(super) fn check_units(k: usize, a: &Alignment, g: f64) -> Result<(), NavError> {

@@ -15,7 +15,7 @@ mod rotation;
 mod run;
 mod strapdown;
 
-pub use align::{AlignAccumulator, Alignment};
+pub use align::{levelled, AlignAccumulator, Alignment};
 pub use error::NavError;
 pub use observer::{FanOut, NavObserver, NavRecord, NoObserver, RecordCollector, StepView};
 pub use rotation::{attitude_error, quaternion_from_dcm, skew};

@@ -91,6 +91,27 @@ impl Operation {
             })
             .collect()
     }
+    /// The nominal attitude C_b^n at the start of each step's turn.
+    pub fn step_attitudes(&self) -> Vec<Rotation3<f64>> {
+        let mut c = self.initial;
+        self.steps
+            .iter()
+            .map(|s| {
+                let start = c;
+                c = Rotation3::from_axis_angle(&s.enu_axis, s.profile.angle) * c;
+                start
+            })
+            .collect()
+    }
+    /// Each step's turn axis in body axes on the nominal attitude (a
+    /// rotation about it leaves it fixed, so it holds through the turn).
+    pub fn step_body_axes(&self) -> Vec<Vector3<f64>> {
+        self.step_attitudes()
+            .iter()
+            .zip(&self.steps)
+            .map(|(c, s)| c.transpose() * s.enu_axis.into_inner())
+            .collect()
+    }
     /// Nominal bench motion, time measured from the operation start.
     pub fn motion(&self, site: &Site) -> BenchMotion {
         // Offsets summed from the operation start (not differences of

@@ -17,6 +17,9 @@ struct OpenTurn {
     /// motion resumes before `settle_s`).
     pending: f64,
     peak: f64,
+    /// ∫(Δθ − ω̄_rest·dt) of the moving samples, and of the pending ones.
+    rotation: Vector3<f64>,
+    pending_rotation: Vector3<f64>,
 }
 
 /// The plan's turn profile where the rate grows linearly: |θ̈| (rad/s²)
@@ -92,6 +95,7 @@ pub(super) struct Detector {
     run: usize,
     run_start: f64,
     run_angle: f64,
+    run_rotation: Vector3<f64>,
     run_peak: f64,
     open: Option<OpenTurn>,
     turns: Vec<FoundTurn>,
@@ -116,6 +120,7 @@ impl Detector {
             run: 0,
             run_start: 0.0,
             run_angle: 0.0,
+            run_rotation: Vector3::zeros(),
             run_peak: 0.0,
             open: None,
             turns: Vec::new(),
@@ -173,7 +178,8 @@ impl Detector {
         }
         let rest = self.rest_rate();
         let excess = (rate - rest).norm();
-        let angle = (s.dtheta - rest * s.dt).norm();
+        let increment = s.dtheta - rest * s.dt;
+        let angle = increment.norm();
         let moving = excess > self.threshold();
         if let Some(ramp) = self.ramp() {
             let from = match self.open {
@@ -192,10 +198,13 @@ impl Detector {
             if moving {
                 t.angle += t.pending + angle;
                 t.pending = 0.0;
+                t.rotation += t.pending_rotation + increment;
+                t.pending_rotation = Vector3::zeros();
                 t.last_moving = s.t;
                 t.peak = t.peak.max(excess);
             } else {
                 t.pending += angle;
+                t.pending_rotation += increment;
                 if s.t - t.last_moving >= self.opts.settle_s {
                     self.close_turn();
                 }
@@ -206,10 +215,12 @@ impl Detector {
             if self.run == 0 {
                 self.run_start = s.t - s.dt;
                 self.run_angle = 0.0;
+                self.run_rotation = Vector3::zeros();
                 self.run_peak = 0.0;
             }
             self.run += 1;
             self.run_angle += angle;
+            self.run_rotation += increment;
             self.run_peak = self.run_peak.max(excess);
             if self.run >= self.opts.confirm_samples.max(1) {
                 self.open = Some(OpenTurn {
@@ -217,6 +228,8 @@ impl Detector {
                     last_moving: s.t,
                     angle: self.run_angle,
                     pending: 0.0,
+                    rotation: self.run_rotation,
+                    pending_rotation: Vector3::zeros(),
                     peak: self.run_peak,
                 });
                 self.run = 0;
@@ -246,6 +259,7 @@ impl Detector {
                 start,
                 end: t.last_moving,
                 angle: t.angle,
+                rotation: t.rotation,
                 peak_rate: t.peak,
             });
         }

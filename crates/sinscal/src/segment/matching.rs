@@ -240,6 +240,10 @@ fn match_plan(
             rest_before_s: rest_before,
             planned_rest_before_s: before,
             planned_angle_deg: first_deg,
+            found_angle_deg: turn.map_or(0.0, |t| {
+                let j = planned.first().map_or(0, |p| p.0);
+                t.signed_angle(&op.step_body_axes()[j]).to_degrees()
+            }),
             planned_turn_s: planned
                 .first()
                 .map_or(0.0, |&(j, _)| op.steps[j].profile.duration()),

@@ -117,6 +117,9 @@ pub struct FoundTurn {
     pub end: f64,
     /// Integrated |Δθ − ω̄_rest·dt| (rad, ≥ 0).
     pub angle: f64,
+    /// Integrated Δθ − ω̄_rest·dt (body axes, rad): the turn axis times
+    /// the angle, for a turn about one axis.
+    pub rotation: Vector3<f64>,
     /// Largest |ω − ω̄_rest| (rad/s).
     pub peak_rate: f64,
 }
@@ -124,6 +127,15 @@ pub struct FoundTurn {
 impl FoundTurn {
     pub fn duration(&self) -> f64 {
         self.end - self.start
+    }
+    /// The angle with the sign of the rotation along `axis` (body axes):
+    /// the turn's sense about the plan's axis.
+    pub fn signed_angle(&self, axis: &Vector3<f64>) -> f64 {
+        if self.rotation.dot(axis) < 0.0 {
+            -self.angle
+        } else {
+            self.angle
+        }
     }
 }
 
@@ -187,7 +199,11 @@ pub struct OperationReport {
     /// align_s + pre_s) and the plan's align_s + pre_s.
     pub rest_before_s: f64,
     pub planned_rest_before_s: f64,
+    /// The plan's signed angle of the (first) turn, and the found one's
+    /// sign about the plan's axis ([`FoundTurn::signed_angle`]; 0 without
+    /// a turn).
     pub planned_angle_deg: f64,
+    pub found_angle_deg: f64,
     pub planned_turn_s: f64,
     /// Rest from the last turn's end to the last sample (s) and the plan's
     /// nav_s.
@@ -205,7 +221,8 @@ pub struct Segmentation {
 }
 
 impl fmt::Display for Segmentation {
-    /// One line per operation: found (planned) times in s, angles in deg.
+    /// One line per operation: found (planned) times in s, angles in deg,
+    /// signed about the plan's axis.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
@@ -219,10 +236,7 @@ impl fmt::Display for Segmentation {
             "rest after (s)"
         )?;
         for (k, r) in self.operations.iter().enumerate() {
-            let (angle, dur) = match r.turn {
-                Some(t) => (t.angle.to_degrees(), t.duration()),
-                None => (0.0, 0.0),
-            };
+            let dur = r.turn.map_or(0.0, |t| t.duration());
             writeln!(
                 f,
                 "{:>3} {:>12.3} {:>12.3} {:>9.3} ({:>7.1}) {:>7.2} ({:>7.1}) {:>6.2} ({:>6.2}) {:>9.3} ({:>7.1})",
@@ -231,8 +245,8 @@ impl fmt::Display for Segmentation {
                 r.start,
                 r.rest_before_s,
                 r.planned_rest_before_s,
-                angle,
-                r.planned_angle_deg.abs(),
+                r.found_angle_deg,
+                r.planned_angle_deg,
                 dur,
                 r.planned_turn_s,
                 r.rest_after_s,

@@ -165,3 +165,33 @@ pub fn estimate_and_covariance_differences(a: &Posterior, b: &Posterior) -> (f64
     }
     (de, dp)
 }
+
+/// The plan checked against `samples` as a calibration checks it
+/// ([`sinscal::orientation::OrientationGuard`] around a navigation in
+/// `mode`): the orientation checks (or the first refusal) and every turn
+/// checked up to where the run stopped.
+pub fn check_plan(
+    plan: &Plan,
+    unit: &UnitSpec,
+    mode: sinscal::imu::AlignmentMode,
+    samples: &[ImuSample],
+) -> (
+    Result<Vec<sinscal::orientation::OrientationCheck>, sinscal::orientation::OrientationError>,
+    Vec<sinscal::orientation::TurnResult>,
+) {
+    use sinscal::orientation::{GuardError, OrientationGuard};
+    let mut out = RecordCollector::default();
+    let mut guard = OrientationGuard::new(plan, unit, &mut out);
+    let opts = NavOptions {
+        mode,
+        check_units: true,
+    };
+    let run = run_plan(plan, samples.iter().copied().map(Ok), opts, &mut guard);
+    let turns = guard.turn_results();
+    let checks = match run {
+        Ok(()) => guard.finish(),
+        Err(GuardError::Orientation(e)) => Err(e),
+        Err(GuardError::Inner(e)) => panic!("navigation of a simulated log: {e}"),
+    };
+    (checks, turns)
+}
