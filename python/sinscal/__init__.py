@@ -528,15 +528,19 @@ def navigate(
     dataframe: bool = False,
     format: Optional[str] = None,
     log_spec: Union[None, str, "os.PathLike[str]"] = None,
+    prior: Any = "mems",
 ) -> Any:
     """Aligns and navigates every operation of the log: the output records
     (at the plan's output rate) as a dict of arrays ``t`` (s), ``op`` (from
     1), ``v_e``, ``v_n`` (m/s), ``x_e``, ``x_n`` (m), ``q`` (N, 4) attitude
     quaternion q_b^n, scalar first — or, with ``dataframe=True``, the
     DataFrame of ``sinscal navigate``'s CSV columns. ``format``,
-    ``log_spec``: how a log file is read (see :func:`read_log`)."""
+    ``log_spec``: how a log file is read (see :func:`read_log`). The plan
+    is checked against the log as ``sinscal navigate`` checks it (up axes,
+    headings, turns), with the bounds of ``prior`` (a Unit, preset or unit
+    file; the loosest preset, ``mems``, by default); a mismatch raises."""
     t, op, v_e, v_n, x_e, x_n, q = _core.navigate(
-        load_plan(plan), _imu(imu), alignment, *_log_args(format, log_spec)
+        load_plan(plan), _imu(imu), alignment, *_log_args(format, log_spec), load_unit(prior)
     )
     if dataframe:
         pd = _pandas()

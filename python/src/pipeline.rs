@@ -12,7 +12,9 @@ use sinscal::calibration::file::CalibrationFile;
 use sinscal::calibration::{calibrate as run_calibration, CalibrationOptions};
 use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::LogOptions;
-use sinscal::nav::{run_plan, NavOptions, RecordCollector};
+use sinscal::nav::{NavOptions, RecordCollector};
+use sinscal::orientation::{run_checked, GuardError};
+use sinscal::plan::Plan;
 use sinscal::session::{AnalysisDocument, DesignDocument, NoiseDocument};
 use sinscal::sim::truth_file::TruthFile;
 
@@ -294,10 +296,30 @@ pub(crate) type NavArrays<'py> = (
     Bound<'py, PyArray2<f64>>,
 );
 
+/// [`run_checked`] into a record collector: the records, or why not.
+fn navigate_checked<I>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    samples: I,
+    opts: NavOptions,
+) -> Result<Vec<sinscal::nav::NavRecord>, Failure>
+where
+    I: IntoIterator<Item = Result<sinscal::io::ImuSample, sinscal::io::LogError>>,
+{
+    let mut sink = RecordCollector::default();
+    match run_checked(plan, unit, samples, opts, &mut sink) {
+        Ok(_) => Ok(sink.records),
+        Err(GuardError::Inner(e)) => Err(e.into()),
+        Err(GuardError::Orientation(e)) => Err(e.into()),
+    }
+}
+
 /// Strapdown navigation of every operation: the output records
 /// (t, op from 1, v_e, v_n, x_e, x_n, quaternion (N, 4) scalar first).
+/// The plan is checked against the log first, as `sinscal navigate`
+/// checks it, with the bounds of `prior` (default the mems preset).
 #[pyfunction]
-#[pyo3(signature = (plan, imu, alignment = "self-align", format = None, log_spec = None))]
+#[pyo3(signature = (plan, imu, alignment = "self-align", format = None, log_spec = None, prior = None))]
 pub(crate) fn navigate<'py>(
     py: Python<'py>,
     plan: &PyPlan,
@@ -305,7 +327,12 @@ pub(crate) fn navigate<'py>(
     alignment: &str,
     format: Option<String>,
     log_spec: Option<PathBuf>,
+    prior: Option<&PyUnit>,
 ) -> PyResult<NavArrays<'py>> {
+    let unit = prior.map_or_else(
+        || UnitSpec::preset("mems").expect("a built-in preset"),
+        |u| u.inner.clone(),
+    );
     let imu = imu_arg(imu)?;
     let src = imu.source(&LogArgs::new(format, log_spec))?;
     let log_opts = plan_log_options(&plan.inner, None)?;
@@ -316,18 +343,16 @@ pub(crate) fn navigate<'py>(
     let records = py
         .allow_threads(move || -> Result<_, Failure> {
             let plan = timed(&plan, &src, &log_opts)?;
-            let mut sink = RecordCollector::default();
             let opts = NavOptions {
                 mode,
                 check_units: true,
             };
             match &src {
                 Source::Path(p, spec) => {
-                    run_plan(&plan, open_path(p, spec, &log_opts)?, opts, &mut sink)?
+                    navigate_checked(&plan, &unit, open_path(p, spec, &log_opts)?, opts)
                 }
-                Source::Arrays(a) => run_plan(&plan, a.samples(), opts, &mut sink)?,
+                Source::Arrays(a) => navigate_checked(&plan, &unit, a.samples(), opts),
             }
-            Ok(sink.records)
         })
         .map_err(fail)?;
     let n = records.len();

@@ -19,4 +19,5 @@ mod linearization_cli;
 mod log_formats_cli;
 mod malformed_files;
 mod noise_cli;
+mod plan_checks_cli;
 mod study_folders_and_sensor_range;

@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 
 use sinscal::imu::{AlignmentMode, UnitSpec};
 use sinscal::io::{AtomicFile, Outputs};
-use sinscal::nav::{run_plan, NavObserver, NavOptions, NavRecord};
-use sinscal::orientation::{GuardError, OrientationGuard};
+use sinscal::nav::{NavObserver, NavOptions, NavRecord};
+use sinscal::orientation::{run_checked, GuardError};
 use sinscal::plan::Plan;
 
 use crate::args::{load_plan, LogArgs};
@@ -32,8 +32,9 @@ pub struct NavigateArgs {
     pub alignment: AlignmentMode,
     /// The unit's prior (a preset or a unit file, as calibrate's): the
     /// bounds of the checks of the plan's orientations and turns against
-    /// the sensors.
-    #[arg(long, default_value = "nav")]
+    /// the sensors. The default, mems, the loosest preset, never refuses
+    /// a clean log of a better unit.
+    #[arg(long, default_value = "mems")]
     pub prior: String,
     /// Navigation output (CSV): a new or regular file, or a symbolic
     /// link to one (written through); never an input.
@@ -145,17 +146,15 @@ fn navigate(job: &NavigateJob, inputs: &Inputs) -> Result<()> {
     };
     // The plan checked against the sensors as calibrate checks it: an
     // output on a mislabelled plan is not written.
-    let mut guard = OrientationGuard::new(plan, unit, &mut sink);
     let opts = NavOptions {
         mode,
         check_units: true,
     };
-    run_plan(plan, reader, opts, &mut guard)
+    run_checked(plan, unit, reader, opts, &mut sink)
         .map_err(|e| match e {
             GuardError::Inner(e) => e,
             GuardError::Orientation(e) => e.into(),
         })
-        .and_then(|()| Ok(guard.finish()?))
         .with_context(|| format!("navigating {}", log.path().display()))?;
     outputs.stage(sink.file.finish()?);
     outputs.commit()?;

@@ -19,7 +19,7 @@ use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, Telesc
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
 use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
-use crate::orientation::{GuardError, OrientationGuard};
+use crate::orientation::{run_checked, GuardError};
 use crate::plan::Plan;
 use crate::telescope::{Layout, Scaling};
 use crate::telescope::{NC, NC_31, NC_46};
@@ -227,12 +227,10 @@ where
         second: extra,
     };
     if opts.check_orientation {
-        let mut guard = OrientationGuard::new(plan, unit, &mut builder);
-        run_plan(plan, samples, nav_opts, &mut guard).map_err(|e| match e {
+        run_checked(plan, unit, samples, nav_opts, &mut builder).map_err(|e| match e {
             GuardError::Inner(e) => CalibrationError::from(e),
             GuardError::Orientation(e) => e.into(),
         })?;
-        guard.finish()?;
     } else {
         run_plan(plan, samples, nav_opts, &mut builder)?;
     }

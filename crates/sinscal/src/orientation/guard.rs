@@ -7,8 +7,8 @@
 
 use super::{check_up, verify, OrientationCheck, OrientationError, TurnCheck, TurnResult};
 use crate::imu::UnitSpec;
-use crate::io::ImuSample;
-use crate::nav::{Alignment, NavError, NavObserver, NavRecord, StepView};
+use crate::io::{ImuSample, LogError};
+use crate::nav::{run_plan, Alignment, NavError, NavObserver, NavOptions, NavRecord, StepView};
 use crate::plan::Plan;
 
 /// Why a guarded run stopped: the wrapped observer (or the navigation), or
@@ -143,4 +143,22 @@ impl<O: NavObserver> NavObserver for OrientationGuard<'_, O> {
         }
         self.inner.on_operation_end(op).map_err(GuardError::Inner)
     }
+}
+
+/// [`run_plan`] with `observer` inside an [`OrientationGuard`]: the run and
+/// its checks, the one way every front end navigates a plan it checks.
+pub fn run_checked<I, O>(
+    plan: &Plan,
+    unit: &UnitSpec,
+    samples: I,
+    opts: NavOptions,
+    observer: &mut O,
+) -> Result<Vec<OrientationCheck>, GuardError<O::Error>>
+where
+    I: IntoIterator<Item = Result<ImuSample, LogError>>,
+    O: NavObserver,
+{
+    let mut guard = OrientationGuard::new(plan, unit, observer);
+    run_plan(plan, samples, opts, &mut guard)?;
+    guard.finish().map_err(GuardError::Orientation)
 }

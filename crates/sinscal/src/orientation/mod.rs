@@ -44,7 +44,7 @@
 mod guard;
 pub mod turns;
 
-pub use guard::{GuardError, OrientationGuard};
+pub use guard::{run_checked, GuardError, OrientationGuard};
 pub use turns::{TurnCheck, TurnResult, TURN_TOLERANCE_DEG, TURN_WINDOW_MARGIN_S};
 
 use nalgebra::Vector3;
