@@ -67,9 +67,10 @@ pub fn warn_unobserved(n_params: usize, prior: &[f64], post: impl Fn(usize) -> f
     }
 }
 
-/// Warns, before a run, about the operations whose heading the gyros
-/// cannot check against the plan (the orientation check's bound is above
-/// its limit), so that a pass is not taken for a checked heading.
+/// Warns, after a run that passed the checks, about the operations whose
+/// heading the gyros cannot check against the plan (the orientation
+/// check's bound is above its limit), so that the pass is not taken for a
+/// checked heading.
 pub fn warn_unchecked_headings(plan: &sinscal::plan::Plan, unit: &sinscal::imu::UnitSpec) {
     let bounds = sinscal::orientation::heading_bounds(plan, unit);
     let unchecked: Vec<_> = bounds.iter().filter(|b| !b.checked).collect();
@@ -86,7 +87,7 @@ pub fn warn_unchecked_headings(plan: &sinscal::plan::Plan, unit: &sinscal::imu::
         format!("operation(s) {}", ops.join(", "))
     };
     eprintln!(
-        "warning: the gyros cannot check the plan's heading of {which}: with the prior '{}' the Earth rate gives it to σ ≥ {:.1}° (the check needs 5σ + {}° below {}°); a heading mislabelled in the plan would go unnoticed (the up axes and the turns are still checked)",
+        "warning: the gyros cannot check the plan's heading of {which}: with the prior '{}' the Earth rate gives it to σ ≥ {:.1}° (the check needs 5σ + {}° below {}°); a heading mislabelled in the plan went unnoticed (the up axes and the turns were checked)",
         unit.name,
         best.sigma_deg,
         sinscal::orientation::MOUNTING_TOLERANCE_DEG,

@@ -1,4 +1,4 @@
-//! `navigate` and `calibrate` check the plan against the log in either
+//! `navigate` and `calibrate` (both algorithms) check the plan against the log in either
 //! alignment mode: an operation whose up axis or heading is mislabelled,
 //! or a turn written with the wrong sign, is refused (exit code 1, no
 //! output written) with the operation (and step) named; the clean plan
@@ -75,24 +75,29 @@ fn navigate_and_calibrate_refuse_a_mislabelled_orientation_or_turn() {
     let sign = edited_plan(&run, d, "sign.toml", 1, |t| {
         t.replacen("angle_deg = 90.0", "angle_deg = -90.0", 1)
     });
-    for command in ["navigate", "calibrate"] {
+    let original = ["--prior", "nav", "--algorithm", "original"];
+    for (command, extra) in [
+        ("navigate", &nav[..]),
+        ("calibrate", &nav[..]),
+        ("calibrate", &original[..]),
+    ] {
         let out = if command == "navigate" {
             nav_out.clone()
         } else {
             d.join("kf-wrong")
         };
         let e = refused(
-            &on_log(command, &up, &run, &out, &nav),
+            &on_log(command, &up, &run, &out, extra),
             &["operation 1", "accelerometers put up 90.0"],
         );
         eprintln!("{command}: {e}");
         let e = refused(
-            &on_log(command, &heading, &run, &out, &nav),
+            &on_log(command, &heading, &run, &out, extra),
             &["operation 1", "from the plan's heading"],
         );
         eprintln!("{command}: {e}");
         let e = refused(
-            &on_log(command, &sign, &run, &out, &nav),
+            &on_log(command, &sign, &run, &out, extra),
             &[
                 "operation 2",
                 "step 1",

@@ -200,9 +200,6 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     if let Some(w) = alignment_warning(plan, unit, opts.alignment) {
         eprintln!("{w}");
     }
-    if opts.check_orientation {
-        warn_unchecked_headings(plan, unit);
-    }
     let pb = spinner("calibrating: alignment, navigation, telescopic Kalman filter");
     // The noise-model check watches the first pass (so a pipe is checked too).
     let mut check = noise_check(plan, unit, imu);
@@ -214,6 +211,9 @@ fn calibrate(job: &CalibrateJob, strict: bool) -> Result<()> {
     .with_context(|| format!("calibrating {}", imu.display()));
     pb.finish_and_clear();
     let result = result?;
+    if opts.check_orientation {
+        warn_unchecked_headings(plan, unit);
+    }
     if let Some(c) = check {
         print_noise_check(c.finish(), imu);
     }
@@ -293,6 +293,9 @@ fn calibrate_original(job: &CalibrateJob, strict: bool) -> Result<()> {
         None => sinscal::original::calibrate_original(job.plan, job.unit, job.opts, reader),
     }
     .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
+    if job.opts.check_orientation {
+        warn_unchecked_headings(job.plan, job.unit);
+    }
     if let Some(c) = check {
         print_noise_check(c.finish(), imu);
     }

@@ -135,7 +135,6 @@ fn navigate(job: &NavigateJob, inputs: &Inputs) -> Result<()> {
         out,
         json,
     } = *job;
-    warn_unchecked_headings(plan, unit);
     let reader = log.open()?;
     let mut outputs = Outputs::new(&refs(inputs));
     let mut file = outputs.create(out)?;
@@ -156,6 +155,7 @@ fn navigate(job: &NavigateJob, inputs: &Inputs) -> Result<()> {
             GuardError::Orientation(e) => e.into(),
         })
         .with_context(|| format!("navigating {}", log.path().display()))?;
+    warn_unchecked_headings(plan, unit);
     outputs.stage(sink.file.finish()?);
     outputs.commit()?;
     if json {

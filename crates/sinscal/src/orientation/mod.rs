@@ -32,9 +32,10 @@
 //!   Ω, all from the unit's prior. For a MEMS unit (10 °/h gyros, 0.3 °/√h, 300 s, 14
 //!   operations) σ_δ ≈ 7°, so a 90° slip is ~12σ; for the nav unit
 //!   (0.02 °/h) σ_δ ≈ 0.1°. With one operation the
-//!   prior alone leaves a MEMS unit σ_δ ≈ 70° and the heading is not checked
-//!   ([`HEADING_CHECK_LIMIT_DEG`]; [`heading_bounds`] says so before a
-//!   run); nor is it for `mems-46`, whose
+//!   prior alone leaves a MEMS unit σ_δ ≈ 47° (`multiposition-19`, 34°
+//!   latitude) and the heading is not checked
+//!   ([`HEADING_CHECK_LIMIT_DEG`]; [`heading_bounds`] says which from the
+//!   plan alone); nor is it for `mems-46`, whose
 //!   10 °/h/g g-sensitivity alone is ~70° of heading at 55.75° latitude.
 //!
 //! An operation fails when |angle| > 5σ + tolerance (a false alarm below
@@ -223,8 +224,8 @@ fn bias_without(
 
 /// The heading σ and bound of every operation, without data: the plan's
 /// alignment times for the alignments' (what [`check`] will give on a
-/// clean log). For a front end to say beforehand which headings the gyros
-/// cannot check.
+/// clean log). For a front end to say which headings the gyros cannot
+/// check.
 pub fn heading_bounds(plan: &Plan, unit: &UnitSpec) -> Vec<HeadingBound> {
     let prior = Prior { unit };
     let wc = WGS84_OMEGA * plan.site.lat_rad.cos();

@@ -1,10 +1,11 @@
 //! The original algorithm on a log: navigate, fit the slopes, select,
 //! solve.
 
-use crate::calibration::{check_prior, model_noise, CalibrationOptions};
+use crate::calibration::{check_prior, model_noise, CalibrationError, CalibrationOptions};
 use crate::imu::UnitSpec;
 use crate::io::{ImuSample, LogError};
 use crate::nav::{run_plan, FanOut, NavError, NavObserver, NavOptions, NoObserver};
+use crate::orientation::{run_checked, GuardError};
 use crate::plan::Plan;
 
 use super::checks::{check_base_terms, check_plan, check_selection};
@@ -53,15 +54,19 @@ where
         first: &mut observer,
         second: also,
     };
-    run_plan(
-        plan,
-        samples,
-        NavOptions {
-            mode: opts.alignment,
-            check_units: true,
-        },
-        &mut fan,
-    )?;
+    let nav_opts = NavOptions {
+        mode: opts.alignment,
+        check_units: true,
+    };
+    if opts.check_orientation {
+        // The plan against the sensors, as the filter's calibration checks it.
+        run_checked(plan, unit, samples, nav_opts, &mut fan).map_err(|e| match e {
+            GuardError::Inner(e) => OriginalError::from(e),
+            GuardError::Orientation(e) => CalibrationError::from(e).into(),
+        })?;
+    } else {
+        run_plan(plan, samples, nav_opts, &mut fan)?;
+    }
     let operations = observer.finish()?;
     let selection = select_identifiable(&operations, &unit.prior_sigma, DEFAULT_MAX_CONDITION);
     check_selection(plan, &selection)?;
