@@ -19,7 +19,10 @@ use sinscal::report::tables::{estimate_table, original_table};
 use crate::args::{at_least, load_plan, LogArgs};
 use crate::exit::SelfCheckFailed;
 use crate::imu_log::ImuLog;
-use crate::output::{plan_input, refs, settle, spinner, unit_file, unit_input, warn_unobserved};
+use crate::output::{
+    plan_input, refs, settle, spinner, unit_file, unit_input, warn_unchecked_headings,
+    warn_unobserved,
+};
 
 /// Arguments of `sinscal calibrate`.
 #[derive(clap::Args)]
@@ -220,6 +223,9 @@ fn calibrate(job: &CalibrateJob, on_failure: OnFailedCheck) -> Result<()> {
     {
         eprintln!("warning: {w}");
     }
+    if opts.check_orientation {
+        warn_unchecked_headings(plan, unit);
+    }
     if let Some(c) = check {
         print_noise_check(c.finish(), imu);
     }
@@ -305,6 +311,9 @@ fn calibrate_original(job: &CalibrateJob, on_failure: OnFailedCheck) -> Result<(
         None => sinscal::original::calibrate_original(job.plan, job.unit, job.opts, reader),
     }
     .with_context(|| format!("calibrating {} (original algorithm)", imu.display()))?;
+    if job.opts.check_orientation {
+        warn_unchecked_headings(job.plan, job.unit);
+    }
     if let Some(c) = check {
         print_noise_check(c.finish(), imu);
     }
