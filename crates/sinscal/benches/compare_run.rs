@@ -138,7 +138,8 @@ fn main() {
         timed("model", reps, n, || {
             let mut info = WindowedInformation::new(&setup, study.windows.cutoffs.clone());
             let mut builder =
-                ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info);
+                ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info)
+                    .split_rests_at(&study.windows.cutoffs);
             run_plan(plan, log(), nav, &mut builder).expect("navigates");
             black_box(info.posterior(0).expect("posterior"));
         });

@@ -30,7 +30,10 @@ use crate::calibration::{
     build_model, filter_setup, model_noise, weakest_directions, CalibrationError,
     CalibrationOptions, WeakDirection,
 };
-use crate::errmodel::{Interval, ModelBuilder, ModelError, ModelSink, OperationStart};
+use crate::errmodel::{
+    mean_variance, rest_spans, GravityMeasurement, Interval, ModelBuilder, ModelError, ModelNoise,
+    ModelSink, OperationStart, RestSpan,
+};
 use crate::filter::kalman::{check_pd, reduced_gravity, reduced_step, seed_reduced, symmetrize};
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{
@@ -102,6 +105,9 @@ pub struct NominalModel {
     /// Per operation, the rests before the last turn put back in closed
     /// form: (navigation time in the short run after which, intervals).
     mid_rests: Vec<Vec<(f64, usize)>>,
+    /// The unit's model noise (the rests' gravity measurements take the
+    /// full plan's averaging times).
+    noise: ModelNoise,
 }
 
 /// Output intervals of a rest between turns that the short run leaves out
@@ -261,6 +267,7 @@ impl NominalModel {
             model,
             short_outputs,
             mid_rests,
+            noise: model_noise(plan, unit),
         })
     }
 
@@ -295,7 +302,13 @@ impl NominalModel {
                 full.saturating_sub(short + mid)
             })
             .collect();
+        let full = match tau_s {
+            Some(t) => self.plan.with_nav_time(t).map_err(plan_error)?,
+            None => self.plan.clone(),
+        };
         let mut riccati = Riccati::new(self.setup.clone(), extend, self.mid_rests.clone());
+        riccati.rests = full.operations.iter().map(rest_spans).collect();
+        riccati.noise = Some(self.noise);
         self.model.replay(&mut riccati)?;
         Ok(riccati.posterior())
     }
@@ -316,6 +329,11 @@ struct Riccati {
     mid_rests: Vec<Vec<(f64, usize)>>,
     /// Mid-operation rests of the current operation already put back.
     mid_done: usize,
+    /// Per operation, the full plan's rest spans, and the model noise: a
+    /// rest's gravity measurement of the short run averages over its
+    /// shortened span, the full plan's over the whole one.
+    rests: Vec<Vec<RestSpan>>,
+    noise: Option<ModelNoise>,
 }
 
 impl Riccati {
@@ -333,6 +351,8 @@ impl Riccati {
             last: None,
             mid_rests,
             mid_done: 0,
+            rests: Vec::new(),
+            noise: None,
         }
     }
 
@@ -349,7 +369,7 @@ impl<const C: usize> ModelSink<C> for Riccati {
         let s = self.setup.scale_start(start);
         seed_reduced(&mut self.p, &mut self.x, &s);
         if self.setup.layout.gravity {
-            reduced_gravity(&mut self.p, &mut self.x, &s, op)?;
+            reduced_gravity(&mut self.p, &mut self.x, &s.gravity, op)?;
         }
         self.last = None;
         self.mid_done = 0;
@@ -375,6 +395,26 @@ impl<const C: usize> ModelSink<C> for Riccati {
         }
         self.last = Some(m);
         Ok(())
+    }
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        let (Some(short), Some(noise)) = (m.rest, self.noise) else {
+            return Ok(());
+        };
+        if !self.setup.layout.gravity {
+            return Ok(());
+        }
+        let Some(full) = self
+            .rests
+            .get(op)
+            .and_then(|v| v.iter().find(|s| s.rest == short.rest))
+        else {
+            return Ok(()); // the full plan has no such rest (τ below the margin)
+        };
+        // The samples the short run dropped are whole output intervals of
+        // the span, so its sample time plus the difference is the full one.
+        let mut g = self.setup.scale_gravity(m);
+        g.r = mean_variance(&noise, m.t_s + full.duration() - short.duration());
+        reduced_gravity(&mut self.p, &mut self.x, &g, op)
     }
     fn end_operation(&mut self, op: usize) -> Result<(), FilterError> {
         let n = self.extend.get(op).copied().unwrap_or(0);

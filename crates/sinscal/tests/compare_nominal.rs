@@ -42,7 +42,8 @@ fn the_data_pass_is_the_information_filter_on_the_nominal_model() {
     let mut model = StoredModel::default();
     {
         let mut builder =
-            ModelBuilder::new(timed, opts.alignment, model_noise(timed, &unit), &mut model);
+            ModelBuilder::new(timed, opts.alignment, model_noise(timed, &unit), &mut model)
+                .split_rests_at(&study.windows.cutoffs);
         sim::with_stream(timed, &ideal, &zero, 0, |s| {
             run_plan(timed, s, nav, &mut builder)
         })
@@ -58,9 +59,28 @@ fn the_data_pass_is_the_information_filter_on_the_nominal_model() {
     })
     .unwrap();
 
+    // The run's rest means: the mean specific force of each rest span.
+    let mut own: StoredModel = StoredModel::default();
+    {
+        let mut builder =
+            ModelBuilder::new(timed, opts.alignment, model_noise(timed, &unit), &mut own)
+                .split_rests_at(&study.windows.cutoffs);
+        sim::with_stream(timed, &unit, &truth, seed, |s| {
+            run_plan(timed, s, nav, &mut builder)
+        })
+        .unwrap();
+    }
+
     // The nominal model with the run's measurements in it.
     for (k, start) in model.starts.iter_mut().enumerate() {
-        start.gravity_z = data.alignments[k].f_mean.norm() - timed.gravity;
+        start.gravity.z = data.alignments[k].f_mean.norm() - timed.gravity;
+    }
+    for (nominal, run) in model.rests.iter_mut().zip(&own.rests) {
+        assert_eq!(nominal.len(), run.len());
+        for (m, r) in nominal.iter_mut().zip(run) {
+            assert_eq!(m.rest, r.rest);
+            m.z = r.z;
+        }
     }
     for (k, intervals) in model.intervals.iter_mut().enumerate() {
         let records: Vec<_> = data.records.iter().filter(|r| r.op == k).collect();
@@ -146,13 +166,13 @@ fn a_run_off_the_recorded_timeline_is_refused() {
         "{e}"
     );
 
-    // The whole operation goes through.
+    // The whole operation goes through
+    // (its steps too: they give the rests' mean specific force).
     let mut run = NominalRun::new(nominal, timed.gravity);
-    run.on_alignment(0, &data.alignments[0]).unwrap();
-    for r in &outputs {
-        run.on_output(r).unwrap();
-    }
-    run.on_operation_end(0).unwrap();
+    sim::with_stream(timed, &unit, &truth, 3, |s| {
+        run_plan(timed, s, nav, &mut run)
+    })
+    .unwrap();
 }
 
 /// RMS and largest difference (in the per-run σ) of the nominal study's

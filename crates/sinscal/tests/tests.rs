@@ -38,6 +38,7 @@ mod original_algorithm;
 mod original_sigma;
 mod reference_integration;
 mod report;
+mod rest_gravity;
 mod schuler;
 mod segment;
 mod smooth_turn;

@@ -2,7 +2,7 @@
 //! over a stored model, the fixed-interval smoother for each operation's
 //! velocity residuals, and the σ of every parameter along the way.
 
-use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::errmodel::{GravityMeasurement, Interval, ModelSink, OperationStart};
 use crate::filter::smoother::smooth;
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, StoredModel, TelescopicFilter};
@@ -79,6 +79,9 @@ impl<const C: usize> ModelSink<C> for SigmaRecorder<C> {
             }
         }
         Ok(())
+    }
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        self.filter.rest_gravity(op, m)
     }
     fn end_operation(&mut self, op: usize) -> Result<(), FilterError> {
         self.filter.end_operation(op)

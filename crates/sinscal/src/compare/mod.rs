@@ -417,7 +417,8 @@ impl Study {
         let nav = study_nav_options(opts.alignment);
         {
             let mut builder =
-                ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info);
+                ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info)
+                    .split_rests_at(&self.windows.cutoffs);
             let mut fan = FanOut {
                 first: &mut builder,
                 second: &mut slopes,
@@ -595,7 +596,8 @@ fn nominal_gains(
     let nav = study_nav_options(opts.alignment);
     {
         let mut builder =
-            ModelBuilder::new(timed, opts.alignment, model_noise(timed, unit), &mut info);
+            ModelBuilder::new(timed, opts.alignment, model_noise(timed, unit), &mut info)
+                .split_rests_at(&windows.cutoffs);
         sim::with_stream(timed, &ideal, &truth, 0, |s| {
             run_plan(timed, s, nav, &mut builder)
         })?;

@@ -5,8 +5,9 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::kalman::check_pd;
+use super::ScaledGravity;
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
-use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::errmodel::{GravityMeasurement, Interval, ModelSink, OperationStart};
 use crate::telescope::NX;
 
 pub struct DenseFilter {
@@ -61,6 +62,25 @@ impl DenseFilter {
     }
 }
 
+impl DenseFilter {
+    /// A gravity measurement: a row on the constants only.
+    fn gravity(&mut self, g: &ScaledGravity, op: usize) -> Result<(), FilterError> {
+        let layout = self.setup.layout;
+        if !layout.gravity {
+            return Ok(());
+        }
+        let mut h = DMatrix::zeros(1, layout.n());
+        h.view_mut((0, layout.constants().start), (1, layout.n_const()))
+            .copy_from(&g.row);
+        self.update(
+            &h,
+            &DVector::from_element(1, g.z),
+            &DMatrix::from_element(1, 1, g.r),
+            op,
+        )
+    }
+}
+
 impl<const C: usize> ModelSink<C> for DenseFilter {
     type Error = FilterError;
 
@@ -69,20 +89,13 @@ impl<const C: usize> ModelSink<C> for DenseFilter {
             return Err(FilterError::OutOfOrder { op: op + 1 });
         }
         self.started += 1;
-        let layout = self.setup.layout;
-        if layout.gravity {
-            let s = self.setup.scale_start(start);
-            let mut h = DMatrix::zeros(1, layout.n());
-            h.view_mut((0, layout.constants().start), (1, layout.n_const()))
-                .copy_from(&s.gravity_row);
-            self.update(
-                &h,
-                &DVector::from_element(1, s.gravity_z),
-                &DMatrix::from_element(1, 1, s.gravity_r),
-                op,
-            )?;
-        }
-        Ok(())
+        let s = self.setup.scale_start(start);
+        self.gravity(&s.gravity, op)
+    }
+
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        let g = self.setup.scale_gravity(m);
+        self.gravity(&g, op)
     }
 
     fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {

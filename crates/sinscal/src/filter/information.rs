@@ -22,8 +22,10 @@ use nalgebra::{Cholesky, Const, DMatrix, DVector, SMatrix, SVector};
 
 use super::kalman::BlockGivenConstants;
 use super::{FilterError, FilterSetup, Posterior};
-use crate::errmodel::{Interval, ModelError, ModelSink, OperationStart};
-use crate::nav::{Alignment, NavObserver, NavRecord};
+use crate::errmodel::{
+    GravityMeasurement, Interval, ModelError, ModelSink, OperationStart, RestMeans, RestSpan,
+};
+use crate::nav::{Alignment, NavObserver, NavRecord, StepView};
 use crate::telescope::Scaling;
 use crate::telescope::{Mat7, Mat7C, Vec7, DV_E, DV_N, NC, NX};
 
@@ -85,6 +87,8 @@ struct NominalOperation {
     /// The gravity measurement's scaled row and variance.
     gravity_row: VecCC,
     gravity_r: f64,
+    /// Each rest's gravity measurement: its span, scaled row and variance.
+    rests: Vec<(RestSpan, VecCC, f64)>,
     outputs: Vec<OutputGain>,
 }
 
@@ -238,6 +242,22 @@ impl WindowedInformation {
     }
 }
 
+impl WindowedInformation {
+    /// A scaled gravity measurement, added to the windows `take` selects.
+    fn gravity(&mut self, m: &GravityMeasurement, take: impl Fn(usize) -> bool) {
+        if !self.gravity {
+            return;
+        }
+        let row = m.row.transpose();
+        let j = row * row.transpose() / m.r;
+        let h = row * (m.z / m.r);
+        for w in (0..self.total_j.len()).filter(|&w| take(w)) {
+            self.total_j[w] += j;
+            self.total_h[w] += h;
+        }
+    }
+}
+
 impl ModelSink for WindowedInformation {
     type Error = FilterError;
 
@@ -254,21 +274,33 @@ impl ModelSink for WindowedInformation {
         self.rows.clear();
         if let Some(r) = self.recording.as_mut() {
             r.ops.push(NominalOperation {
-                gravity_row: s.gravity_row.transpose(),
-                gravity_r: s.gravity_r,
+                gravity_row: s.gravity.row.transpose(),
+                gravity_r: s.gravity.r,
+                rests: Vec::new(),
                 outputs: Vec::new(),
             });
         }
-        if self.gravity {
-            // A direct measurement of the constants, in every window.
-            let row = s.gravity_row.transpose();
-            let j = row * row.transpose() / s.gravity_r;
-            let h = row * (s.gravity_z / s.gravity_r);
-            for w in 0..self.total_j.len() {
-                self.total_j[w] += j;
-                self.total_h[w] += h;
-            }
+        // A direct measurement of the constants, in every window.
+        self.gravity(&s.gravity, |_| true);
+        Ok(())
+    }
+
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement) -> Result<(), FilterError> {
+        if self.op != Some(op) {
+            return Err(FilterError::OutOfOrder { op: op + 1 });
         }
+        let m = m.scaled(&self.scaling);
+        let Some(span) = m.rest else {
+            return Ok(());
+        };
+        if let Some(o) = self.recording.as_mut().and_then(|r| r.ops.last_mut()) {
+            o.rests.push((span, m.row.transpose(), m.r));
+        }
+        // In the windows whose cut-off comes after the rest (the model
+        // builder splits the rests at the cut-offs).
+        let cutoffs = &self.cutoffs;
+        let ends: Vec<bool> = cutoffs.iter().map(|c| span.ends_by(c[op])).collect();
+        self.gravity(&m, |w| ends[w]);
         Ok(())
     }
 
@@ -410,6 +442,8 @@ pub struct NominalRun<'a> {
     next_output: usize,
     m: Vec7,
     h_op: VecCC,
+    /// The current operation's rest sums (for the rests' gravity measurements).
+    rest_means: RestMeans,
 }
 
 /// Time tolerance for matching a run's output to the recorded one (s): both
@@ -427,6 +461,7 @@ impl<'a> NominalRun<'a> {
             next_output: 0,
             m: Vec7::zeros(),
             h_op: VecCC::zeros(),
+            rest_means: RestMeans::default(),
         }
     }
 
@@ -465,7 +500,8 @@ impl NavObserver for NominalRun<'_> {
     type Error = ModelError<FilterError>;
 
     fn wants_steps(&self) -> bool {
-        false
+        // Only for the rests' mean specific force.
+        self.nominal.gravity && self.nominal.ops.iter().any(|o| !o.rests.is_empty())
     }
 
     fn on_alignment(&mut self, op: usize, alignment: &Alignment) -> Result<(), Self::Error> {
@@ -477,15 +513,24 @@ impl NavObserver for NominalRun<'_> {
         self.next_output = 0;
         self.m = Vec7::zeros();
         self.h_op = VecCC::zeros();
+        let o = &self.nominal.ops[op];
+        self.rest_means = RestMeans::new(o.rests.iter().map(|r| r.0).collect());
         if self.nominal.gravity {
             // As errmodel::operation_start: z_g = |f̄| − g, in every window.
-            let o = &self.nominal.ops[op];
             let z = alignment.f_mean.norm() - self.g;
             let h = o.gravity_row * (z / o.gravity_r);
             for t in &mut self.total_h {
                 *t += h;
             }
         }
+        Ok(())
+    }
+
+    fn on_step(&mut self, step: &StepView<'_>) -> Result<(), Self::Error> {
+        let s = step.sample;
+        // The recorded rows need no attitude.
+        self.rest_means
+            .step(step.t_nav, s.dt, &s.dv, nalgebra::Matrix3::identity);
         Ok(())
     }
 
@@ -532,6 +577,24 @@ impl NavObserver for NominalRun<'_> {
             }));
         }
         self.close_windows(self.nominal.cutoffs.len());
+        if self.nominal.gravity {
+            // As the model builder: z = |f̄| − g over each rest span.
+            let sums = std::mem::take(&mut self.rest_means).finish();
+            for (span, row, r) in &o.rests {
+                let Some(sum) = sums.iter().find(|s| s.span == *span) else {
+                    return Err(ModelError::Sink(FilterError::MissingOutput {
+                        op: op + 1,
+                        expected: span.to_s,
+                    }));
+                };
+                let h = row * (sum.z(self.g) / r);
+                for (t, c) in self.total_h.iter_mut().zip(&self.nominal.cutoffs) {
+                    if span.ends_by(c[op]) {
+                        *t += h;
+                    }
+                }
+            }
+        }
         Ok(())
     }
 }

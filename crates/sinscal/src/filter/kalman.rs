@@ -15,7 +15,7 @@ use std::ops::Range;
 
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Matrix2, SMatrix, SVector, Vector2};
 
-use super::{FilterError, ScaledInterval, ScaledStart};
+use super::{FilterError, ScaledGravity, ScaledInterval, ScaledStart};
 use crate::errmodel::{Interval, OperationStart};
 use crate::telescope::{Mat7, Mat7C, Vec7, VecC, DV_E, DV_N, NC, NX};
 
@@ -195,23 +195,23 @@ pub fn seed_reduced(p: &mut DMatrix<f64>, x: &mut DVector<f64>, s: &ScaledStart)
     x.rows_mut(0, NX).copy_from(&xb);
 }
 
-/// The gravity measurement of an alignment on the reduced state: a
-/// measurement of the constants only.
+/// A gravity measurement (an alignment's or a rest's) on the reduced
+/// state: a measurement of the constants only.
 pub fn reduced_gravity(
     p: &mut DMatrix<f64>,
     x: &mut DVector<f64>,
-    s: &ScaledStart,
+    g: &ScaledGravity,
     op: usize,
 ) -> Result<(), FilterError> {
     let n = p.nrows();
     let idx: Vec<usize> = (NX..n).collect();
     let (z, r) = (
-        DVector::from_element(1, s.gravity_z),
-        DMatrix::from_element(1, 1, s.gravity_r),
+        DVector::from_element(1, g.z),
+        DMatrix::from_element(1, 1, g.r),
     );
     let meas = SparseMeasurement {
         idx: &idx,
-        h: &s.gravity_row,
+        h: &g.row,
         z: &z,
         r: &r,
     };

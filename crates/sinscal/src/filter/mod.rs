@@ -30,7 +30,7 @@ pub use innovation::{ChiSquareTest, ConsistencyTest, InnovationStats, OperationN
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::errmodel::{GravityMeasurement, Interval, ModelSink, OperationStart};
 use crate::telescope::{Layout, Scaling};
 use crate::telescope::{DV_E, DV_N, NC, NX};
 
@@ -115,9 +115,14 @@ impl FilterSetup {
 pub struct ScaledStart {
     pub link: DMatrix<f64>,
     pub noise: DMatrix<f64>,
-    pub gravity_row: DMatrix<f64>,
-    pub gravity_z: f64,
-    pub gravity_r: f64,
+    pub gravity: ScaledGravity,
+}
+
+/// A gravity measurement in scaled coordinates: a 1×n_c row, z and r in SI.
+pub struct ScaledGravity {
+    pub row: DMatrix<f64>,
+    pub z: f64,
+    pub r: f64,
 }
 
 /// Interval in scaled coordinates; H̃ picks δV_E, δV_N times their scales.
@@ -132,15 +137,24 @@ pub struct ScaledInterval {
 
 impl FilterSetup {
     /// [`OperationStart::scaled`](crate::errmodel::OperationStart::scaled) as dynamic matrices over the n_c constants.
-    pub fn scale_start<const C: usize>(&self, s: &OperationStart<C>) -> ScaledStart {
+    pub fn scale_start<const C: usize>(&self, start: &OperationStart<C>) -> ScaledStart {
         let nc = self.layout.n_const();
-        let s = s.scaled(&self.scaling);
+        let s = start.scaled(&self.scaling);
         ScaledStart {
             link: DMatrix::from_fn(NX, nc, |i, j| s.link[(i, j)]),
             noise: DMatrix::from_fn(NX, NX, |i, j| s.noise[(i, j)]),
-            gravity_row: DMatrix::from_fn(1, nc, |_, j| s.gravity_row[j]),
-            gravity_z: s.gravity_z,
-            gravity_r: s.gravity_r,
+            gravity: self.scale_gravity(&start.gravity),
+        }
+    }
+
+    /// [`GravityMeasurement::scaled`] as a dynamic row over the n_c constants.
+    pub fn scale_gravity<const C: usize>(&self, m: &GravityMeasurement<C>) -> ScaledGravity {
+        let nc = self.layout.n_const();
+        let m = m.scaled(&self.scaling);
+        ScaledGravity {
+            row: DMatrix::from_fn(1, nc, |_, j| m.row[j]),
+            z: m.z,
+            r: m.r,
         }
     }
 
@@ -169,6 +183,8 @@ impl FilterSetup {
 pub struct StoredModel<const C: usize = NC> {
     pub starts: Vec<OperationStart<C>>,
     pub intervals: Vec<Vec<Interval<C>>>,
+    /// Per operation, the gravity measurements of its rests.
+    pub rests: Vec<Vec<GravityMeasurement<C>>>,
 }
 
 impl<const C: usize> Default for StoredModel<C> {
@@ -176,6 +192,7 @@ impl<const C: usize> Default for StoredModel<C> {
         StoredModel {
             starts: Vec::new(),
             intervals: Vec::new(),
+            rests: Vec::new(),
         }
     }
 }
@@ -188,10 +205,15 @@ impl<const C: usize> ModelSink<C> for StoredModel<C> {
         }
         self.starts.push(start.clone());
         self.intervals.push(Vec::new());
+        self.rests.push(Vec::new());
         Ok(())
     }
     fn interval(&mut self, op: usize, interval: &Interval<C>) -> Result<(), FilterError> {
         self.intervals[op].push(interval.clone());
+        Ok(())
+    }
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        self.rests[op].push(m.clone());
         Ok(())
     }
 }
@@ -203,6 +225,9 @@ impl<const C: usize> StoredModel<C> {
             sink.begin_operation(k, s)?;
             for i in ints {
                 sink.interval(k, i)?;
+            }
+            for m in self.rests.get(k).into_iter().flatten() {
+                sink.rest_gravity(k, m)?;
             }
             sink.end_operation(k)?;
         }

@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::kalman::{check_pd, reduced_gravity, reduced_step, seed_reduced, symmetrize};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
-use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::errmodel::{GravityMeasurement, Interval, ModelSink, OperationStart};
 use crate::telescope::NX;
 
 pub struct SequentialFilter {
@@ -52,7 +52,15 @@ impl<const C: usize> ModelSink<C> for SequentialFilter {
         let s = self.setup.scale_start(start);
         seed_reduced(&mut self.p, &mut self.x, &s);
         if self.setup.layout.gravity {
-            reduced_gravity(&mut self.p, &mut self.x, &s, op)?;
+            reduced_gravity(&mut self.p, &mut self.x, &s.gravity, op)?;
+        }
+        Ok(())
+    }
+
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        if self.setup.layout.gravity {
+            let g = self.setup.scale_gravity(m);
+            reduced_gravity(&mut self.p, &mut self.x, &g, op)?;
         }
         Ok(())
     }

@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector, SMatrix};
 use super::innovation::{InnovationLog, InnovationStats};
 use super::kalman::{BlockGivenConstants, ConstantsFilter, Whitened};
 use super::{FilterError, FilterSetup, Posterior, TelescopicFilter};
-use crate::errmodel::{Interval, ModelSink, OperationStart};
+use crate::errmodel::{GravityMeasurement, Interval, ModelSink, OperationStart};
 use crate::telescope::{VecC, NC, NX};
 
 /// C is the number of constants (parameters + δg) of the unit's term set:
@@ -157,6 +157,24 @@ impl<const C: usize> StructuredFilter<C> {
     }
 }
 
+impl<const C: usize> StructuredFilter<C> {
+    /// A scaled gravity measurement: an update of the constants alone.
+    fn gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        if !self.setup.layout.gravity {
+            return Ok(());
+        }
+        let w = Whitened::<1, C> {
+            a: m.row,
+            e: SMatrix::from_element(m.z),
+            s: SMatrix::from_element(m.r),
+            gain: SMatrix::zeros(),
+        };
+        let inn = self.constants.update(&w, op)?;
+        self.innovations.gravity(op, &inn);
+        Ok(())
+    }
+}
+
 impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
     type Error = FilterError;
 
@@ -167,17 +185,7 @@ impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
         let s = start.scaled(&self.setup.scaling);
         self.blocks.push(BlockGivenConstants::seed(&s));
         self.active = Some(op);
-        if self.setup.layout.gravity {
-            let w = Whitened::<1, C> {
-                a: s.gravity_row,
-                e: SMatrix::from_element(s.gravity_z),
-                s: SMatrix::from_element(s.gravity_r),
-                gain: SMatrix::zeros(),
-            };
-            let inn = self.constants.update(&w, op)?;
-            self.innovations.gravity(op, &inn);
-        }
-        Ok(())
+        self.gravity(op, &s.gravity)
     }
 
     fn interval(&mut self, op: usize, m: &Interval<C>) -> Result<(), FilterError> {
@@ -192,6 +200,13 @@ impl<const C: usize> ModelSink<C> for StructuredFilter<C> {
         let inn = self.constants.update(&w, op)?;
         self.innovations.velocity(op, m.t_nav, &inn);
         Ok(())
+    }
+
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), FilterError> {
+        if self.active != Some(op) {
+            return Err(FilterError::OutOfOrder { op: op + 1 });
+        }
+        self.gravity(op, &m.scaled(&self.setup.scaling))
     }
 
     fn end_operation(&mut self, op: usize) -> Result<(), FilterError> {

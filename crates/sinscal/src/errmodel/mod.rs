@@ -24,6 +24,15 @@
 //! their differences telescope to the gyro noise of the one sample that
 //! ends each output interval (1.7e-3 rad/s for a MEMS unit at 400 Hz), a
 //! regressor the filter took for information on ρ (docs/model.md §6 (b)).
+//!
+//! The vertical information (the gravity measurement of every alignment and
+//! rest) is in [`vertical`].
+
+mod vertical;
+
+pub use vertical::{
+    rest_spans, split_spans, vertical_row, GravityMeasurement, RestMeans, RestSpan, SpanSum,
+};
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, UnitQuaternion, Vector2, Vector3};
 
@@ -35,7 +44,7 @@ use crate::imu::{size_effect_jacobian, AlignmentMode, Param, RateProducts};
 use crate::nav::{Alignment, NavError, NavObserver, NavRecord, StepView};
 use crate::plan::Plan;
 use crate::telescope::{
-    Layout, Mat7, Mat7C, RowC, Scaling, VecC, DV_E, DV_N, DX_E, DX_N, NC, NX, PHI_E, PHI_N, PHI_U,
+    Layout, Mat7, Mat7C, Scaling, VecC, DV_E, DV_N, DX_E, DX_N, NC, NX, PHI_E, PHI_N, PHI_U,
 };
 
 /// Margin around the planned turn inside which measured rates are used (s).
@@ -177,10 +186,7 @@ pub fn sensitivities<const C: usize>(
 pub struct OperationStart<const C: usize = NC> {
     pub link: Mat7C<C>,
     pub noise: Mat7,
-    pub gravity_row: RowC<C>,
-    /// |f̄| − g_site (m/s²).
-    pub gravity_z: f64,
-    pub gravity_r: f64,
+    pub gravity: GravityMeasurement<C>,
 }
 
 impl<const C: usize> OperationStart<C> {
@@ -193,9 +199,7 @@ impl<const C: usize> OperationStart<C> {
         OperationStart {
             link: Mat7C::<C>::from_fn(|i, j| s.link[(i, j)] * dc[j] / dx[i]),
             noise: Mat7::from_fn(|i, j| s.noise[(i, j)] / (dx[i] * dx[j])),
-            gravity_row: RowC::<C>::from_fn(|_, j| s.gravity_row[j] * dc[j]),
-            gravity_z: s.gravity_z,
-            gravity_r: s.gravity_r,
+            gravity: s.gravity.scaled(scaling),
         }
     }
 }
@@ -253,6 +257,10 @@ pub trait ModelSink<const C: usize = NC> {
     type Error;
     fn begin_operation(&mut self, op: usize, start: &OperationStart<C>) -> Result<(), Self::Error>;
     fn interval(&mut self, op: usize, interval: &Interval<C>) -> Result<(), Self::Error>;
+    /// The gravity measurement of one rest of operation `op`, after its
+    /// last interval: a measurement of the constants alone, so where in the
+    /// operation it is taken does not change the posterior.
+    fn rest_gravity(&mut self, op: usize, m: &GravityMeasurement<C>) -> Result<(), Self::Error>;
     fn end_operation(&mut self, _op: usize) -> Result<(), Self::Error> {
         Ok(())
     }
@@ -301,15 +309,24 @@ pub fn operation_start<const C: usize>(
             wn[(PHI_U, PHI_U)] = noise.bench_heading_sigma.powi(2);
         }
     }
-    let mut gravity_row = fu.into_owned();
-    gravity_row[Layout::dg_column(C)] = 1.0;
+    let mut row = fu.into_owned();
+    row[Layout::dg_column(C)] = 1.0;
     OperationStart {
         link,
         noise: wn,
-        gravity_row,
-        gravity_z: alignment.f_mean.norm() - g,
-        gravity_r: (noise.vrw * noise.vrw / t).max(1e-24),
+        gravity: GravityMeasurement {
+            row,
+            z: alignment.f_mean.norm() - g,
+            r: mean_variance(noise, t),
+            t_s: t,
+            rest: None,
+        },
     }
+}
+
+/// Variance of a mean specific force over `t` seconds: VRW²/t per axis.
+pub fn mean_variance(noise: &ModelNoise, t: f64) -> f64 {
+    (noise.vrw * noise.vrw / t).max(1e-24)
 }
 
 /// Why building the model stopped: the navigation failed, or the sink (a
@@ -367,6 +384,10 @@ pub struct ModelBuilder<'a, S: ModelSink<C>, const C: usize = NC> {
     rest: (f64, f64, f64),
     rest_attitude: UnitQuaternion<f64>,
     was_resting: bool,
+    /// Per operation, the rest spans whose mean specific force is a
+    /// gravity measurement, and the current operation's sums.
+    rest_spans: Vec<Vec<RestSpan>>,
+    rest_means: RestMeans,
 }
 
 impl<'a, S: ModelSink<C>, const C: usize> ModelBuilder<'a, S, C> {
@@ -419,7 +440,21 @@ impl<'a, S: ModelSink<C>, const C: usize> ModelBuilder<'a, S, C> {
             rest: (0.0, 0.0, 0.0),
             rest_attitude: UnitQuaternion::identity(),
             was_resting: false,
+            rest_spans: plan.operations.iter().map(rest_spans).collect(),
+            rest_means: RestMeans::default(),
         }
+    }
+
+    /// Splits each operation's rest spans at navigation times
+    /// (`at[w][k]`: time w of operation k), so that a filter that reads its
+    /// posterior at those cut-offs takes only the rests before them (the
+    /// study's τ windows, [`crate::compare`]).
+    pub fn split_rests_at(mut self, at: &[Vec<f64>]) -> Self {
+        for (k, spans) in self.rest_spans.iter_mut().enumerate() {
+            let cuts: Vec<f64> = at.iter().filter_map(|w| w.get(k).copied()).collect();
+            *spans = split_spans(spans, &cuts);
+        }
+        self
     }
 
     /// Linearize about known constants c (second-order accurate): B and the
@@ -627,6 +662,7 @@ where
         self.motion = self.motions.get(op).cloned();
         self.rest = (0.0, 0.0, 0.0);
         self.was_resting = false;
+        self.rest_means = RestMeans::new(self.rest_spans.get(op).cloned().unwrap_or_default());
         self.sink
             .begin_operation(op, &start)
             .map_err(ModelError::Sink)
@@ -635,6 +671,10 @@ where
     #[inline]
     fn on_step(&mut self, step: &StepView<'_>) -> Result<(), Self::Error> {
         let s = step.sample;
+        let correction = self.correction;
+        self.rest_means.step(step.t_nav, s.dt, &s.dv, || {
+            correction * step.attitude_before()
+        });
         // Gyro regressors: the measured increments during the turn (its
         // window from the plan, widened by a margin), the Earth rate in the
         // computed frame at rest. As with f below, measured increments at
@@ -695,6 +735,16 @@ where
     }
 
     fn on_operation_end(&mut self, op: usize) -> Result<(), Self::Error> {
+        for sum in std::mem::take(&mut self.rest_means).finish() {
+            let m = GravityMeasurement {
+                row: vertical_row::<C>(&sum.attitude, self.g, &self.earth_rate),
+                z: sum.z(self.g),
+                r: mean_variance(&self.noise, sum.dt),
+                t_s: sum.dt,
+                rest: Some(sum.span),
+            };
+            self.sink.rest_gravity(op, &m).map_err(ModelError::Sink)?;
+        }
         self.sink.end_operation(op).map_err(ModelError::Sink)
     }
 }
