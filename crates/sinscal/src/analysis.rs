@@ -193,6 +193,9 @@ fn short_model<const C: usize>(
     {
         let mut builder =
             ModelBuilder::<_, C>::new(short, opts.alignment, model_noise(plan, unit), &mut model);
+        if !opts.rest_gravity {
+            builder = builder.without_rest_gravity();
+        }
         let mut observer = AlignmentTime {
             inner: &mut builder,
             align_s: plan.operations.iter().map(|o| o.align_s).collect(),

@@ -2,12 +2,11 @@
 //! measurement"): |f̄| − g_site over each rest span of the nonlinear
 //! simulator's log against its linear prediction h·c, term by term at 10σ;
 //! and what it adds on the 19-position plan (one alignment, 18 rests),
-//! against the same analysis that takes the alignment's measurement only.
+//! against the same analysis with the alignment's measurement only.
 
+use sinscal::analysis::analyze;
 use sinscal::calibration::{build_model, CalibrationOptions};
-use sinscal::errmodel::{GravityMeasurement, Interval, ModelSink, OperationStart};
-use sinscal::filter::structured::StructuredFilter;
-use sinscal::filter::{FilterError, StoredModel, TelescopicFilter};
+use sinscal::filter::{Posterior, StoredModel};
 use sinscal::imu::{Param, ParamVector, UnitSpec};
 use sinscal::plan::Plan;
 use sinscal::sim;
@@ -104,47 +103,15 @@ fn rest_means_match_the_nonlinear_chain_term_by_term() {
     assert!(w < 1e-6, "{w}");
 }
 
-/// The structured filter with the rests' gravity measurements left out
-/// (the alignment's only).
-struct AlignmentOnly(StructuredFilter<NC_31>);
-
-impl ModelSink<NC_31> for AlignmentOnly {
-    type Error = FilterError;
-    fn begin_operation(&mut self, op: usize, s: &OperationStart<NC_31>) -> Result<(), FilterError> {
-        self.0.begin_operation(op, s)
-    }
-    fn interval(&mut self, op: usize, m: &Interval<NC_31>) -> Result<(), FilterError> {
-        self.0.interval(op, m)
-    }
-    fn rest_gravity(&mut self, _: usize, _: &GravityMeasurement<NC_31>) -> Result<(), FilterError> {
-        Ok(())
-    }
-    fn end_operation(&mut self, op: usize) -> Result<(), FilterError> {
-        self.0.end_operation(op)
-    }
-}
-
-/// σ of the constants on the nominal run of `plan` (nav-31), with the
-/// rests' gravity measurements or with the alignment's only.
-fn posteriors(plan: &Plan) -> (sinscal::filter::Posterior, sinscal::filter::Posterior) {
+/// The analysis of `plan` (nav-31) with the rests' gravity measurements
+/// and with the alignment's only.
+fn posteriors(plan: &Plan) -> (Posterior, Posterior) {
     let unit = UnitSpec::preset("nav-31").unwrap();
-    let opts = CalibrationOptions::for_unit(&unit);
-    let timed = sim::timed_plan(plan);
-    let mut ideal = UnitSpec::preset("ideal").unwrap();
-    ideal.truth = Some(ParamVector::zeros());
-    let truth = sim::draw_truth(&timed, &ideal, 0);
-    let setup = sinscal::calibration::filter_setup(&timed, &unit, true);
-    let mut every = StructuredFilter::<NC_31>::new(setup.clone());
-    let mut alignment = AlignmentOnly(StructuredFilter::<NC_31>::new(setup));
-    sim::with_stream(&timed, &ideal, &truth, 0, |s| {
-        build_model::<NC_31, _, _>(&timed, &unit, &opts, s, &mut every, None)
-    })
-    .unwrap();
-    sim::with_stream(&timed, &ideal, &truth, 0, |s| {
-        build_model::<NC_31, _, _>(&timed, &unit, &opts, s, &mut alignment, None)
-    })
-    .unwrap();
-    (every.posterior(), alignment.0.posterior())
+    let mut opts = CalibrationOptions::for_unit(&unit);
+    let every = analyze(plan, &unit, &opts, None).unwrap().posterior;
+    opts.rest_gravity = false;
+    let alignment = analyze(plan, &unit, &opts, None).unwrap().posterior;
+    (every, alignment)
 }
 
 #[test]

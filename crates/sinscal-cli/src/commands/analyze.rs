@@ -29,9 +29,14 @@ pub struct AnalyzeArgs {
     /// Post-turn navigation times to sweep (s), comma separated.
     #[arg(long, value_delimiter = ',', value_parser = positive_seconds)]
     pub tau: Vec<f64>,
-    /// The article's pure horizontal model: no |f| measurement at alignment.
+    /// The article's pure horizontal model: no |f| measurement at all
+    /// (neither at the alignments nor at the rests).
     #[arg(long)]
     pub no_gravity_measurement: bool,
+    /// The |f| measurement at the alignments only, not at the rests
+    /// between and after the turns (docs/model.md §3).
+    #[arg(long, conflicts_with = "no_gravity_measurement")]
+    pub alignment_gravity_only: bool,
     /// Print the result as JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -41,6 +46,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let unit = UnitSpec::load(&args.prior)?;
     let mut opts = CalibrationOptions::for_unit(&unit);
     opts.gravity_measurement = !args.no_gravity_measurement;
+    opts.rest_gravity = !args.alignment_gravity_only;
     let plan = load_plan(args.plan.as_deref())?;
     // Every τ is checked (size, sample rate) before any is run.
     for &t in &args.tau {

@@ -55,6 +55,8 @@ impl From<ModelError<FilterError>> for CalibrationError {
 pub struct CalibrationOptions {
     /// Use |f̄| of each alignment against the site gravity (docs/plan.md).
     pub gravity_measurement: bool,
+    /// With `gravity_measurement`: also |f̄| of every rest (docs/model.md §3).
+    pub rest_gravity: bool,
     pub alignment: AlignmentMode,
     /// 1 = one pass; more = compensate and recalibrate, up to this many
     /// passes, until converged.
@@ -76,6 +78,7 @@ impl CalibrationOptions {
     pub fn for_unit(unit: &UnitSpec) -> Self {
         CalibrationOptions {
             gravity_measurement: true,
+            rest_gravity: true,
             alignment: unit.alignment,
             max_iterations: 1,
             auto_iterate: true,
@@ -216,6 +219,9 @@ where
         ModelBuilder::<S, C>::new(plan, opts.alignment, model_noise(plan, unit), sink);
     if let Some(c) = about {
         builder = builder.linearize_about(c);
+    }
+    if !opts.rest_gravity {
+        builder = builder.without_rest_gravity();
     }
     let nav_opts = NavOptions {
         mode: opts.alignment,

@@ -419,6 +419,9 @@ impl Study {
             let mut builder =
                 ModelBuilder::new(plan, opts.alignment, model_noise(plan, unit), &mut info)
                     .split_rests_at(&self.windows.cutoffs);
+            if !opts.rest_gravity {
+                builder = builder.without_rest_gravity();
+            }
             let mut fan = FanOut {
                 first: &mut builder,
                 second: &mut slopes,
@@ -598,6 +601,9 @@ fn nominal_gains(
         let mut builder =
             ModelBuilder::new(timed, opts.alignment, model_noise(timed, unit), &mut info)
                 .split_rests_at(&windows.cutoffs);
+        if !opts.rest_gravity {
+            builder = builder.without_rest_gravity();
+        }
         sim::with_stream(timed, &ideal, &truth, 0, |s| {
             run_plan(timed, s, nav, &mut builder)
         })?;

@@ -445,6 +445,12 @@ impl<'a, S: ModelSink<C>, const C: usize> ModelBuilder<'a, S, C> {
         }
     }
 
+    /// The gravity measurement at the alignments only: no rest spans.
+    pub fn without_rest_gravity(mut self) -> Self {
+        self.rest_spans.iter_mut().for_each(Vec::clear);
+        self
+    }
+
     /// Splits each operation's rest spans at navigation times
     /// (`at[w][k]`: time w of operation k), so that a filter that reads its
     /// posterior at those cut-offs takes only the rests before them (the
