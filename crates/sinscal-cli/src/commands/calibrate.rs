@@ -41,7 +41,8 @@ pub struct CalibrateArgs {
     /// Output folder: calibration.json.
     #[arg(long)]
     pub out: PathBuf,
-    /// The article's pure horizontal model: no |f| measurement at alignment.
+    /// The article's pure horizontal model: no |f| measurement, neither at
+    /// the alignments nor at the rests.
     #[arg(long)]
     pub no_gravity_measurement: bool,
     /// Compensate and recalibrate, up to N passes in all, until the

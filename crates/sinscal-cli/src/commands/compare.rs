@@ -52,8 +52,9 @@ pub struct CompareArgs {
     /// on it.
     #[arg(long, value_parser = at_least::<1>)]
     pub threads: Option<usize>,
-    /// The article's pure horizontal model: no |f| measurement at alignment
-    /// (the filter only; the original never uses it).
+    /// The article's pure horizontal model: no |f| measurement, neither at
+    /// the alignments nor at the rests (the filter only; the original never
+    /// uses it).
     #[arg(long)]
     pub no_gravity_measurement: bool,
     /// Condition-number limit for the original algorithm's subset.

@@ -53,7 +53,8 @@ impl From<ModelError<FilterError>> for CalibrationError {
 /// Options of a calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationOptions {
-    /// Use |f̄| of each alignment against the site gravity (docs/plan.md).
+    /// Use |f̄| of each alignment against the site gravity (docs/plan.md);
+    /// false: no vertical information at all.
     pub gravity_measurement: bool,
     /// With `gravity_measurement`: also |f̄| of every rest (docs/model.md §3).
     pub rest_gravity: bool,
