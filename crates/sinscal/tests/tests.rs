@@ -40,6 +40,7 @@ mod original_sigma;
 mod rate_and_time_checks;
 mod reference_integration;
 mod report;
+mod rest_gravity;
 mod schuler;
 mod segment;
 mod smooth_turn;

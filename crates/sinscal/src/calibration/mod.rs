@@ -54,8 +54,11 @@ impl From<ModelError<FilterError>> for CalibrationError {
 /// Options of a calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationOptions {
-    /// Use |f̄| of each alignment against the site gravity (docs/plan.md).
+    /// Use |f̄| of each alignment against the site gravity (docs/plan.md);
+    /// false: no vertical information at all.
     pub gravity_measurement: bool,
+    /// With `gravity_measurement`: also |f̄| of every rest (docs/model.md §3).
+    pub rest_gravity: bool,
     pub alignment: AlignmentMode,
     /// 1 = one pass; more = compensate and recalibrate, up to this many
     /// passes, until converged.
@@ -77,6 +80,7 @@ impl CalibrationOptions {
     pub fn for_unit(unit: &UnitSpec) -> Self {
         CalibrationOptions {
             gravity_measurement: true,
+            rest_gravity: true,
             alignment: unit.alignment,
             max_iterations: 1,
             auto_iterate: true,
@@ -217,6 +221,9 @@ where
         ModelBuilder::<S, C>::new(plan, opts.alignment, model_noise(plan, unit), sink);
     if let Some(c) = about {
         builder = builder.linearize_about(c);
+    }
+    if !opts.rest_gravity {
+        builder = builder.without_rest_gravity();
     }
     let nav_opts = NavOptions {
         mode: opts.alignment,
