@@ -11,9 +11,10 @@ pub mod export;
 pub mod file;
 pub mod linearization;
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, DVector};
 
 use crate::errmodel::{ModelBuilder, ModelError, ModelNoise, ModelSink};
+use crate::filter::kalman::symmetric_eigen;
 use crate::filter::structured::StructuredFilter;
 use crate::filter::{FilterError, FilterSetup, InnovationStats, Posterior, TelescopicFilter};
 use crate::imu::{AlignmentMode, InstrumentErrors, Param, ParamVector, TermSet, UnitSpec};
@@ -436,14 +437,14 @@ pub fn weakest_directions(
 ) -> Vec<WeakDirection> {
     let n = prior_sigma.len();
     let scaled = DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (prior_sigma[i] * prior_sigma[j]));
-    let eig = SymmetricEigen::new(scaled);
+    let (values, vectors) = symmetric_eigen(&scaled);
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    order.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
     order
         .into_iter()
         .take(count)
         .map(|k| {
-            let v = eig.eigenvectors.column(k);
+            let v = vectors.column(k);
             // Sign: largest component positive.
             let imax = (0..n)
                 .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
@@ -455,7 +456,7 @@ pub fn weakest_directions(
                 .collect();
             combination.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
             WeakDirection {
-                ratio: eig.eigenvalues[k].max(0.0).sqrt(),
+                ratio: values[k].max(0.0).sqrt(),
                 combination,
             }
         })

@@ -13,6 +13,7 @@ use super::score::{scaled, spd_inverse};
 use crate::analysis::{analyze, Analysis, NominalModel};
 use crate::calibration::{CalibrationError, CalibrationOptions};
 use crate::file_error::FileError;
+use crate::filter::kalman::symmetric_eigen;
 use crate::imu::{Group, Param, UnitSpec, N_PARAMS};
 use crate::motion::TurnProfile;
 use crate::plan::{parse_axis, OperationFile, Plan, TurnFile};
@@ -221,15 +222,13 @@ impl Candidates {
         for c in &self.candidates {
             sum += &c.info;
         }
-        let eig = sum.symmetric_eigen();
-        let max = eig.eigenvalues.iter().fold(0.0_f64, |a, &b| a.max(b));
-        let null: Vec<usize> = (0..n)
-            .filter(|&k| eig.eigenvalues[k] <= 1e-9 * max)
-            .collect();
+        let (values, vectors) = symmetric_eigen(&sum);
+        let max = values.iter().fold(0.0_f64, |a, &b| a.max(b));
+        let null: Vec<usize> = (0..n).filter(|&k| values[k] <= 1e-9 * max).collect();
         included
             .iter()
             .filter_map(|&i| {
-                let q: f64 = null.iter().map(|&k| eig.eigenvectors[(i, k)].powi(2)).sum();
+                let q: f64 = null.iter().map(|&k| vectors[(i, k)].powi(2)).sum();
                 (q > NULL_FRACTION).then_some((i, q))
             })
             .collect()

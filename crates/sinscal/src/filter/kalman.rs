@@ -139,6 +139,24 @@ pub fn update_sparse(
     Ok(innovation)
 }
 
+/// Eigenvalues and eigenvectors (columns) of a symmetric matrix, each
+/// value the Rayleigh quotient vᵀMv of its own vector. nalgebra's
+/// `SymmetricEigen` can return a value beside another value's vector
+/// (nalgebra issue 1109; seen here on a 28×28 information matrix whose
+/// null vector came out beside a value of 1e-10 but had vᵀMv = 40); the
+/// quotient pairs them again.
+pub fn symmetric_eigen(m: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>) {
+    let eig = nalgebra::SymmetricEigen::new(m.clone());
+    let vectors = eig.eigenvectors;
+    let values = (0..vectors.ncols())
+        .map(|k| {
+            let v = vectors.column(k);
+            (v.transpose() * m * v)[(0, 0)]
+        })
+        .collect();
+    (values, vectors)
+}
+
 pub fn symmetrize(p: &mut DMatrix<f64>) {
     let n = p.nrows();
     for i in 0..n {
@@ -418,5 +436,42 @@ impl<const C: usize> ConstantsFilter<C> {
         self.p += ks * k.transpose() - k * u.transpose() - u * k.transpose();
         let nis = r.dot(&chol.solve(&r));
         Ok(Innovation { r, s, nis })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each pair is an eigenpair, ‖Mv − λv‖ at rounding level of ‖M‖, on a
+    /// matrix whose pairs nalgebra's `SymmetricEigen` is known to mix up
+    /// (the 4×4 of nalgebra issue 1109: recomposed from its own pairs it is
+    /// 340 % off).
+    #[test]
+    fn eigenpairs_match_on_a_matrix_nalgebra_mixes_up() {
+        #[rustfmt::skip]
+        let m = DMatrix::from_row_slice(4, 4, &[
+            -19884.07, -10.07188, 11.277279, -188560.63,
+            -10.07188, 12.518197, 1.3770627, -102.97504,
+            11.277279, 1.3770627, 14.587362, 113.26099,
+            -188560.63, -102.97504, 113.26099, -1788112.3,
+        ]);
+        let norm = m.norm();
+        let (values, vectors) = symmetric_eigen(&m);
+        for (k, &l) in values.iter().enumerate() {
+            let v = vectors.column(k);
+            let r = (&m * v - v * l).norm();
+            assert!(
+                r < 1e-10 * norm,
+                "pair {k}: residual {r:e} of ‖M‖ = {norm:e}"
+            );
+        }
+        // And the trace: the values are the spectrum, none repeated.
+        let trace: f64 = values.iter().sum();
+        assert!(
+            (trace - m.trace()).abs() < 1e-9 * norm,
+            "{trace} vs {}",
+            m.trace()
+        );
     }
 }
