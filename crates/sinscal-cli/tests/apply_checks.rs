@@ -133,9 +133,16 @@ fn error_free_pair(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
     let zero_dir = dir.join("zero");
     std::fs::create_dir(&zero_dir).unwrap();
     let error_free = simulate_plan(&zero_dir, &short_plan("short", 100.0), s(&zero_unit), "5");
-    // A calibration file as calibrate writes it, its estimates the truth.
+    // A calibration file as calibrate writes it, its estimates the truth
+    // (a noise-free log is far inside the innovation test's band: its
+    // failed self-check is accepted).
     let cal_dir = dir.join("cal");
-    assert_ok(&sinscal_on_run("calibrate", &run, &[], &cal_dir));
+    assert_ok(&sinscal_on_run(
+        "calibrate",
+        &run,
+        &["--accept-failed-checks"],
+        &cal_dir,
+    ));
     let path = cal_dir.join("calibration.json");
     let mut cal: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();

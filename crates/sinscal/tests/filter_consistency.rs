@@ -13,8 +13,7 @@ use sinscal::sim::{self, Truth};
 
 use crate::common;
 use crate::common::monte_carlo::{
-    assert_standard_normal_100, assert_standard_normal_small, calibrated_once, mean_and_std,
-    normalized,
+    assert_standard_normal_100, calibrated_once, mean_and_std, normalized,
 };
 
 /// One calibration: the normalized errors of the 27 parameters, the NEES
@@ -84,23 +83,11 @@ fn assert_mean_nees_in_band(nees: f64, runs: u64) {
     assert!((nees - 27.0).abs() < half, "mean NEES {nees}");
 }
 
-/// CI version: 24 runs. With N runs the sample mean of a N(0,1) variable has
-/// σ = 1/√N and (N−1)s² ~ χ²(N−1); the bounds are the 99.9% quantiles of
-/// those, so that 27 parameters pass together by chance with ≳97%.
+/// 200 runs, |mean| < 0.25, std in [0.8, 1.25]: a sample mean of N(0, 1)
+/// has σ = 0.07, the sample std σ ≈ 0.05, so each bound is ≳ 3.5σ wide. (24
+/// runs, whose 99.9 % bounds are looser, let one of 27 parameters out by
+/// chance 3 % of the time; 200 run in ~30 s on 2 cores.)
 #[test]
-fn normalized_errors_are_standard_normal_small() {
-    let plan = Plan::default_plan();
-    let unit = UnitSpec::preset("nav").unwrap();
-    let runs = 24;
-    let s = monte_carlo(runs, 1000, |seed| run(&plan, &unit, seed));
-    // χ²(23) 0.05% and 99.95% quantiles: 7.53 and 51.2 (tables).
-    assert_standard_normal_small(&s.mean, &s.std, runs, 7.53, 51.2);
-    assert_mean_nees_in_band(s.nees, runs);
-}
-
-/// The full check: ≥ 200 runs, |mean| < 0.25, std in [0.8, 1.25].
-#[test]
-#[ignore = "Monte Carlo of 200 calibrations, ~3 min on 2 cores: cargo test --release -p sinscal --test tests -- --ignored filter_consistency::normalized_errors_are_standard_normal_200_runs"]
 fn normalized_errors_are_standard_normal_200_runs() {
     let plan = Plan::default_plan();
     let unit = UnitSpec::preset("nav").unwrap();

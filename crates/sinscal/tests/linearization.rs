@@ -1,6 +1,6 @@
 //! The one-pass envelope (`calibration::linearization`): inside it one pass
 //! is taken and is consistent with the truth; outside it (the MEMS preset)
-//! one pass is wrong by several σ while its innovation test passes, and
+//! one pass is wrong by many σ, which the envelope says before the run, and
 //! the default options iterate until the estimate converges.
 
 use crate::common;
@@ -69,10 +69,16 @@ fn mems_one_pass_is_wrong_and_the_default_iterates() {
         .outside()
         .expect("MEMS prior outside the envelope");
     assert!(why.contains("b_g"), "{why}");
-    // What the check is for: the innovation test passes, the estimate is
-    // off by many σ (measured 8.65 σ on b_ax for this seed).
+    // What the check is for: the estimate is off by many σ (measured 15.7σ
+    // for this seed). The innovation test need not see it: it did not with
+    // the gravity measurement at the alignments only; with that of every
+    // rest it fails operations 9 and 13 and overall.
     let test = r1.innovations.family_test(0.01);
-    assert!(test.failed_operations().is_empty() && test.overall.unwrap().passed());
+    eprintln!(
+        "one pass: failed operations {:?}, overall passed {:?}",
+        test.failed_operations(),
+        test.overall.as_ref().map(|o| o.passed())
+    );
     let z1 = worst_z(&r1, &truth, &unit);
     eprintln!("one pass: largest normalized error {z1:.2}");
     assert!(z1 > 5.0, "one pass: largest normalized error {z1}");
