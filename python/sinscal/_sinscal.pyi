@@ -100,6 +100,7 @@ def navigate(
     alignment: str = "self-align",
     format: Optional[str] = None,
     log_spec: Optional[str] = None,
+    prior: Optional[Unit] = None,
 ) -> Tuple[F64, I64, F64, F64, F64, F64, F64]: ...
 def noise(
     imu: ImuArg,

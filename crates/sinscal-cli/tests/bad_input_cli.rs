@@ -203,6 +203,22 @@ fn simulate_with_a_missing_plan_file() {
     assert!(!run.exists());
 }
 
+/// A unit that states no sensor noise (the `ideal` preset, for simulation)
+/// gives the filter nothing to weigh the data by: calibrate and analyze
+/// refuse it by name, before any work, and write nothing.
+#[test]
+fn calibrate_and_analyze_refuse_a_unit_without_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulate_short(dir.path(), "nav");
+    let out = dir.path().join("cal");
+    let r = sinscal_on_run("calibrate", &run, &["--prior", "ideal"], &out);
+    assert_fails(&r, &["unit 'ideal'", "no sensor noise", "VRW 0"]);
+    assert!(!out.exists());
+    let plan = run.join("plan.toml");
+    let r = sinscal(&["analyze", "--plan", s(&plan), "--prior", "ideal"]);
+    assert_fails(&r, &["unit 'ideal'", "no sensor noise"]);
+}
+
 // ---------------------------------------------------------------- navigate
 
 /// A run of short_plan() with the nav unit, shared by the navigate cases.

@@ -136,13 +136,13 @@ fn every_format_navigates_alike_and_exports() {
         s(&cal),
     ]));
     let cj = cal.join("calibration.json");
-    for (name, fmt, needle) in [
-        ("c.json", "json", "\"lever_arms_m\""),
-        ("c.yaml", "yaml", "lever_arms_m:"),
-        ("clbt.m", "psins", "Kg = ["),
+    for (name, fmt, needle, label) in [
+        ("c.json", "json", "\"lever_arms_m\"", "(JSON)"),
+        ("c.yaml", "yaml", "lever_arms_m:", "(YAML)"),
+        ("clbt.m", "psins", "Kg = [", "(PSINS clbt text)"),
     ] {
         let out = d.join(name);
-        assert_ok(&sinscal(&[
+        let r = sinscal(&[
             "export",
             "--calibration",
             s(&cj),
@@ -150,11 +150,15 @@ fn every_format_navigates_alike_and_exports() {
             fmt,
             "--out",
             s(&out),
-        ]));
+        ]);
+        assert_ok(&r);
         assert!(
             std::fs::read_to_string(&out).unwrap().contains(needle),
             "{name}"
         );
+        // The format as it is called, not a Rust enum's spelling.
+        let said = String::from_utf8_lossy(&r.stdout);
+        assert!(said.trim_end().ends_with(label), "{said}");
     }
     // The calibration file is an input: never an export target.
     let r = sinscal(&[

@@ -20,6 +20,7 @@ mod linearization_cli;
 mod log_formats_cli;
 mod malformed_files;
 mod noise_cli;
+mod output_checked_first;
 mod plan_checks_cli;
 mod simulate_refusals;
 mod study_folders_and_sensor_range;

@@ -81,6 +81,19 @@ impl Dimension {
     }
 }
 
+impl Dimension {
+    /// The name with its indefinite article ("an angular rate").
+    pub fn with_article(self) -> String {
+        let name = self.to_string();
+        let article = if name.starts_with(['a', 'e', 'i', 'o', 'u']) {
+            "an"
+        } else {
+            "a"
+        };
+        format!("{article} {name}")
+    }
+}
+
 impl fmt::Display for Dimension {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let s = match self {
@@ -166,7 +179,7 @@ pub enum UnitError {
     Malformed(String),
     #[error("unknown unit '{unit}' (known: {known})")]
     UnknownUnit { unit: String, known: String },
-    #[error("unit '{unit}' is a {found}, expected a {expected} such as '{example}'")]
+    #[error("unit '{unit}' is {}, expected {} such as '{example}'", found.with_article(), expected.with_article())]
     WrongDimension {
         unit: String,
         found: Dimension,
@@ -241,6 +254,21 @@ mod tests {
         assert_eq!(
             parse_quantity("-2.5e-3 m", Dimension::Length).unwrap(),
             -2.5e-3
+        );
+    }
+
+    #[test]
+    fn a_wrong_dimension_is_named_with_its_article() {
+        let e = parse_quantity("3 deg/s", Dimension::Acceleration).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unit 'deg/s' is an angular rate, expected an acceleration such as 'ug'"
+        );
+        let e = parse_quantity("3 m", Dimension::Ratio).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("unit 'm' is a length, expected a dimensionless ratio"),
+            "{e}"
         );
     }
 

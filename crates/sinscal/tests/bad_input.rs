@@ -907,7 +907,7 @@ fn unit_cases() -> Vec<UnitCase> {
         unit_case(
             "gyro range in an acceleration unit",
             "[range]\ngyro = \"10 g\"\n",
-            &["field 'range.gyro'", "expected a angular rate such as"],
+            &["field 'range.gyro'", "expected an angular rate such as"],
         ),
         unit_case(
             "accelerometer range not finite",

@@ -12,7 +12,7 @@ use sinscal::design::{
     Stage,
 };
 use sinscal::imu::{AlignmentMode, UnitSpec};
-use sinscal::io::write_atomic;
+use sinscal::io::{write_atomic, Outputs};
 use sinscal::report::design::{design_markdown, design_svg, sweep_markdown, sweep_svg};
 use sinscal::session::documents::sweep_folder;
 use sinscal::session::{DesignDocument, DesignSweepDocument};
@@ -75,6 +75,14 @@ fn run_inner(args: &DesignArgs) -> Result<()> {
         &[args.bench.as_deref(), unit_file(&args.unit)],
         &[Some(&args.out)],
     )?;
+    let inputs: Vec<(&Path, &'static str)> = [
+        (args.bench.as_deref(), "bench file"),
+        (unit_file(&args.unit), "unit file"),
+    ]
+    .into_iter()
+    .filter_map(|(p, w)| p.map(|p| (p, w)))
+    .collect();
+    Outputs::new(&inputs).check_planned(&args.out.join("plan.toml"))?;
     let started = Instant::now();
     let unit = UnitSpec::load(&args.unit)?;
     let bench = match &args.bench {

@@ -18,6 +18,17 @@ pub enum ExportFormat {
     Psins,
 }
 
+impl ExportFormat {
+    /// The format as a calibration engineer names it.
+    fn label(self) -> &'static str {
+        match self {
+            ExportFormat::Json => "JSON",
+            ExportFormat::Yaml => "YAML",
+            ExportFormat::Psins => "PSINS clbt text",
+        }
+    }
+}
+
 /// Arguments of `sinscal export`.
 #[derive(clap::Args)]
 pub struct ExportArgs {
@@ -69,9 +80,10 @@ pub fn run(args: ExportArgs) -> Result<()> {
     outputs.add(&args.out, text.as_bytes())?;
     outputs.commit()?;
     println!(
-        "exported {} -> {} ({format:?})",
+        "exported {} -> {} ({})",
         args.calibration.display(),
-        args.out.display()
+        args.out.display(),
+        format.label()
     );
     Ok(())
 }

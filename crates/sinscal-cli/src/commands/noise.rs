@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use sinscal::io::write_atomic;
+use sinscal::io::{write_atomic, Outputs};
 use sinscal::noise::{self, NoiseOptions, NoiseReport, Term};
 use sinscal::plan::Plan;
 use sinscal::report::noise::allan_figures;
@@ -57,6 +57,11 @@ pub fn run(args: NoiseArgs) -> Result<()> {
         args.plan.as_deref(),
     ];
     settle(&files, &[args.out.as_deref()])?;
+    if let Some(out) = &args.out {
+        let inputs: Vec<(&Path, &'static str)> =
+            files.iter().flatten().map(|p| (*p, "input")).collect();
+        Outputs::new(&inputs).check_planned(&out.join("noise.json"))?;
+    }
     let mut opts = NoiseOptions {
         per_octave: if args.dense { 4 } else { 1 },
         nominal_dt: args.sample_rate_hz.map(|r| 1.0 / r),

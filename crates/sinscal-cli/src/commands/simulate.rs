@@ -62,6 +62,7 @@ fn simulate(
     inputs: &Inputs,
 ) -> Result<()> {
     let mut outputs = Outputs::new(&refs(inputs));
+    outputs.check_planned(&out.join("imu.csv"))?;
     outputs.folder(out)?;
     let truth = sim::draw_truth(plan, unit, seed);
     let log_path = out.join("imu.csv");

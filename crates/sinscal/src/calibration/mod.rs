@@ -35,6 +35,8 @@ pub enum CalibrationError {
     Filter(#[from] FilterError),
     #[error("the prior of '{name}' is {value}: every prior σ must be positive and finite")]
     BadPrior { name: String, value: f64 },
+    #[error("unit '{unit}' states no sensor noise (VRW {vrw} m/s/√s, ARW {arw} rad/√s): the filter weighs the data by that noise, so it cannot calibrate or analyze with it; give a unit with its noise (a preset such as nav or mems, or the noise-unit.toml that `sinscal noise` writes)")]
+    NoSensorNoise { unit: String, vrw: f64, arw: f64 },
     #[error("plan: {0}")]
     BadPlan(String),
     #[error("the iteration did not converge in {0} passes: some parameter still changes by more than the tolerance (0.01 σ) from pass to pass; the unit lies far outside the linear model, or the data do not fit it")]
@@ -170,8 +172,17 @@ pub fn filter_setup(plan: &Plan, unit: &UnitSpec, gravity: bool) -> FilterSetup 
     FilterSetup::new(layout, scaling)
 }
 
-/// Checks every prior σ is positive and finite.
+/// Checks that the unit states its sensor noise and that every prior σ is
+/// positive and finite.
 pub fn check_prior(unit: &UnitSpec) -> Result<(), CalibrationError> {
+    let stated = |v: f64| v.is_finite() && v > 0.0;
+    if !(stated(unit.vrw) && stated(unit.arw)) {
+        return Err(CalibrationError::NoSensorNoise {
+            unit: unit.name.clone(),
+            vrw: unit.vrw,
+            arw: unit.arw,
+        });
+    }
     for &p in unit.terms.params() {
         let v = unit.prior_sigma[p.index()];
         if !(v.is_finite() && v > 0.0) {

@@ -51,6 +51,11 @@ pub fn smooth<const C: usize>(
         for m in ints {
             filter.interval(k, m)?;
         }
+        // The rests' gravity measurements act on the constants only: after
+        // the last interval, as the model's replay puts them.
+        for m in model.rests.get(k).into_iter().flatten() {
+            filter.rest_gravity(k, m)?;
+        }
         filter.end_operation(k)?;
     }
     let dx = setup.scaling.block_scale;

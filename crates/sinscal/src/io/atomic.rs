@@ -147,12 +147,14 @@ pub enum OutputError {
     },
     #[error("{path}: exists and is not a folder: expected a folder for the outputs")]
     NotAFolder { path: String },
+    #[error("{path}: no file can be created in this folder ({err}): expected a folder the outputs can be written to")]
+    NotWritable { path: String, err: std::io::Error },
 }
 
 impl From<OutputError> for std::io::Error {
     fn from(e: OutputError) -> Self {
         let kind = match &e {
-            OutputError::Io { err, .. } => err.kind(),
+            OutputError::Io { err, .. } | OutputError::NotWritable { err, .. } => err.kind(),
             _ => std::io::ErrorKind::InvalidInput,
         };
         std::io::Error::new(kind, e.to_string())

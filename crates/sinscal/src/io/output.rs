@@ -58,6 +58,26 @@ fn missing_folders(dir: &Path) -> Result<Vec<PathBuf>, OutputError> {
     Ok(missing)
 }
 
+/// Whether a file can be created in `dir` (the current folder when empty):
+/// a temporary, named as every temporary of ours, made and removed at once.
+fn probe_writable(dir: &Path) -> Result<(), OutputError> {
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let prefix = format!("{}{}-", TEMP_PREFIX, std::process::id());
+    tempfile::Builder::new()
+        .prefix(&prefix)
+        .suffix(TEMP_SUFFIX)
+        .tempfile_in(dir)
+        .map(drop)
+        .map_err(|err| OutputError::NotWritable {
+            path: dir.display().to_string(),
+            err,
+        })
+}
+
 #[cfg(unix)]
 fn identity(path: &Path) -> Option<(u64, u64)> {
     use std::os::unix::fs::MetadataExt;
@@ -137,9 +157,15 @@ impl Outputs {
     /// The checks of [`Outputs::check`] without creating anything: for a
     /// command that refuses a bad output before its long work.
     pub fn check_planned(&self, target: &Path) -> Result<PathBuf, OutputError> {
-        // A missing folder is fine (created later); a file in its place not.
+        // A missing folder is fine (created later); a file in its place not,
+        // nor a folder nothing can be written in.
         if let Some(parent) = target.parent() {
-            missing_folders(parent)?;
+            let missing = missing_folders(parent)?;
+            let existing = match missing.last() {
+                Some(top) => top.parent().unwrap_or(Path::new("")),
+                None => parent,
+            };
+            probe_writable(existing)?;
         }
         let real = resolve_target(target)?;
         let norm = normalize(&real);
