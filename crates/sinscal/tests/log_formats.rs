@@ -18,7 +18,7 @@ use sinscal::calibration::{calibrate, CalibrationOptions};
 use sinscal::imu::UnitSpec;
 use sinscal::io::{
     open_log_with, ImuCsvWriter, ImuSample, LogFormat, LogOptions, LogSpec, MappedCsvWriter,
-    PsinsWriter,
+    PsinsWriter, SampleBounds,
 };
 use sinscal::plan::Plan;
 use sinscal::sim;
@@ -167,6 +167,32 @@ accel = { columns = ["ax", "ay", "az"], unit = "g" }
     for (a, b) in back.iter().zip(&got) {
         assert!((a.dtheta - b.dtheta).amax() <= 1e-11 * b.dtheta.amax() + 1e-19);
         assert!((a.dv - b.dv).amax() <= 1e-11 * b.dv.amax() + 1e-19);
+    }
+
+    // The same log described as rad/s: at rest the Earth rate reads 0.004
+    // rad/s (a plausible bias), but a 30 °/s turn reads 30 rad/s, beyond
+    // any gyro's range: the error names the description's unit field.
+    let text = std::fs::read_to_string(dir.path().join("rates.csv.toml")).unwrap();
+    std::fs::write(
+        dir.path().join("rates.csv.toml"),
+        text.replace("unit = \"deg/s\"", "unit = \"rad/s\""),
+    )
+    .unwrap();
+    let bounds = SampleBounds::for_unit(&plan, &UnitSpec::preset("nav").unwrap(), h);
+    let e = read_all(
+        &log,
+        &LogOptions {
+            bounds: Some(bounds),
+            ..LogOptions::default()
+        },
+    )
+    .unwrap_err();
+    for part in [
+        "beyond the sensor range",
+        "rates.csv.toml",
+        "field 'gyro.unit'",
+    ] {
+        assert!(e.contains(part), "lacks {part:?}: {e}");
     }
 }
 

@@ -66,7 +66,7 @@ pub enum LogError {
 
 /// A sample beyond the sensor range (boxed in [`LogError`] to keep it small).
 #[derive(Debug, thiserror::Error)]
-#[error("{path}: {place}: {quantity} = {value:.4e} {unit} is beyond the sensor range of {limit:.4e} {unit} implied by {basis}: a spike or a corrupt sample")]
+#[error("{path}: {place}: {quantity} = {value:.4e} {unit} is beyond the sensor range of {limit:.4e} {unit} implied by {basis}: a spike or a corrupt sample{hint}")]
 pub struct OutOfRange {
     pub path: String,
     /// `line N` (CSV) or `record N` (binary).
@@ -76,6 +76,8 @@ pub struct OutOfRange {
     pub limit: f64,
     pub unit: &'static str,
     pub basis: String,
+    /// What else may be wrong (a log description's units), or empty.
+    pub hint: String,
 }
 
 /// A log sampled too slowly for the plan (boxed in [`LogError`]).

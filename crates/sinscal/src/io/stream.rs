@@ -263,6 +263,9 @@ struct SampleStream<S: RawSource> {
     rates: bool,
     /// The records since the last gap, when they carry their dt.
     dt_run: timing::DtRun,
+    /// For a log read through a description: what to say of its units
+    /// when a sample is beyond the sensor range.
+    units_hint: Option<String>,
 }
 
 impl<S: RawSource> SampleStream<S> {
@@ -356,6 +359,12 @@ impl<S: RawSource> SampleStream<S> {
                 .judge(ahead.iter(), nominal_dt, source.kind(), place)
                 .map_err(|e| LogError::Spec(Box::new(e)))?;
         }
+        let units_hint = check.as_ref().map(|c| {
+            format!(
+                "; or the units of {} (field '{}' for an angular rate, '{}' for a specific force) do not match the log",
+                c.spec, c.gyro_field, c.accel_field
+            )
+        });
         let rates = source.kind() == SampleKind::Rates;
         let report = LogReport::new(LogSummary {
             nominal_dt,
@@ -378,6 +387,7 @@ impl<S: RawSource> SampleStream<S> {
             done: false,
             rates,
             dt_run: timing::DtRun::default(),
+            units_hint,
         })
     }
 
@@ -493,6 +503,7 @@ impl<S: RawSource> SampleStream<S> {
                             limit,
                             unit,
                             basis: b.basis.clone(),
+                            hint: self.units_hint.clone().unwrap_or_default(),
                         }))
                     };
                     // Rejecting holds the previous rates over this interval
