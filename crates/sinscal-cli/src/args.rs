@@ -41,6 +41,16 @@ pub fn positive_rate(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A velocity σ ≥ 0, finite, in m/s (for clap).
+pub fn velocity_sigma(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "'{text}' is not a velocity σ: expected a finite number of m/s, 0 or more"
+        )),
+    }
+}
+
 /// A log format by name (for clap).
 pub fn log_format(text: &str) -> Result<LogFormat, String> {
     LogFormat::from_name(text)

@@ -319,3 +319,18 @@ fn gaps_and_wrong_units_are_refused() {
         "{err}"
     );
 }
+
+/// A vibration σ that is not a finite velocity ≥ 0 is a usage error (exit
+/// 2, the flag named), before the log is opened.
+#[test]
+fn a_vibration_sigma_that_is_not_a_velocity_is_a_usage_error() {
+    for bad in ["NaN", "-1e-4", "inf", "fast"] {
+        let flag = format!("--vibration-sigma-m-s={bad}");
+        let r = sinscal(&["noise", "--imu", "no-such-log.csv", &flag]);
+        let e = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{bad}: {e}");
+        assert!(e.contains("--vibration-sigma-m-s"), "{bad}: {e}");
+        assert!(e.contains("not a velocity σ"), "{bad}: {e}");
+        assert!(!e.contains("no-such-log"), "{bad}: {e}");
+    }
+}

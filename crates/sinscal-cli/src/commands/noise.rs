@@ -11,7 +11,7 @@ use sinscal::plan::Plan;
 use sinscal::report::noise::allan_figures;
 use sinscal::session::{self, NoiseDocument};
 
-use crate::args::LogArgs;
+use crate::args::{velocity_sigma, LogArgs};
 use crate::imu_log::ImuLog;
 use crate::output::settle;
 
@@ -46,7 +46,7 @@ pub struct NoiseArgs {
     /// vibration_sigma_m_s (the default with --plan): its share of the
     /// accelerometers' white phase noise is kept out of noise-unit.toml's
     /// accel_quantization.
-    #[arg(long)]
+    #[arg(long, value_parser = velocity_sigma)]
     pub vibration_sigma_m_s: Option<f64>,
 }
 
@@ -70,12 +70,6 @@ pub fn run(args: NoiseArgs) -> Result<()> {
     let source = args.imu.display().to_string();
     let log = ImuLog::resolve(&args.imu, &args.log)?;
     let mut vibration = args.vibration_sigma_m_s;
-    if let Some(v) = vibration {
-        anyhow::ensure!(
-            v.is_finite() && v >= 0.0,
-            "--vibration-sigma-m-s {v}: expected a velocity σ ≥ 0 in m/s"
-        );
-    }
     let mut stated_by = "--sample-rate-hz".to_string();
     let segments = match &args.plan {
         Some(p) => {
