@@ -168,7 +168,15 @@ impl TurnProfile {
                         min_s: 2.0 * (a / accel).sqrt(),
                     });
                 }
-                let rate = (accel * t - disc.sqrt()) / 2.0;
+                // αT − √(α²T² − 4α|θ|) cancels when 4|θ| ≪ αT² (a large
+                // acceleration or duration; ∞ − ∞ once α²T² overflows): there
+                // the equal form 2|θ| / (T·(1 + √(1 − 4|θ|/(αT²)))).
+                let x = 4.0 * a / (accel * t * t);
+                let rate = if x < 1e-3 {
+                    2.0 * a / (t * (1.0 + (1.0 - x).sqrt()))
+                } else {
+                    (accel * t - disc.sqrt()) / 2.0
+                };
                 if rate > max_rate * (1.0 + 1e-12) {
                     return Err(ProfileError::TooFast {
                         angle_deg: angle.to_degrees(),
