@@ -217,6 +217,13 @@ fn known_units(dim: Dimension) -> &'static str {
 /// g-based units use `g` m/s² for 1 g.
 pub(crate) fn unit_factor(unit: &str, dim: Dimension, g: f64) -> Result<f64, String> {
     let u = unit.trim().replace('²', "^2");
+    // A blank unit would read as SI: the unit is required.
+    if u.is_empty() {
+        return Err(format!(
+            "an empty unit: expected one of {}",
+            known_units(dim)
+        ));
+    }
     let f = parse_quantity(&format!("1 {u}"), dim).map_err(|e| {
         let what = match dim {
             Dimension::Angle => "an angle",
