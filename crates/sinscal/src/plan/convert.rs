@@ -240,6 +240,12 @@ impl Plan {
                 let enu_axis = axis.in_enu(&attitude);
                 attitude = Rotation3::from_axis_angle(&enu_axis, profile.angle) * attitude;
                 duration += profile.duration() + rest_s;
+                // A prescribed duration is the turn's length as written.
+                let turn_field = match t.duration_s {
+                    Some(_) => format!("{prefix}.duration_s"),
+                    None => prefix,
+                };
+                parts.push((turn_field, profile.duration()));
                 parts.push((rest_field, rest_s));
                 steps.push(Step {
                     axis,
@@ -267,11 +273,35 @@ impl Plan {
                 }
                 None => next_start,
             };
-            check_operation_size(duration, b.output_rate_hz, &parts)
-                .map_err(|(field, m)| err(f(&field), m))?;
+            // The parts this operation takes from [defaults].
+            let mut inherited = vec![("align_s".to_string(), o.align_s.is_none(), "align_s")];
+            for (j, rest) in o.rests().iter().enumerate() {
+                let name = match o.steps {
+                    Some(_) => format!("step[{}].rest_s", j + 1),
+                    None => "nav_s".to_string(),
+                };
+                inherited.push((name, rest.is_none(), "nav_s"));
+            }
+            check_operation_size(duration, b.output_rate_hz, &parts).map_err(
+                |(field, mut m)| {
+                    if let Some((_, _, from)) = inherited.iter().find(|(n, d, _)| *d && *n == field)
+                    {
+                        m.push_str(&format!(" ({field} is defaults.{from})"));
+                    }
+                    err(f(&field), m)
+                },
+            )?;
             // After the size, which says more of a huge duration; named by
             // the start_s that set this operation's time base.
-            resolvable(start, start + duration, b.sample_rate_hz).map_err(|m| {
+            resolvable(start, start + duration, b.sample_rate_hz).map_err(|mut m| {
+                // A start that follows the previous operations also
+                // depends on the gap between them.
+                if o.start_s.is_none() && i > 0 {
+                    m.push_str(&format!(
+                        "; the operation follows the previous one after bench.gap_s = {} s",
+                        b.gap_s
+                    ));
+                }
                 let field = origin.clone().unwrap_or_else(|| f("start_s"));
                 err(field, m)
             })?;
@@ -319,7 +349,7 @@ fn resolvable(start: f64, end: f64, rate_hz: f64) -> Result<(), String> {
         return Ok(());
     }
     Err(format!(
-        "the operation starts at {start} s: float64 steps by {step:e} s at the operation's times (up to {end} s), more than 0.1 % of the sample interval {dt} s ({rate_hz} Hz), so the log's time stamps could not give their intervals; expected times below {} s (a time origin nearer 0)",
+        "the operation starts at {start} s: float64 steps by {step:e} s at the operation's times (up to {end} s), more than 0.1 % of the sample interval {dt} s (bench.sample_rate_hz = {rate_hz} Hz), so the log's time stamps could not give their intervals; expected times below {} s (a time origin nearer 0)",
         time_limit(dt)
     ))
 }

@@ -103,6 +103,13 @@ pub(super) fn parse_turn(
         // duration can be unreachable, so that is the field named.
         let duration = t.duration_s.unwrap_or(f64::NAN);
         let angle = t.angle_deg;
+        // Where the rate and acceleration come from: the turn or [defaults].
+        let from = |v: Option<f64>, name: &str| match v {
+            Some(_) => name.to_string(),
+            None => format!("defaults.{name}"),
+        };
+        let rate_from = from(t.rate_deg_s, "rate_deg_s");
+        let accel_from = from(t.accel_deg_s2, "accel_deg_s2");
         match e {
             ProfileError::NotPositive { field: name, .. } => {
                 let value = match name {
@@ -119,14 +126,15 @@ pub(super) fn parse_turn(
                 field("duration_s"),
                 format!(
                     "{angle}° cannot be turned in {duration} s at an acceleration of \
-                     {accel}°/s²: expected at least {min_s:.3} s"
+                     {accel}°/s² ({accel_from}): expected at least {min_s:.3} s"
                 ),
             ),
             ProfileError::TooFast { needed_deg_s, .. } => (
                 field("duration_s"),
                 format!(
                     "{angle}° in {duration} s needs a coast rate of {needed_deg_s:.3}°/s, \
-                     above the maximum rate {rate}°/s: expected a longer duration_s \
+                     above the maximum rate {rate}°/s ({rate_from}) at an acceleration of \
+                     {accel}°/s² ({accel_from}): expected a longer duration_s \
                      (or a higher rate_deg_s)"
                 ),
             ),
