@@ -241,11 +241,16 @@ impl UnitFile {
             unit.select_terms(terms);
         }
         let terms = unit.terms;
+        // Without `terms` the preset chose the model.
+        let from = match self.terms {
+            Some(_) => String::new(),
+            None => format!("; preset '{base}' has the {} parameters", terms.n_params()),
+        };
         let not_selected = |field: &str, what: &str| {
             ferr(
                 field,
                 format!(
-                    "'{what}' is an extended term this unit's model does not have (add its group to terms)"
+                    "'{what}' is an extended term this unit's model does not have (add its group to terms{from})"
                 ),
             )
         };
