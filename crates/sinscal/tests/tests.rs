@@ -45,6 +45,7 @@ mod schuler;
 mod segment;
 mod smooth_turn;
 mod smoother;
+mod structured_fuzzing;
 mod sub_sample_timing;
 mod turn_check;
 mod velocity_signatures;
