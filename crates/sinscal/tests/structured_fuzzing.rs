@@ -666,7 +666,7 @@ fn turn(d: &Defaults) -> impl Strategy<Value = Entry> {
         )
             .prop_map(|(a, s, frame)| {
                 let body = a.chars().all(|c| c.is_lowercase());
-                let f = frame.then(|| if body { "body" } else { "enu" });
+                let f = frame.then_some(if body { "body" } else { "enu" });
                 (quoted(&format!("{s}{a}")), f, false)
             }),
         (
@@ -897,7 +897,7 @@ fn plan() {
 }
 
 #[test]
-#[ignore = "10 000 plans, ~N s: cargo test --release -p sinscal --test tests -- --ignored structured_fuzzing::plan_10k"]
+#[ignore = "10 000 plans, ~2 s: cargo test --release -p sinscal --test tests -- --ignored structured_fuzzing::plan_10k"]
 fn plan_10k() {
     run(10_000, None, cases(plan_doc()), plan_case);
 }
@@ -1199,7 +1199,7 @@ fn unit_file() {
 }
 
 #[test]
-#[ignore = "10 000 unit files, ~N s: cargo test --release -p sinscal --test tests -- --ignored structured_fuzzing::unit_file_10k"]
+#[ignore = "10 000 unit files, ~1 s: cargo test --release -p sinscal --test tests -- --ignored structured_fuzzing::unit_file_10k"]
 fn unit_file_10k() {
     run(10_000, None, cases(unit_doc()), unit_case);
 }
@@ -1394,7 +1394,7 @@ fn log_description() {
 }
 
 #[test]
-#[ignore = "10 000 log descriptions, ~N s: cargo test --release -p sinscal --test tests -- --ignored structured_fuzzing::log_description_10k"]
+#[ignore = "10 000 log descriptions, ~1 s: cargo test --release -p sinscal --test tests -- --ignored structured_fuzzing::log_description_10k"]
 fn log_description_10k() {
     run(10_000, None, cases(log_doc()), log_case);
 }
