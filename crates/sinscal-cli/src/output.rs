@@ -120,3 +120,35 @@ pub fn warn_unchecked_headings(plan: &sinscal::plan::Plan, unit: &sinscal::imu::
         sinscal::orientation::HEADING_CHECK_LIMIT_DEG
     );
 }
+
+/// `x` with `digits` significant digits: fixed point from 1e-3 to 1e4
+/// (`0.00304`), else scientific (`3.4e-5`), so a small value never prints
+/// as `0.0000`.
+pub fn significant(x: f64, digits: usize) -> String {
+    let digits = digits.max(1);
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-3..4).contains(&e) {
+        let decimals = (digits as i32 - 1 - e).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{:.*e}", digits - 1, x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::significant;
+
+    #[test]
+    fn significant_digits_never_round_to_zero() {
+        assert_eq!(significant(3.4e-5, 2), "3.4e-5");
+        assert_eq!(significant(0.0030, 2), "0.0030");
+        assert_eq!(significant(0.003041, 3), "0.00304");
+        assert_eq!(significant(12.345, 3), "12.3");
+        assert_eq!(significant(0.0, 2), "0");
+        assert_eq!(significant(-2.5e6, 2), "-2.5e6");
+    }
+}

@@ -30,6 +30,7 @@ mod log_formats;
 mod log_reading;
 mod low_rate_and_heading_mislabel;
 mod multiposition;
+mod noise_alarm_rate;
 mod noise_check;
 mod noise_rests;
 mod observability;

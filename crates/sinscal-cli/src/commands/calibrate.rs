@@ -20,7 +20,7 @@ use crate::args::{at_least, load_plan, LogArgs};
 use crate::exit::SelfCheckFailed;
 use crate::imu_log::ImuLog;
 use crate::output::{
-    plan_input, refs, settle, spinner, unit_file, unit_input, warn_unchecked_headings,
+    plan_input, refs, settle, significant, spinner, unit_file, unit_input, warn_unchecked_headings,
     warn_unobserved,
 };
 
@@ -384,17 +384,49 @@ fn print_noise_check(checks: Result<Vec<noise::WhiteCheck>, noise::NoiseError>, 
         }
     };
     for c in checks.iter().filter(|c| !c.agrees) {
-        let (name, unit_name, f) = match c.kind {
-            SensorKind::Gyro => ("ARW", "deg/sqrt(h)", std::f64::consts::PI / 180.0 / 60.0),
-            SensorKind::Accel => ("VRW", "m/s/sqrt(h)", 1.0 / 60.0),
+        eprintln!("{}", noise_check_warning(c, imu));
+    }
+}
+
+/// The warning of a sensor whose prior white noise the alignments
+/// contradict, in °/√h or m/s/√h with significant digits.
+fn noise_check_warning(c: &noise::WhiteCheck, imu: &Path) -> String {
+    let (name, unit_name, f) = match c.kind {
+        SensorKind::Gyro => ("ARW", "°/√h", std::f64::consts::PI / 180.0 / 60.0),
+        SensorKind::Accel => ("VRW", "m/s/√h", 1.0 / 60.0),
+    };
+    format!(
+        "warning: {}: white noise from the alignments is {} ± {} {unit_name} (±{:.2}σ, 1 % false alarms over the six sensors), the prior's {name} is {} {unit_name}: the filter's σ assume the wrong noise; measure it with `sinscal noise --imu {} --plan PLAN` and calibrate with --prior its noise-unit.toml",
+        c.sensor,
+        significant(c.fitted / f, 3),
+        significant(c.half_width / f, 2),
+        noise::CHECK_Z,
+        significant(c.prior / f, 3),
+        imu.display()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_noise_warning_prints_significant_digits() {
+        let arw = std::f64::consts::PI / 180.0 / 60.0;
+        let c = noise::WhiteCheck {
+            sensor: "gyro_x",
+            kind: SensorKind::Gyro,
+            fitted: 0.00304 * arw,
+            sigma: 1.1e-5 * arw,
+            prior: 0.0030 * arw,
+            half_width: 3.4e-5 * arw,
+            agrees: false,
         };
-        eprintln!(
-            "warning: {}: white noise from the alignments is {:.4} ± {:.4} {unit_name} (95 %), the prior's {name} is {:.4} {unit_name}: the filter's σ assume the wrong noise; measure it with `sinscal noise --imu {} --plan PLAN` and calibrate with --prior its noise-unit.toml",
-            c.sensor,
-            c.fitted / f,
-            2.0 * c.sigma / f,
-            c.prior / f,
-            imu.display()
+        let text = noise_check_warning(&c, Path::new("run1/imu.csv"));
+        assert!(
+            text.contains("is 0.00304 ± 3.4e-5 °/√h") && text.contains("ARW is 0.00300 °/√h"),
+            "{text}"
         );
+        assert!(!text.contains("0.0000 "), "{text}");
     }
 }

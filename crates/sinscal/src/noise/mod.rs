@@ -50,7 +50,7 @@ pub use report::{NoiseOptions, NoiseReport, Segment, SegmentInfo, SensorResult};
 pub use report_rule::{adequacy, Adequacy, REPORT_MIN_EDF, REPORT_MIN_TAUS, REPORT_MIN_TAU_S};
 pub use rests::{plan_rests, rest_long_enough, rest_segments, PLAN_REST_MARGIN_S};
 pub use sensor::{SensorKind, SENSORS};
-pub use white::{check_white_noise, WhiteCheck, WhiteNoiseCheck};
+pub use white::{check_white_noise, WhiteCheck, WhiteNoiseCheck, CHECK_Z};
 
 #[cfg(test)]
 mod tests {

@@ -21,13 +21,22 @@ pub struct WhiteCheck {
     pub sigma: f64,
     /// The prior's ARW or VRW.
     pub prior: f64,
-    /// Whether the prior lies inside fitted ± 2σ.
+    /// Half-width of the check's interval, [`CHECK_Z`]·σ.
+    pub half_width: f64,
+    /// Whether the prior lies inside fitted ± `half_width`.
     pub agrees: bool,
 }
 
+/// The check's interval, fitted ± z·σ: a prior is accepted unless all six
+/// sensors together would lie outside with probability ≤ 1 % on a right
+/// prior, Bonferroni over the six two-sided tests: z = Φ⁻¹(1 − 0.01/12).
+pub const CHECK_Z: f64 = 3.144;
+
 /// Estimates ARW/VRW from the alignment segments of a timed plan and
 /// compares them with the unit's prior values (the calibration's noise
-/// model). Sensors without a white fit are left out. Reads the log; the
+/// model). Sensors without a white fit are left out. The fragment that
+/// `sinscal noise` writes states one ARW and one VRW per group (the largest
+/// axis); each axis is checked against it. Reads the log; the
 /// calibration runs the same check on its own pass ([`WhiteNoiseCheck`]).
 pub fn check_white_noise<I>(
     plan: &Plan,
@@ -98,7 +107,8 @@ impl WhiteNoiseCheck {
                     fitted: c.value,
                     sigma: c.sigma,
                     prior,
-                    agrees: (prior - c.value).abs() <= 2.0 * c.sigma,
+                    half_width: CHECK_Z * c.sigma,
+                    agrees: (prior - c.value).abs() <= CHECK_Z * c.sigma,
                 })
             })
             .collect())
