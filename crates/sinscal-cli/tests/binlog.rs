@@ -221,6 +221,8 @@ fn bad_binary_logs_name_file_and_record() {
         ("time repeats", |b| { put_f64(b, 6, 0, 0.05); put_f64(b, 6, 4, 2e-4) }, "record 6, field 't': time 0.05 does not increase: expected a time after the previous record's 0.05"),
         ("time goes back", |b| put_f64(b, 3, 0, 0.001), "record 3, field 't': time 0.001 does not increase"),
         ("bad magic", |b| b[0] = b'X', "magic is \"XINSLOG1\", expected \"SINSLOG1\""),
+        // A byte that is not printable shows as one escape, not a doubled one.
+        ("binary magic", |b| b[1] = 0, r#"magic is "S\x00NSLOG1", expected"#),
         ("version", |b| b[8] = 9, "format version 9 is not supported"),
         ("flags", |b| b[13] = 1, "header flags 0x00000100 have unknown bits set"),
         ("short header", |b| b.truncate(20), "the file has 20 bytes, shorter than the 24-byte header"),

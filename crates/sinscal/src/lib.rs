@@ -12,7 +12,7 @@
 //! errors and instrument errors, so that one filter uses all the data and
 //! a covariance analysis tells the best achievable accuracy of a plan.
 //! The telescopic system and the original algorithm it is compared with
-//! ([`baseline`]) are those of A. V. Derevyankin, A. I. Matasov,
+//! ([`original`]) are those of A. V. Derevyankin, A. I. Matasov,
 //! "«Телескопическая» система в задаче калибровки бесплатформенных
 //! инерциальных навигационных систем" ("A 'telescopic' system in the problem
 //! of calibrating strapdown inertial navigation systems"), manuscript

@@ -26,7 +26,7 @@
 //! regressor the filter took for information on ρ (docs/model.md §6 (b)).
 //!
 //! The vertical information (the gravity measurement of every alignment and
-//! rest) is in [`vertical`].
+//! rest) is in `vertical`.
 
 mod vertical;
 

@@ -60,7 +60,7 @@ pub const FIELDS: [&str; 8] = [
 pub enum BinLogProblem {
     #[error("the file has {len} bytes, shorter than the {HEADER_LEN}-byte header")]
     ShortHeader { len: usize },
-    #[error("magic is {found:?}, expected \"SINSLOG1\": not a sinscal binary log (a PSINS float32 log, which has no header, needs its format stated)")]
+    #[error("magic is \"{found}\", expected \"SINSLOG1\": not a sinscal binary log (a PSINS float32 log, which has no header, needs its format stated)")]
     Magic { found: String },
     #[error("format version {found} is not supported (this reader reads version {VERSION})")]
     Version { found: u32 },
@@ -176,6 +176,8 @@ impl BinHeader {
     }
 }
 
+/// The magic as written in the message: ASCII as is, other bytes and the
+/// quote as escapes (`\x00`, `\"`), escaped once.
 fn magic_problem(found: &[u8]) -> BinLogProblem {
     BinLogProblem::Magic {
         found: found.escape_ascii().to_string(),

@@ -16,7 +16,7 @@ pub struct RawRecord {
 
 /// How precisely a record's time and interval are written, which bounds
 /// how well the time stamps can give an interval (the checks of
-/// [`super::timing`]).
+/// `io::timing`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Written {
     /// Decimal text: half a unit in the last written digit of `t` and of

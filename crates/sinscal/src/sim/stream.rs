@@ -58,7 +58,7 @@ impl SampleStream {
 
 /// Runs the simulator in a second thread and hands the samples to `consume`
 /// as an iterator (bounded memory, both cores busy). Sample order and values
-/// are those of [`simulate`]; the samples follow [`timed_plan`].
+/// are those of [`simulate`]; the samples follow [`timed_plan`](super::timed_plan).
 pub fn with_stream<R: Send>(
     plan: &Plan,
     unit: &UnitSpec,
