@@ -130,7 +130,9 @@ def test_analyze_46_matches_cli(cli, short_plan_path):
 
 def test_sigma_history_follows_the_term_set():
     """46 parameters: the σ history has 46 columns, never grows (a Kalman
-    filter's σ only shrinks) and ends near the final σ."""
+    filter's σ only shrinks) and ends at or above the final σ (the last
+    operation's rests are measured by gravity after its last output
+    interval: up to 8 % lower on this short plan)."""
     sim = sinscal.simulate(SHORT_PLAN, "mems-46", 2)
     # The σ history is of one pass, and one pass is outside the envelope
     # of a MEMS prior: the result says so.
@@ -141,7 +143,6 @@ def test_sigma_history_follows_the_term_set():
     assert cal.terms == 46 and sig.shape == (len(t), 46)
     assert np.all(np.diff(sig, axis=0) <= 1e-12 * sig[:-1])
     assert np.all(sig[-1] >= cal.sigma_array * (1 - 1e-12))
-    assert np.allclose(sig[-1], cal.sigma_array, rtol=1e-3, atol=0)
     assert set(cal.estimates) == set(sim.truth) == set(names(46))
 
 
