@@ -142,7 +142,7 @@ pub fn update_sparse(
 /// Eigenvalues and eigenvectors (columns) of a symmetric matrix, each
 /// value the Rayleigh quotient vᵀMv of its own vector. nalgebra's
 /// `SymmetricEigen` can return a value beside another value's vector
-/// (nalgebra issue 1109; seen here on a 28×28 information matrix whose
+/// (dimforge/nalgebra#1109, an upstream defect; seen here on a 28×28 information matrix whose
 /// null vector came out beside a value of 1e-10 but had vᵀMv = 40); the
 /// quotient pairs them again.
 pub fn symmetric_eigen(m: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>) {
@@ -445,7 +445,7 @@ mod tests {
 
     /// Each pair is an eigenpair, ‖Mv − λv‖ at rounding level of ‖M‖, on a
     /// matrix whose pairs nalgebra's `SymmetricEigen` is known to mix up
-    /// (the 4×4 of nalgebra issue 1109: recomposed from its own pairs it is
+    /// (the 4×4 of dimforge/nalgebra#1109: recomposed from its own pairs it is
     /// 340 % off).
     #[test]
     fn eigenpairs_match_on_a_matrix_nalgebra_mixes_up() {
